@@ -1,0 +1,1 @@
+"""Kinefit's application layer: command line, web server, worker, storage."""

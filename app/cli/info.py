@@ -1,0 +1,66 @@
+"""``kinefit info FILE...``: what a skeleton file holds (layout, length, gaps, bone lengths)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+
+from pipeline.io import read_sequence_and_format
+from pipeline.summary import SequenceSummary, summarize
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "info",
+        help="describe skeleton files",
+        description="Layout, frames, fps, duration, missing joints and kinefit15 bone lengths"
+        " (mean ± std) of any file Kinefit reads.",
+    )
+    parser.add_argument("files", nargs="+", metavar="FILE")
+    parser.add_argument("--json", action="store_true", help="one JSON object per file")
+    parser.set_defaults(run=run)
+
+
+def _number(value: float) -> float | None:
+    return None if math.isnan(value) else round(value, 3)
+
+
+def _as_json(path: str, fmt: str, summary: SequenceSummary) -> str:
+    data = dataclasses.asdict(summary)
+    for bone in data["bones"]:
+        bone["mean_mm"], bone["std_mm"] = _number(bone["mean_mm"]), _number(bone["std_mm"])
+    return json.dumps({"file": path, "format": fmt, **data})
+
+
+def _as_text(path: str, fmt: str, s: SequenceSummary) -> str:
+    lines = [
+        f"file       {path}",
+        f"format     {fmt}",
+        f"layout     {s.layout} ({s.n_joints} joints)",
+        f"frames     {s.n_frames} at {s.fps:g} fps = {s.duration_s:.2f} s",
+        f"missing    {100 * s.missing_rate:.1f} % of joint-frames",
+    ]
+    worst = sorted(s.missing_by_joint.items(), key=lambda kv: -kv[1])[:3]
+    if worst and worst[0][1] > 0:
+        lines.append(
+            "           most missing: " + ", ".join(f"{j} {100 * v:.1f} %" for j, v in worst if v)
+        )
+    if s.metadata:
+        lines.append("metadata   " + " ".join(f"{k}={v}" for k, v in s.metadata.items()))
+    lines.append("bones (kinefit15)                    mean mm    std mm   frames")
+    for b in s.bones:
+        lines.append(f"  {b.name:<34} {b.mean_mm:8.1f}  {b.std_mm:8.1f}   {b.frames:6d}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    for i, path in enumerate(args.files):
+        seq, fmt = read_sequence_and_format(path)
+        summary = summarize(seq)
+        if args.json:
+            print(_as_json(path, fmt, summary))
+        else:
+            print(("\n" if i else "") + _as_text(path, fmt, summary))
+    return 0

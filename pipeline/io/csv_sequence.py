@@ -1,0 +1,132 @@
+"""CSV skeleton sequences: one row per frame, columns ``<joint>_x, <joint>_y, <joint>_z``.
+
+Confidence columns ``<joint>_conf`` follow the coordinates; the frame rate, layout and
+metadata travel in ``# key: value`` comment lines above the header, which spreadsheet tools
+and ``pandas.read_csv(comment="#")`` skip. A file without them still reads: the layout is
+recognised from the column names (in any order) and the frame rate defaults to the Kinect
+v2's 30 Hz. Missing coordinates are empty fields.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.errors import SequenceFormatError
+from pipeline.io.text import parse_number, split_fields
+from pipeline.sequence import SkeletonSequence
+from pipeline.skeleton import LAYOUTS, Layout
+
+DEFAULT_FPS = 30.0
+AXES = ("x", "y", "z")
+
+
+def coordinate_columns(layout: Layout) -> list[str]:
+    return [f"{joint}_{axis}" for joint in layout.joints for axis in AXES]
+
+
+def confidence_columns(layout: Layout) -> list[str]:
+    return [f"{joint}_conf" for joint in layout.joints]
+
+
+def _format(value: float) -> str:
+    return "" if np.isnan(value) else repr(float(value))
+
+
+def write_csv(seq: SkeletonSequence, path: Path) -> None:
+    layout = seq.layout_spec
+    lines = ["# kinefit skeleton sequence", f"# fps: {seq.fps!r}", f"# layout: {seq.layout}"]
+    if seq.metadata:
+        lines.append(f"# metadata: {json.dumps(seq.metadata, allow_nan=False)}")
+    lines.append(",".join(coordinate_columns(layout) + confidence_columns(layout)))
+    flat = seq.positions.reshape(seq.n_frames, -1)
+    for coords, conf in zip(flat.tolist(), seq.confidence.tolist(), strict=True):
+        lines.append(",".join(_format(v) for v in coords + conf))
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def _header_layout(columns: list[str], declared: str | None, path: Path, line: int) -> Layout:
+    if declared is not None:
+        if declared not in LAYOUTS:
+            raise SequenceFormatError(
+                f"unknown layout {declared!r}; known: {', '.join(LAYOUTS)}", source=path
+            )
+        candidates = [LAYOUTS[declared]]
+    else:
+        candidates = list(LAYOUTS.values())
+    names = set(columns)
+    for layout in candidates:
+        if set(coordinate_columns(layout)) <= names:
+            return layout
+    wanted = candidates[0] if declared else None
+    hint = (
+        f"layout {declared} needs columns like {coordinate_columns(wanted)[0]}"
+        if wanted
+        else "no known layout matches the column names (expected e.g. spine_base_x, ...)"
+    )
+    raise SequenceFormatError(f"header: {hint}", source=path, line=line)
+
+
+def read_csv(path: Path, text: str) -> SkeletonSequence:
+    """Parse ``text`` (the content of ``path``) as a CSV skeleton sequence."""
+    meta: dict[str, str] = {}
+    header: list[str] | None = None
+    header_line = 0
+    rows: list[list[float]] = []
+    layout: Layout | None = None
+    coord_idx: list[int] = []
+    conf_idx: list[int] | None = None
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            key, sep, value = stripped.lstrip("#").partition(":")
+            if sep and header is None:
+                meta[key.strip()] = value.strip()
+            continue
+        if header is None:
+            header, header_line = split_fields(stripped), line_no
+            layout = _header_layout(header, meta.get("layout"), path, line_no)
+            position = {name: i for i, name in enumerate(header)}
+            coord_idx = [position[c] for c in coordinate_columns(layout)]
+            if set(confidence_columns(layout)) <= set(header):
+                conf_idx = [position[c] for c in confidence_columns(layout)]
+            continue
+        fields = split_fields(stripped)
+        if len(fields) != len(header):
+            raise SequenceFormatError(
+                f"expected {len(header)} columns as in the header (line {header_line}),"
+                f" found {len(fields)}",
+                source=path,
+                line=line_no,
+            )
+        rows.append(
+            [
+                parse_number(f, source=path, line=line_no, column=c)
+                for c, f in enumerate(fields, start=1)
+            ]
+        )
+    if header is None or layout is None:
+        raise SequenceFormatError("no header row (empty file)", source=path)
+    if not rows:
+        raise SequenceFormatError("header but no data rows", source=path)
+    table = np.array(rows)
+    positions = table[:, coord_idx].reshape(len(rows), layout.n_joints, 3)
+    confidence = None if conf_idx is None else table[:, conf_idx]
+    if confidence is not None and (
+        not np.isfinite(confidence).all() or (confidence < 0).any() or (confidence > 1).any()
+    ):
+        raise SequenceFormatError("confidence columns must hold numbers in [0, 1]", source=path)
+    try:
+        fps = float(meta.get("fps", DEFAULT_FPS))
+        metadata = json.loads(meta["metadata"]) if "metadata" in meta else {}
+    except (ValueError, json.JSONDecodeError) as exc:
+        raise SequenceFormatError(f"bad header comment ({exc})", source=path) from None
+    if not np.isfinite(fps) or fps <= 0 or not isinstance(metadata, dict):
+        raise SequenceFormatError(
+            "header comment: fps must be > 0, metadata an object", source=path
+        )
+    return SkeletonSequence(fps, layout.name, positions, confidence, metadata)

@@ -1,0 +1,87 @@
+"""Reading text tables of numbers (UI-PRMD, the Kinect SDK export) with errors that name
+the line, and transparent gzip.
+
+The datasets ship as plain or gzip'd CSV with quirks (blank leading lines, a trailing comma
+on every row); ``numpy.loadtxt`` would either reject them or report a bad row without its
+line number, so rows are parsed here, one error message per problem.
+"""
+
+from __future__ import annotations
+
+import gzip
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.errors import SequenceFormatError
+
+GZIP_MAGIC = b"\x1f\x8b"
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's content, un-gzipped when it starts with the gzip magic."""
+    raw = Path(path).read_bytes()
+    if raw[:2] != GZIP_MAGIC:
+        return raw
+    try:
+        return gzip.decompress(raw)
+    except (EOFError, OSError, zlib.error) as exc:
+        raise SequenceFormatError(f"corrupt or truncated gzip data ({exc})", source=path) from None
+
+
+def read_text(path: Path) -> str:
+    """The file as text (UTF-8, gzip allowed); a binary file is a clear error."""
+    try:
+        return read_bytes(path).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SequenceFormatError(f"not a text file ({exc.reason})", source=path) from None
+
+
+def split_fields(line: str) -> list[str]:
+    """Comma-separated fields of one row, without the trailing empty field of 'a,b,'."""
+    fields = [f.strip() for f in line.split(",")]
+    if len(fields) > 1 and fields[-1] == "":
+        fields.pop()
+    return fields
+
+
+def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
+    """One number; an empty field or 'nan' is NaN (missing), anything else non-numeric fails."""
+    if field == "" or field.lower() == "nan":
+        return float("nan")
+    try:
+        return float(field)
+    except ValueError:
+        raise SequenceFormatError(
+            f"column {column}: {field[:40]!r} is not a number", source=source, line=line
+        ) from None
+
+
+def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of exactly ``n_columns`` numbers; blank lines are skipped.
+
+    Returns the (N, n_columns) float table and the 1-based line number of each row, so a
+    later check of the values can still name the line. Raises on an empty table, a row of
+    the wrong width or a non-numeric field.
+    """
+    rows: list[list[float]] = []
+    line_numbers: list[int] = []
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        fields = split_fields(line)
+        if len(fields) != n_columns:
+            raise SequenceFormatError(
+                f"expected {n_columns} columns, found {len(fields)}", source=source, line=line_no
+            )
+        rows.append(
+            [
+                parse_number(f, source=source, line=line_no, column=c)
+                for c, f in enumerate(fields, start=1)
+            ]
+        )
+        line_numbers.append(line_no)
+    if not rows:
+        raise SequenceFormatError("no data rows (empty file)", source=source)
+    return np.array(rows, dtype=np.float64), np.array(line_numbers)

@@ -1,0 +1,27 @@
+"""Rotation matrices from Euler angles, vectorised over any leading shape.
+
+One convention serves the whole project, the paper's M = T·Rz(γ)·Ry(β)·Rx(α) and UI-PRMD's
+R = Rz(z)·Ry(y)·Rx(x): angles are given as (α, β, γ) = (x, y, z) in radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def euler_zyx_matrix(angles: np.ndarray) -> np.ndarray:
+    """Rz(z)·Ry(y)·Rx(x) for angles (..., 3) = (x, y, z) in radians; returns (..., 3, 3)."""
+    angles = np.asarray(angles, dtype=np.float64)
+    cx, cy, cz = np.cos(angles[..., 0]), np.cos(angles[..., 1]), np.cos(angles[..., 2])
+    sx, sy, sz = np.sin(angles[..., 0]), np.sin(angles[..., 1]), np.sin(angles[..., 2])
+    out = np.empty((*angles.shape[:-1], 3, 3))
+    out[..., 0, 0] = cz * cy
+    out[..., 0, 1] = cz * sy * sx - sz * cx
+    out[..., 0, 2] = cz * sy * cx + sz * sx
+    out[..., 1, 0] = sz * cy
+    out[..., 1, 1] = sz * sy * sx + cz * cx
+    out[..., 1, 2] = sz * sy * cx - cz * sx
+    out[..., 2, 0] = -sy
+    out[..., 2, 1] = cy * sx
+    out[..., 2, 2] = cy * cx
+    return out

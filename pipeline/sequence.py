@@ -1,0 +1,97 @@
+"""``SkeletonSequence``: the value every file format, loader and stage hands around.
+
+A sequence is a recording of one body: ``positions`` (T, J, 3) in metres (Kinect v2 camera
+space), ``confidence`` (T, J) in [0, 1], for a named joint layout at a fixed frame rate.
+The invariant checked at construction: a missing joint is NaN in all three coordinates with
+confidence 0, so no stage ever mistakes a silent zero for a point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.skeleton import KINEFIT15, Layout, get_layout
+
+
+@dataclass(eq=False)
+class SkeletonSequence:
+    """A skeleton recording.
+
+    Parameters
+    ----------
+    fps : frames per second (> 0).
+    layout : name of a layout in :data:`pipeline.skeleton.LAYOUTS`.
+    positions : (T, J, 3) float, metres; NaN where a joint is missing.
+    confidence : (T, J) float in [0, 1]; defaults to 1 for present joints, 0 for missing.
+    metadata : JSON-serialisable facts about the recording (source, subject, exercise...).
+    """
+
+    fps: float
+    layout: str
+    positions: np.ndarray
+    confidence: np.ndarray | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        layout = get_layout(self.layout)
+        self.fps = float(self.fps)
+        if not math.isfinite(self.fps) or self.fps <= 0:
+            raise ValueError(f"fps must be a positive number, got {self.fps}")
+        positions = np.array(self.positions, dtype=np.float64)
+        if positions.ndim != 3 or positions.shape[1:] != (layout.n_joints, 3):
+            raise ValueError(
+                f"positions must have shape (T, {layout.n_joints}, 3) for layout {layout.name},"
+                f" got {positions.shape}"
+            )
+        missing = ~np.isfinite(positions).all(axis=2)
+        positions[missing] = np.nan
+        if self.confidence is None:
+            confidence = np.ones(positions.shape[:2])
+        else:
+            confidence = np.array(self.confidence, dtype=np.float64)
+            if confidence.shape != positions.shape[:2]:
+                raise ValueError(
+                    f"confidence must have shape {positions.shape[:2]}, got {confidence.shape}"
+                )
+            if (
+                not np.isfinite(confidence).all()
+                or (confidence < 0).any()
+                or (confidence > 1).any()
+            ):
+                raise ValueError("confidence values must be finite and within [0, 1]")
+        confidence[missing] = 0.0
+        self.positions = positions
+        self.confidence = confidence
+
+    @property
+    def layout_spec(self) -> Layout:
+        return get_layout(self.layout)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.layout_spec.joints
+
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_joints(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def duration(self) -> float:
+        """Seconds covered by the frames (T / fps)."""
+        return self.n_frames / self.fps
+
+    def to_kinefit15(self) -> SkeletonSequence:
+        """The same recording in the canonical kinefit15 layout (itself if already so)."""
+        if self.layout == KINEFIT15:
+            return self
+        positions, confidence = self.layout_spec.to_kinefit15(self.positions, self.confidence)
+        metadata = {**self.metadata, "converted_from": self.layout}
+        return SkeletonSequence(self.fps, KINEFIT15, positions, confidence, metadata)

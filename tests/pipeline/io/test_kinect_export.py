@@ -1,0 +1,38 @@
+"""The Kinect v2 SDK body export as KIMORE ships it."""
+
+import numpy as np
+import pytest
+
+from pipeline.errors import SequenceFormatError
+from pipeline.io import read_sequence
+from pipeline.skeleton import KINECT_V2_25
+
+
+def _row(state: int = 2, x: float = 0.1) -> str:
+    return ",".join(f"{x},{0.2 * j},{2.5},{state}" for j in range(25)) + ","
+
+
+def test_kimore_file_reads_with_blank_lines_and_trailing_commas(kimore_dir):
+    seq = read_sequence(kimore_dir / "JointPositionExercise1.csv")
+    assert seq.layout == "kinect_v2_25" and seq.n_frames == 505 and seq.fps == 30.0
+    assert seq.metadata == {"dataset": "kimore", "kimore_exercise": 1}
+    assert set(np.unique(seq.confidence)) <= {0.0, 0.5, 1.0}
+    assert (seq.confidence == 0.5).any()  # KIMORE has inferred joints
+    base = seq.positions[:, KINECT_V2_25.joints.index("spine_base")]
+    assert 2.0 < np.nanmedian(base[:, 2]) < 3.5
+
+
+def test_tracking_state_becomes_confidence(tmp_path):
+    rows = [_row(2), _row(1), _row(0)]
+    path = tmp_path / "body.csv"
+    path.write_text("\n\n\n" + "\n".join(rows) + "\n")
+    seq = read_sequence(path)
+    np.testing.assert_array_equal(seq.confidence[:, 0], [1.0, 0.5, 0.0])
+    assert np.isnan(seq.positions[2]).all() and np.isfinite(seq.positions[:2]).all()
+
+
+def test_invalid_tracking_state_names_the_line(tmp_path):
+    path = tmp_path / "body.csv"
+    path.write_text("\n" + _row(2) + "\n" + _row(7) + "\n")
+    with pytest.raises(SequenceFormatError, match=r"body\.csv:3: .*tracking state 7"):
+        read_sequence(path)
