@@ -28,10 +28,10 @@ run: $(APP_STAMP)
 	@echo "best end-to-end path there is: reading real Kinect recordings and converting them."
 	@if [ -d "$(SHARED_DATA)/ui-prmd" ]; then \
 	  $(BIN)/kinefit info "$(SHARED_DATA)/ui-prmd/correct/Positions/m01_s01_e01_positions.txt.gz" \
-	    "$(SHARED_DATA)/kimore-sample/JointPositionExercise5.csv" && \
-	  $(BIN)/kinefit convert "$(SHARED_DATA)/kimore-sample/JointPositionExercise5.csv" \
-	    "$(VENV)/kimore-squat.json" --kinefit15 && \
-	  $(BIN)/kinefit info "$(VENV)/kimore-squat.json"; \
+	    "$(SHARED_DATA)/kimore-sample/JointPositionExercise1.csv" && \
+	  $(BIN)/kinefit convert "$(SHARED_DATA)/kimore-sample/JointPositionExercise1.csv" \
+	    "$(VENV)/kimore-arms.json" --kinefit15 && \
+	  $(BIN)/kinefit info "$(VENV)/kimore-arms.json"; \
 	else echo "no $(SHARED_DATA) here: nothing to show yet"; fi
 
 test: $(DEV_STAMP)
