@@ -127,10 +127,10 @@ class Layout:
     def to_kinefit15(
         self, positions: np.ndarray, confidence: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Map (T, J, 3) positions and (T, J) confidence of this layout to kinefit15."""
+        """Map (T, J, D) points (3D positions or 2D pixels) and (T, J) confidence to kinefit15."""
         index = {name: i for i, name in enumerate(self.joints)}
         n_frames = positions.shape[0]
-        out_pos = np.full((n_frames, len(JOINTS), 3), np.nan)
+        out_pos = np.full((n_frames, len(JOINTS), *positions.shape[2:]), np.nan)
         out_conf = np.zeros((n_frames, len(JOINTS)))
         present = confidence > 0
         for k, groups in enumerate(self.sources):
