@@ -25,7 +25,9 @@ $(DEV_STAMP): pyproject.toml | $(BIN)/python
 
 run: $(APP_STAMP)
 	@echo "The live app (kinefit serve) is not built yet; until it is, 'make run' shows the"
-	@echo "best end-to-end path there is: reading real Kinect recordings and converting them."
+	@echo "best end-to-end path there is: a simulated Kinect v2 session, then real recordings."
+	$(BIN)/kinefit simulate --exercise deep_squat --reps 5 --seed 1 --no-depth --out "$(VENV)/sim-squat.npz"
+	$(BIN)/kinefit info "$(VENV)/sim-squat.npz"
 	@if [ -d "$(SHARED_DATA)/ui-prmd" ]; then \
 	  $(BIN)/kinefit info "$(SHARED_DATA)/ui-prmd/correct/Positions/m01_s01_e01_positions.txt.gz" \
 	    "$(SHARED_DATA)/kimore-sample/JointPositionExercise1.csv" && \

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -40,4 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"kinefit {args.command}: error: {exc.filename}: no such file", file=sys.stderr)
     except PermissionError as exc:
         print(f"kinefit {args.command}: error: {exc.filename}: permission denied", file=sys.stderr)
+    except BrokenPipeError:
+        # the reader (e.g. `| head`) went away: stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 1

@@ -34,6 +34,15 @@ def _as_json(path: str, fmt: str, summary: SequenceSummary) -> str:
     return json.dumps({"file": path, "format": fmt, **data})
 
 
+def _fact(key: str, value: object) -> str:
+    """One metadata entry, short: nested values are summarised, not dumped."""
+    if isinstance(value, dict):
+        return f"{key}={{{len(value)} fields}}"
+    if isinstance(value, list):
+        return f"{key}=[{len(value)}]"
+    return f"{key}={value}"
+
+
 def _as_text(path: str, fmt: str, s: SequenceSummary) -> str:
     lines = [
         f"file       {path}",
@@ -48,7 +57,11 @@ def _as_text(path: str, fmt: str, s: SequenceSummary) -> str:
             "           most missing: " + ", ".join(f"{j} {100 * v:.1f} %" for j, v in worst if v)
         )
     if s.metadata:
-        lines.append("metadata   " + " ".join(f"{k}={v}" for k, v in s.metadata.items()))
+        lines.append("metadata   " + " ".join(_fact(k, v) for k, v in s.metadata.items()))
+    reps = s.metadata.get("reps")
+    if isinstance(reps, list):
+        spans = ", ".join(f"{a}-{b}" for a, b in reps[:6]) + (", …" if len(reps) > 6 else "")
+        lines.append(f"reps       {len(reps)} (frames {spans})" if reps else "reps       none")
     lines.append("bones (kinefit15)                    mean mm    std mm   frames")
     for b in s.bones:
         lines.append(f"  {b.name:<34} {b.mean_mm:8.1f}  {b.std_mm:8.1f}   {b.frames:6d}")

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io import csv_sequence, json_sequence, kinect_export, npz_sequence, uiprmd
+from pipeline.io import csv_sequence, json_sequence, kinect_export, npz_sequence, recording, uiprmd
 from pipeline.io.text import read_bytes, split_fields
 from pipeline.sequence import SkeletonSequence
 
@@ -56,7 +56,8 @@ def _table_kind(path: Path, text: str) -> str:
 
 
 def detect_format(path: Path, data: bytes) -> str:
-    """``"npz"``, ``"json"``, ``"csv"``, ``"uiprmd"`` or ``"kinect_export"`` for ``data``."""
+    """``"npz"``, ``"json"``, ``"csv"``, ``"uiprmd"`` or ``"kinect_export"`` for ``data``
+    (an NPZ may hold a skeleton sequence or a whole session recording)."""
     if data[:4] == ZIP_MAGIC:
         return "npz"
     if not data.strip():
@@ -89,7 +90,10 @@ def read_sequence_and_format(path: str | Path) -> tuple[SkeletonSequence, str]:
     data = read_bytes(path)
     kind = detect_format(path, data)
     if kind == "npz":
-        return npz_sequence.sequence_from_arrays(path, npz_sequence.load_npz(path, data)), kind
+        arrays = npz_sequence.load_npz(path, data)
+        if recording.is_recording(arrays):
+            return recording.recording_from_arrays(path, arrays).sensor_sequence(), "recording"
+        return npz_sequence.sequence_from_arrays(path, arrays), kind
     text = data.decode("utf-8")
     readers = {
         "uiprmd": uiprmd.read_uiprmd,
@@ -98,6 +102,15 @@ def read_sequence_and_format(path: str | Path) -> tuple[SkeletonSequence, str]:
         "kinect_export": kinect_export.read_kinect_export,
     }
     return readers[kind](path, text), kind
+
+
+def read_recording(path: str | Path) -> recording.Recording:
+    """Read an RGB-D session recording (NPZ with ``kind`` = ``"recording"``)."""
+    path = Path(path)
+    arrays = npz_sequence.load_npz(path, read_bytes(path))
+    if not recording.is_recording(arrays):
+        raise SequenceFormatError("not a session recording (no 2D/depth/sensor data)", source=path)
+    return recording.recording_from_arrays(path, arrays)
 
 
 def write_sequence(seq: SkeletonSequence, path: str | Path) -> None:
