@@ -6,6 +6,7 @@ import pytest
 
 from pipeline.io import read_recording, read_sequence, write_recording
 from pipeline.sim.depth import render_ideal
+from pipeline.sim.exercises import EXERCISES
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession, simulate, stream
 from pipeline.skeleton import BONE_NAMES, COCO18, KINECT_V2_25, bone_lengths
@@ -144,3 +145,20 @@ def test_stream_matches_the_session_and_loops_on():
     looped = stream(spec, loop=True, with_depth=False)
     indices = [next(looped).frame.index for _ in range(session.n_frames + 5)]
     assert indices == list(range(session.n_frames + 5))
+
+
+@pytest.mark.parametrize(
+    ("exercise", "error"),
+    [(name, None) for name in sorted(EXERCISES)]
+    + [(name, e.name) for name, ex in sorted(EXERCISES.items()) for e in ex.form_errors],
+)
+def test_every_exercise_and_form_error_renders(exercise, error):
+    session = SimulatedSession(SessionSpec(exercise=exercise, reps=1, seed=6, form_error=error))
+    start, end = session.motion.reps[0]
+    peak = start + int(np.argmax(session.motion.phase[start:end]))
+    _, label, _ = render_ideal(
+        session.cap_a[peak], session.cap_b[peak], session.radii, session.rig.depth, session.scene
+    )
+    assert (label >= 0).sum() > 2000  # the person covers thousands of pixels at 2.5 m
+    assert (session.depth(peak) > 0).mean() > 0.3
+    assert np.isfinite(session.keypoints[peak]).all(axis=1).mean() > 0.8
