@@ -11,7 +11,8 @@ person faces, +X to the person's left. Segment lengths are fractions of height f
 0.039 H, foot length 0.152 H, chin 0.870 H, eye 0.936 H. Kinect places its joints a little
 differently from anatomy (SpineShoulder ~ between the shoulders, hip joints ~7.5 cm either
 side of SpineBase, as measured on the KIMORE export in ../shared/data): the trunk and girdle
-widths below follow the Kinect's joints, not the bony landmarks.
+widths below follow the Kinect's joints, not the bony landmarks (the hip joints sit to the
+side of and a little ahead of SpineBase, which Kinect places at the back of the pelvis).
 
 Angles (degrees), all in the person's heading frame unless said otherwise; arm and leg
 angles are given for the left limb and mirrored for the right one:
@@ -80,13 +81,20 @@ class BodyShape:
             "neck": 0.040 * h,  # SpineShoulder → Neck
             "head": 0.078 * h,  # Neck → Head centre (≈ eye level, 0.936 H)
             "girdle": 0.092 * h,  # SpineShoulder → Shoulder, sideways
-            "girdle_drop": 0.010 * h,
+            # Kinect's shoulders sit ~2.5 cm below and ~1.5 cm ahead of SpineShoulder
+            # (KIMORE and UI-PRMD body-frame directions (±0.95, −0.17, 0.1) at ~15 cm)
+            "girdle_drop": 0.014 * h,
+            "girdle_forward": 0.0086 * h,
             "upper_arm": 0.188 * h,  # 0.818 − 0.630
             "forearm": 0.145 * h,  # 0.630 − 0.485
             "hand": 0.045 * h,  # wrist → hand centre
             "hand_tip": 0.100 * h,  # wrist → finger tips
-            "hip_width": 0.043 * h,  # SpineBase → hip joint, sideways
-            "hip_drop": 0.015 * h,
+            # SpineBase → hip joint: Kinect puts the hips ~6.8 cm to the side, level with
+            # and ~3.2 cm ahead of SpineBase (KIMORE and UI-PRMD body-frame directions
+            # (±0.9, 0.0-0.1, 0.38-0.48) at ~75 mm)
+            "hip_width": 0.039 * h,
+            "hip_drop": 0.0,
+            "hip_forward": 0.018 * h,
             "thigh": 0.245 * h,  # 0.530 − 0.285
             "shank": 0.246 * h,  # 0.285 − 0.039
             "ankle_height": 0.039 * h,
@@ -245,7 +253,7 @@ def pose_points(shape: BodyShape, track: PoseTrack) -> np.ndarray:
     for side_name, sign, suffix in (("left", 1.0, "left"), ("right", -1.0, "right")):
         mirror = np.array([sign, 1.0, 1.0])
         shoulder = out[:, K25["spine_shoulder"]] + _apply(
-            upper, [sign * L["girdle"], -L["girdle_drop"], 0]
+            upper, [sign * L["girdle"], -L["girdle_drop"], L["girdle_forward"]]
         )
         upper_arm, forearm = _limb_rotation(track, side_name)
         elbow = shoulder + _apply(upper_arm, [0, -L["upper_arm"], 0]) * mirror
@@ -258,7 +266,7 @@ def pose_points(shape: BodyShape, track: PoseTrack) -> np.ndarray:
         put(f"hand_{suffix}", wrist + forearm_dir * L["hand"])
         put(f"hand_tip_{suffix}", wrist + forearm_dir * L["hand_tip"])
         put(f"thumb_{suffix}", wrist + thumb_dir * (0.5 * L["hand"]))
-        hip = root + _apply(pelvis, [sign * L["hip_width"], -L["hip_drop"], 0])
+        hip = root + _apply(pelvis, [sign * L["hip_width"], -L["hip_drop"], L["hip_forward"]])
         thigh, shank = _leg_rotation(track, side_name)
         knee = hip + _apply(thigh, [0, -L["thigh"], 0]) * mirror
         ankle = knee + _apply(shank, [0, -L["shank"], 0]) * mirror

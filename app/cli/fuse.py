@@ -1,0 +1,92 @@
+"""``kinefit fuse IN OUT``: fuse a recording's sensors into one kinefit15 skeleton sequence."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "fuse",
+        help="fuse a recording (or filter a skeleton file) into a kinefit15 sequence",
+        description="A session recording (kinefit simulate's NPZ) is fused from its SDK"
+        " skeleton and its 2D keypoints lifted through the depth images; any other skeleton"
+        " file is run through the same kinematic fit as a single source (a filter: rigid"
+        " bones, no glitches). OUT is JSON, CSV or NPZ by extension. With ground truth in the"
+        " recording, MPJPE of the raw sources and of the result is printed.",
+    )
+    parser.add_argument("input", metavar="IN")
+    parser.add_argument("output", metavar="OUT", nargs="?")
+    parser.add_argument(
+        "--sources",
+        choices=("both", "kinect", "camera"),
+        default="both",
+        help="which of a recording's sources to fuse (default both)",
+    )
+    parser.add_argument("--paper", action="store_true", help="Li et al.'s fusion as published")
+    parser.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="run the paper's coefficient calibration on IN's ground truth (or IN itself,"
+        " taken as accurate) and print ωIK, ωS, ωD as JSON",
+    )
+    parser.set_defaults(run=run)
+
+
+def _mpjpe(estimate, truth) -> float:
+    import numpy as np
+
+    return float(np.nanmean(np.linalg.norm(estimate - truth, axis=-1)) * 1000)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from pipeline.errors import KinefitError
+    from pipeline.fusion import FusionConfig, fuse_recording, fuse_sequence
+    from pipeline.io import read_recording, write_sequence
+    from pipeline.io.formats import read_sequence_and_format
+
+    seq, fmt = read_sequence_and_format(args.input)
+    recording = read_recording(args.input) if fmt == "recording" else None
+    if args.calibrate:
+        from pipeline.fusion_calibration import calibrate_coefficients
+
+        accurate = (
+            recording.truth
+            if recording is not None and recording.truth is not None
+            else seq.to_kinefit15().positions
+        )
+        coefficients = calibrate_coefficients([accurate])
+        print(json.dumps(vars(coefficients)))
+        return 0
+    if args.output is None:
+        raise KinefitError("OUT is required (unless --calibrate)")
+    config = FusionConfig.paper() if args.paper else FusionConfig()
+    if recording is not None:
+        if args.sources != "kinect" and recording.depth is None:
+            raise KinefitError(
+                f"{args.input}: no depth images in this recording (made with --no-depth), so"
+                " the camera source cannot be lifted; use --sources kinect"
+            )
+        fused = fuse_recording(recording, config, sources=args.sources)
+    else:
+        if args.sources == "camera":
+            raise KinefitError(f"{args.input}: a skeleton file has no camera images to lift")
+        fused = fuse_sequence(seq, config)
+    write_sequence(fused, Path(args.output))
+    message = f"wrote {args.output}: {fused.n_frames} frames, kinefit15"
+    if recording is not None and recording.truth is not None:
+        from pipeline.fusion import kinect_observation, lift_observation
+
+        frames = list(recording.frames())
+        kinect = np.stack([kinect_observation(f).positions for f in frames])
+        message += f"; MPJPE to truth: Kinect {_mpjpe(kinect, recording.truth):.1f} mm"
+        if recording.depth is not None:
+            lifted = np.stack([lift_observation(f).positions for f in frames])
+            message += f", lift {_mpjpe(lifted, recording.truth):.1f} mm"
+        message += f", fused {_mpjpe(fused.positions, recording.truth):.1f} mm"
+    print(message)
+    return 0

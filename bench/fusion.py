@@ -1,0 +1,221 @@
+"""Fusion accuracy and speed on simulator sessions, and as a kinematic filter on UI-PRMD.
+
+Simulator (ground truth known): for every exercise at distances 1.5-4.5 m and yaw 0-60°
+over several seeds, MPJPE (mm) and the abnormal-frame rate (any joint > 100 mm from truth
+or any bone > 20 % off its true length) of: the raw SDK skeleton, the raw lift, the paper's
+fusion (root x/y alignment, fixed ω, all joints alike, bones fitted per frame) and
+Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment).
+Speed, in the same run and on the same frames: our LM's time per frame (median, one
+thread) against ``scipy.optimize.least_squares(method="lm")`` (MINPACK) started from the
+same point on the same energy, with its default tolerances (1e-8) and with 1e-12 (about
+our stopping rule), and how often our final energy is not higher.
+UI-PRMD (real Kinect, subjects 1-5, correct reps; fusion as a kinematic filter on the one
+source): bone-length std within a rep and frame-to-frame jitter (median |second difference|)
+before/after, and the MPJPE of the filtered skeleton to the raw input.
+
+    python bench/fusion.py [--quick]
+
+Prints one JSON object as its last line.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import glob
+import json
+import statistics
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from pipeline.fusion import Fuser, FusionConfig, Observation, kinect_observation, lift_observation
+from pipeline.io import read_sequence
+from pipeline.lm import levenberg_marquardt
+from pipeline.sim.exercises import PAPER_EXERCISES
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import SimulatedSession
+from pipeline.skeleton import bone_lengths
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ui-prmd"
+METHODS = ("kinect", "lift", "paper", "kinefit")
+
+
+def errors(estimate: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    err = np.linalg.norm(estimate - truth, axis=-1) * 1000
+    rel = np.abs(bone_lengths(estimate) / bone_lengths(truth) - 1)
+    abnormal = np.any(err > 100, axis=1) | np.any(rel > 0.2, axis=1) | np.isnan(err).any(axis=1)
+    return {"mpjpe_mm": float(np.nanmean(err)), "abnormal": float(abnormal.mean())}
+
+
+def run_session(spec: SessionSpec) -> dict:
+    session = SimulatedSession(spec)
+    frames = [sim.frame for sim in session.frames()]
+    obs = [(kinect_observation(f), lift_observation(f)) for f in frames]
+    out = {
+        "kinect": errors(np.stack([o[0].positions for o in obs]), session.truth),
+        "lift": errors(np.stack([o[1].positions for o in obs]), session.truth),
+    }
+    for name, config in (("paper", FusionConfig.paper()), ("kinefit", FusionConfig())):
+        fuser = Fuser(config)
+        fused = [
+            fuser.step_observations(list(o), f.timestamp, f.index)
+            for o, f in zip(obs, frames, strict=True)
+        ]
+        out[name] = errors(np.stack([r.positions for r in fused]), session.truth)
+    out["spec"] = {
+        "exercise": spec.exercise,
+        "distance": spec.distance,
+        "yaw": spec.yaw,
+        "seed": spec.seed,
+    }
+    return out
+
+
+def speed(spec: SessionSpec, n_frames: int) -> dict:
+    """Our LM against scipy's MINPACK LM on the energies of real fusion frames."""
+    session = SimulatedSession(spec)
+    frames = [sim.frame for sim in session.frames()]
+    fuser = Fuser(FusionConfig())
+    problems = []
+    for f in frames:
+        observations = [o for o in (kinect_observation(f), lift_observation(f)) if o is not None]
+        fused = fuser.step_observations(observations, f.timestamp, f.index)
+        if not fused.calibrating and fuser.last_problem is not None:
+            problems.append(fuser.last_problem)
+        if len(problems) >= n_frames:
+            break
+    times: dict[str, list[float]] = {"ours": [], "scipy": [], "scipy_tight": []}
+    costs: dict[str, list[float]] = {"ours": [], "scipy": [], "scipy_tight": []}
+    iterations = []
+    for p, start in problems:
+        t = time.perf_counter()
+        result = levenberg_marquardt(p.evaluate, p.normal, start, fuser.config.lm)
+        times["ours"].append(time.perf_counter() - t)
+        costs["ours"].append(result.cost)
+        iterations.append(result.iterations)
+        for name, tol in (("scipy", 1e-8), ("scipy_tight", 1e-12)):
+            t = time.perf_counter()
+            ref = least_squares(
+                p.residuals, start, jac=p.jacobian, method="lm", ftol=tol, xtol=tol, gtol=tol
+            )
+            times[name].append(time.perf_counter() - t)
+            costs[name].append(0.5 * float(ref.fun @ ref.fun))
+    med = {k: statistics.median(v) * 1000 for k, v in times.items()}
+    ours_cost = np.array(costs["ours"])
+    return {
+        "frames": len(problems),
+        "lm_ms_median": med["ours"],
+        "lm_iterations_median": statistics.median(iterations),
+        "scipy_lm_ms_median": med["scipy"],
+        "scipy_lm_tight_ms_median": med["scipy_tight"],
+        "speedup_vs_scipy_default": med["scipy"] / med["ours"],
+        "speedup_vs_scipy_tight": med["scipy_tight"] / med["ours"],
+        "frames_energy_not_higher_than_scipy_default": float(
+            np.mean(ours_cost <= np.array(costs["scipy"]) * (1 + 1e-12))
+        ),
+        "frames_energy_not_higher_than_scipy_tight": float(
+            np.mean(ours_cost <= np.array(costs["scipy_tight"]) * (1 + 1e-12))
+        ),
+    }
+
+
+def uiprmd(files: list[str]) -> dict:
+    def stats(seq: np.ndarray) -> tuple[float, float]:
+        spread = np.nanstd(bone_lengths(seq), axis=0).mean() * 1000
+        jitter = np.nanmedian(np.linalg.norm(np.diff(seq, 2, axis=0), axis=-1)) * 1000
+        return spread, jitter
+
+    before, after, to_raw = [], [], []
+    for path in files:
+        seq = read_sequence(path).to_kinefit15()
+        fuser = Fuser(FusionConfig(calibration_frames=min(30, seq.n_frames // 2)))
+        fused = np.stack(
+            [
+                fuser.step_observations([Observation("kinect", p, c)], i / seq.fps, i).positions
+                for i, (p, c) in enumerate(zip(seq.positions, seq.confidence, strict=True))
+            ]
+        )
+        held = fused[fuser.config.calibration_frames :]
+        raw = seq.positions[fuser.config.calibration_frames :]
+        before.append(stats(raw))
+        after.append(stats(held))
+        to_raw.append(np.nanmean(np.linalg.norm(held - raw, axis=-1)) * 1000)
+    b, a = np.median(before, axis=0), np.median(after, axis=0)
+    return {
+        "files": len(files),
+        "bone_std_mm_before": float(b[0]),
+        "bone_std_mm_after": float(a[0]),
+        "bone_std_reduction": float(b[0] / a[0]),
+        "jitter_mm_before": float(b[1]),
+        "jitter_mm_after": float(a[1]),
+        "mpjpe_to_raw_mm": float(np.median(to_raw)),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    distances = (2.5, 4.0) if args.quick else (1.5, 2.0, 3.0, 3.5, 4.0, 4.5)
+    yaws = (0.0, 45.0) if args.quick else (0.0, 30.0, 60.0)
+    seeds = (1,) if args.quick else (1, 2)
+    reps = 2 if args.quick else 3
+    specs = [
+        SessionSpec(exercise=ex, reps=reps, seed=seed + i, distance=d, yaw=y)
+        for i, ex in enumerate(PAPER_EXERCISES)
+        for d in distances
+        for y in yaws
+        for seed in seeds
+    ]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        sessions = list(pool.map(run_session, specs))
+    summary = {
+        m: {
+            "mpjpe_mm": float(np.mean([s[m]["mpjpe_mm"] for s in sessions])),
+            "abnormal": float(np.mean([s[m]["abnormal"] for s in sessions])),
+        }
+        for m in METHODS
+    }
+    best_raw = min(summary["kinect"]["mpjpe_mm"], summary["lift"]["mpjpe_mm"])
+    result = {
+        "bench": "fusion",
+        "sessions": len(sessions),
+        "simulator": summary,
+        "kinefit_over_best_raw": summary["kinefit"]["mpjpe_mm"] / best_raw,
+        "paper_over_best_raw": summary["paper"]["mpjpe_mm"] / best_raw,
+        "by_distance": {
+            str(d): {
+                m: float(
+                    np.mean([s[m]["mpjpe_mm"] for s in sessions if s["spec"]["distance"] == d])
+                )
+                for m in METHODS
+            }
+            for d in distances
+        },
+        "by_yaw": {
+            str(y): {
+                m: float(np.mean([s[m]["mpjpe_mm"] for s in sessions if s["spec"]["yaw"] == y]))
+                for m in METHODS
+            }
+            for y in yaws
+        },
+        "speed": speed(
+            SessionSpec(exercise="deep_squat", reps=2, seed=3), 60 if args.quick else 200
+        ),
+    }
+    files = sorted(glob.glob(str(SHARED / "correct" / "Positions" / "*.txt.gz")))
+    if files:
+        result["uiprmd"] = uiprmd(files[:: 10 if args.quick else 2])
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

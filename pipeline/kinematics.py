@@ -1,0 +1,254 @@
+"""Forward kinematics of the kinefit15 tree, with analytic Jacobians (paper §3).
+
+INPUT: a parameter vector θ (root position, root orientation, the free Euler angles of each
+bone) and a :class:`BodyModel` (bone lengths and rest directions). OUTPUT: the 15 joint
+positions (15, 3) and, on request, their Jacobian (45, n) with respect to θ and,
+optionally, the bone lengths.
+
+Each bone turns relative to its parent's frame by M = T·Rz(γ)·Ry(β)·Rx(α) (paper §3); a
+child joint sits at ``parent + F_bone · rest · length`` with F_bone = F_parent·Rz·Ry·Rx.
+The root frame is the pelvis: x to the person's left, y up, z forward. Joints that cannot
+rotate freely have those angles fixed at 0 (:data:`DOF`): the elbows and knees are hinges
+(α only); the spine bends (α, γ) but does not twist, because a twist of the upper trunk
+moves only the shoulders, which the girdle's own β already turns (three angles for two
+observable motions would leave the fit singular); the head and girdle have two; the pelvis
+bones none (their direction is part of the body model, calibrated per person); the
+shoulders and hips three.
+
+Jacobian: an angle about world axis a at pivot p moves every joint j below it by
+a × (P_j − p); the axes of Rz·Ry·Rx are F·e_z, F·Rz·e_y and F·Rz·Ry·e_x. A bone length
+moves its subtree along the bone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from pipeline.rotations import euler_zyx_matrix
+from pipeline.skeleton import JOINTS, PARENTS
+
+N_JOINTS = len(JOINTS)
+
+_REST = {
+    "spine_shoulder": (0.0, 1.0, 0.0),
+    "head": (0.0, 1.0, 0.0),
+    "left_shoulder": (0.98, -0.2, 0.0),
+    "right_shoulder": (-0.98, -0.2, 0.0),
+    "left_elbow": (0.0, -1.0, 0.0),
+    "left_hand": (0.0, -1.0, 0.0),
+    "right_elbow": (0.0, -1.0, 0.0),
+    "right_hand": (0.0, -1.0, 0.0),
+    # Kinect puts the hip joints ahead of SpineBase (KIMORE, UI-PRMD: ~(±0.9, 0, 0.4))
+    "left_hip": (0.9, 0.0, 0.4),
+    "right_hip": (-0.9, 0.0, 0.4),
+    "left_knee": (0.0, -1.0, 0.0),
+    "left_foot": (0.0, -1.0, 0.0),
+    "right_knee": (0.0, -1.0, 0.0),
+    "right_foot": (0.0, -1.0, 0.0),
+}
+"""Rest direction of each bone (keyed by its child joint) in its parent's frame: standing,
+arms hanging. A starting point; the pelvis directions are re-estimated per person."""
+
+DOF: dict[str, tuple[bool, bool, bool]] = {
+    # (α about x, β about y, γ about z)
+    "spine_shoulder": (True, False, True),
+    "head": (True, False, True),
+    "left_shoulder": (False, True, True),
+    "right_shoulder": (False, True, True),
+    "left_elbow": (True, True, True),
+    "right_elbow": (True, True, True),
+    "left_hand": (True, False, False),
+    "right_hand": (True, False, False),
+    "left_hip": (False, False, False),
+    "right_hip": (False, False, False),
+    "left_knee": (True, True, True),
+    "right_knee": (True, True, True),
+    "left_foot": (True, False, False),
+    "right_foot": (True, False, False),
+}
+"""Free Euler angles of each bone, keyed by its child joint (the bone's rotation sits at its
+parent joint: ``left_elbow``'s angles are the shoulder's three)."""
+
+
+def _rest_directions() -> np.ndarray:
+    rest = np.zeros((N_JOINTS, 3))
+    rest[1:] = [_REST[j] for j in JOINTS[1:]]
+    rest[1:] /= np.linalg.norm(rest[1:], axis=1, keepdims=True)
+    return rest
+
+
+DEFAULT_REST = _rest_directions()
+
+
+def _subtrees() -> np.ndarray:
+    """(15, 15) bool: ``below[b, j]`` if joint j is joint b or one of its descendants."""
+    below = np.eye(N_JOINTS, dtype=bool)
+    for j in range(N_JOINTS):
+        p = PARENTS[j]
+        while p >= 0:
+            below[p, j] = True
+            p = PARENTS[p]
+    return below
+
+
+SUBTREE = _subtrees()
+PARENT_ARRAY = np.array(PARENTS)
+
+
+def _levels() -> tuple[np.ndarray, ...]:
+    depth = np.zeros(N_JOINTS, dtype=int)
+    for j in range(1, N_JOINTS):
+        depth[j] = depth[PARENTS[j]] + 1
+    return tuple(np.flatnonzero(depth == d) for d in range(1, depth.max() + 1))
+
+
+LEVELS = _levels()
+"""Non-root joints grouped by depth in the tree: each group's parents are all known once
+the groups before it are."""
+LEVEL_ORDER = np.concatenate([[0], *LEVELS])  # joints sorted by depth
+LEVEL_RANK = np.argsort(LEVEL_ORDER)  # kinefit15 index → position in LEVEL_ORDER
+
+
+def _level_blocks() -> tuple[tuple[slice, np.ndarray], ...]:
+    blocks, start = [], 1
+    for level in LEVELS:
+        blocks.append((slice(start, start + len(level)), LEVEL_RANK[PARENT_ARRAY[level]]))
+        start += len(level)
+    return tuple(blocks)
+
+
+LEVEL_BLOCKS = _level_blocks()
+
+
+def _axis_rotation(angle: np.ndarray, axis: int) -> np.ndarray:
+    """(N, 3, 3) rotations by ``angle`` (N,) radians about x (0), y (1) or z (2)."""
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros((len(angle), 3, 3))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out[:, axis, axis] = 1.0
+    out[:, i, i] = c
+    out[:, j, j] = c
+    out[:, i, j] = -s
+    out[:, j, i] = s
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis; twice as fast as ``np.cross`` on these small arrays."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+_TRANSLATION_COLUMNS = np.tile(np.eye(3), (N_JOINTS, 1))
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Forward-kinematics result, kept for the Jacobian at the same θ."""
+
+    positions: np.ndarray  # (15, 3)
+    frames: np.ndarray  # (15, 3, 3) each bone's frame (root: the root's)
+    parent_frames: np.ndarray  # (15, 3, 3)
+    angles: np.ndarray  # (15, 3) the Euler angles that made it
+
+
+@dataclass(frozen=True)
+class BodyModel:
+    """Per-person shape: bone lengths (15,) metres (index = child joint, [0] unused) and
+    rest directions (15, 3) in the parent's frame."""
+
+    lengths: np.ndarray
+    rest: np.ndarray = field(default_factory=DEFAULT_REST.copy)
+
+    @classmethod
+    def average(cls, height: float = 1.72) -> BodyModel:
+        """A typical adult of ``height`` (Kinect-like proportions) to start from."""
+        h = height
+        lengths = np.array(
+            [0, 0.29, 0.12, 0.095, 0.17, 0.145, 0.095, 0.17, 0.145,
+             0.045, 0.235, 0.24, 0.045, 0.235, 0.24]
+        ) * h  # fmt: skip
+        return cls(lengths)
+
+    def with_lengths(self, lengths: np.ndarray) -> BodyModel:
+        return replace(self, lengths=np.asarray(lengths, dtype=np.float64))
+
+
+class Kinematics:
+    """FK and Jacobians for one DOF layout. θ = [root xyz (3), root αβγ (3), free angles].
+
+    ``free`` (15, 3) bool says which bone angles are free; by default :data:`DOF`.
+    """
+
+    def __init__(self, free: np.ndarray | None = None) -> None:
+        if free is None:
+            free = np.array([(False,) * 3] + [DOF[j] for j in JOINTS[1:]])
+        self.free = np.asarray(free, dtype=bool)
+        self.free[0] = False  # the root's rotation has its own three parameters
+        self.angle_index = np.argwhere(self.free)  # (K, 2): bone, axis (0 x, 1 y, 2 z)
+        self.n_params = 6 + len(self.angle_index)
+        bones = self.angle_index[:, 0]
+        masks = np.concatenate([np.repeat(SUBTREE[:1], 3, 0), SUBTREE[bones]]).astype(float)
+        masks[:3, 0] = 0.0  # the root's own position does not turn
+        self._masks = masks[:, :, None]
+
+    def angles(self, theta: np.ndarray) -> np.ndarray:
+        """(15, 3) Euler angles (α, β, γ) per bone; row 0 is the root's orientation."""
+        out = np.zeros((N_JOINTS, 3))
+        out[0] = theta[3:6]
+        out[self.angle_index[:, 0], self.angle_index[:, 1]] = theta[6:]
+        return out
+
+    def theta_from_angles(self, root: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        return np.concatenate(
+            [root, angles[0], angles[self.angle_index[:, 0], self.angle_index[:, 1]]]
+        )
+
+    def forward(self, theta: np.ndarray, body: BodyModel) -> Pose:
+        """Joint positions and frames for θ. The tree is walked level by level (4 levels)
+        in an order where each level is one contiguous block, so a level is two batched
+        products: this is what keeps an LM iteration cheap."""
+        angles = self.angles(theta)
+        rot = euler_zyx_matrix(angles)[LEVEL_ORDER]
+        bones = (body.rest * body.lengths[:, None])[LEVEL_ORDER, :, None]
+        frames = np.empty((N_JOINTS, 3, 3))
+        positions = np.empty((N_JOINTS, 3))
+        frames[0] = rot[0]
+        positions[0] = theta[:3]
+        for block, parents in LEVEL_BLOCKS:
+            frame = frames.take(parents, axis=0) @ rot[block]
+            frames[block] = frame
+            positions[block] = positions.take(parents, axis=0) + (frame @ bones[block])[:, :, 0]
+        frames, positions = frames[LEVEL_RANK], positions[LEVEL_RANK]
+        parent_frames = frames[np.maximum(PARENT_ARRAY, 0)]
+        parent_frames[0] = frames[0]
+        return Pose(positions, frames, parent_frames, angles)
+
+    def jacobian(self, pose: Pose, body: BodyModel, *, with_lengths: bool = False) -> np.ndarray:
+        """∂positions/∂θ as (45, n_params) [+ 14 length columns when ``with_lengths``]."""
+        positions, frames = pose.positions, pose.frames
+        base = pose.parent_frames.copy()
+        base[0] = np.eye(3)  # the root turns about world axes at its own position
+        base_z = base @ _axis_rotation(pose.angles[:, 2], 2)
+        base_zy = base_z @ _axis_rotation(pose.angles[:, 1], 1)
+        axes = np.stack([base_zy[:, :, 0], base_z[:, :, 1], base[:, :, 2]], axis=1)
+        # (15 bones, 3 axes α β γ, 3): F·Rz·Ry·e_x, F·Rz·e_y, F·e_z
+        pivots = positions[np.maximum(PARENT_ARRAY, 0)]
+        pivots[0] = positions[0]
+        bone, axis = self.angle_index[:, 0], self.angle_index[:, 1]
+        all_axes = np.concatenate([axes[0], axes[bone, axis]])  # (3 + K, 3)
+        all_pivots = np.concatenate([np.repeat(pivots[:1], 3, 0), pivots[bone]])
+        cols = _cross(all_axes[:, None, :], positions[None] - all_pivots[:, None, :])
+        cols *= self._masks
+        n = N_JOINTS * 3
+        jac = np.zeros((n, self.n_params + (N_JOINTS - 1 if with_lengths else 0)))
+        jac[:, :3] = _TRANSLATION_COLUMNS
+        jac[:, 3 : self.n_params] = cols.reshape(len(all_axes), n).T
+        if with_lengths:
+            directions = np.einsum("jab,jb->ja", frames, body.rest)  # world bone directions
+            length_cols = SUBTREE[1:, :, None] * directions[1:, None, :]  # (14, 15, 3)
+            jac[:, self.n_params :] = length_cols.reshape(N_JOINTS - 1, n).T
+        return jac

@@ -1,0 +1,59 @@
+"""``kinefit fuse``: recordings, skeleton files, the calibration, and bad requests."""
+
+import json
+
+from app.cli import main
+from pipeline.io import read_sequence
+
+
+def test_fuse_a_recording_reports_truth_errors(tmp_path, capsys):
+    rec = tmp_path / "s.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--exercise",
+                "lateral_raise",
+                "--reps",
+                "1",
+                "--seed",
+                "2",
+                "--out",
+                str(rec),
+            ]
+        )
+        == 0
+    )
+    out = tmp_path / "fused.json"
+    assert main(["fuse", str(rec), str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "MPJPE to truth: Kinect" in printed and "lift" in printed and "fused" in printed
+    seq = read_sequence(out)
+    assert seq.layout == "kinefit15" and seq.metadata["exercise"] == "lateral_raise"
+
+
+def test_filter_a_real_recording(uiprmd_dir, tmp_path, capsys):
+    src = uiprmd_dir / "correct" / "Positions" / "m01_s01_e01_positions.txt.gz"
+    out = tmp_path / "filtered.csv"
+    assert main(["fuse", str(src), str(out)]) == 0
+    assert read_sequence(out).n_frames == 73
+
+
+def test_calibrate_prints_coefficients(tmp_path, capsys):
+    rec = tmp_path / "s.json"
+    assert main(["simulate", "--exercise", "deep_squat", "--reps", "1", "--out", str(rec)]) == 0
+    capsys.readouterr()
+    assert main(["fuse", str(rec), "--calibrate"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert found["w_ik"] == 1.0 and set(found) == {"w_ik", "w_s", "w_d"}
+
+
+def test_bad_requests(tmp_path, capsys):
+    rec = tmp_path / "s.npz"
+    main(["simulate", "--reps", "1", "--no-depth", "--out", str(rec)])
+    capsys.readouterr()
+    assert main(["fuse", str(rec), str(tmp_path / "o.json")]) == 1
+    assert "no depth images" in capsys.readouterr().err
+    assert main(["fuse", str(rec), str(tmp_path / "o.json"), "--sources", "kinect"]) == 0
+    assert main(["fuse", str(rec)]) == 1
+    assert "OUT is required" in capsys.readouterr().err

@@ -1,0 +1,147 @@
+"""The fuser on simulator sessions (ground truth) and on broken input."""
+
+import numpy as np
+import pytest
+
+from pipeline.energy import FrameEnergy
+from pipeline.fusion import (
+    Fuser,
+    FusionConfig,
+    Observation,
+    fuse_recording,
+    fuse_sequence,
+    kinect_observation,
+    lift_observation,
+)
+from pipeline.kinematics import BodyModel, Kinematics
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import SimulatedSession
+from pipeline.skeleton import bone_lengths
+
+
+@pytest.fixture(scope="module")
+def session():
+    return SimulatedSession(SessionSpec(exercise="shoulder_press", reps=2, seed=4))
+
+
+@pytest.fixture(scope="module")
+def observations(session):
+    frames = [sim.frame for sim in session.frames()]
+    return frames, [(kinect_observation(f), lift_observation(f)) for f in frames]
+
+
+def _run(config, frames, observations, use=(0, 1)):
+    fuser = Fuser(config)
+    return fuser, [
+        fuser.step_observations([obs[u] for u in use], f.timestamp, f.index)
+        for f, obs in zip(frames, observations, strict=True)
+    ]
+
+
+def _mpjpe(positions, truth):
+    return float(np.nanmean(np.linalg.norm(positions - truth, axis=-1)))
+
+
+def test_fusion_beats_both_raw_sources(session, observations):
+    frames, obs = observations
+    _, fused = _run(FusionConfig(), frames, obs)
+    fused_err = _mpjpe(np.stack([f.positions for f in fused]), session.truth)
+    kinect_err = _mpjpe(np.stack([o[0].positions for o in obs]), session.truth)
+    lift_err = _mpjpe(np.stack([o[1].positions for o in obs]), session.truth)
+    assert fused_err < 0.9 * min(kinect_err, lift_err)
+
+
+def test_bones_are_held_after_calibration(observations):
+    frames, obs = observations
+    fuser, fused = _run(FusionConfig(), frames, obs)
+    assert fused[0].calibrating and not fused[-1].calibrating
+    held = np.stack([f.positions for f in fused[fuser.config.calibration_frames + 1 :]])
+    lengths = bone_lengths(held)
+    np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
+    left, right = fuser.body.lengths[[4, 5, 10, 11]], fuser.body.lengths[[7, 8, 13, 14]]
+    np.testing.assert_allclose(left, right)  # symmetric
+
+
+@pytest.mark.parametrize("use", [(0,), (1,)])
+def test_either_source_alone_works(session, observations, use):
+    frames, obs = observations
+    _, fused = _run(FusionConfig(), frames, obs, use)
+    positions = np.stack([f.positions for f in fused])
+    assert np.isfinite(positions).all()
+    assert _mpjpe(positions, session.truth) < 0.06
+
+
+def test_paper_mode_runs_and_fits_bones_every_frame(observations):
+    frames, obs = observations
+    _, fused = _run(FusionConfig.paper(), frames[:60], obs[:60])
+    lengths = bone_lengths(np.stack([f.positions for f in fused]))
+    assert np.isfinite(lengths).all() and lengths[30:].std(axis=0).max() > 1e-4
+
+
+def test_nan_and_missing_input_never_raise(session):
+    fuser = Fuser()
+    rng = np.random.default_rng(0)
+    truth = session.truth
+    for i in range(120):
+        positions = truth[i] + rng.normal(scale=0.01, size=(15, 3))
+        confidence = np.ones(15)
+        positions[rng.uniform(size=15) < 0.3] = np.nan
+        confidence[rng.uniform(size=15) < 0.1] = np.nan
+        if i % 17 == 0:
+            positions[:] = np.inf
+        observations = [] if i % 23 == 0 else [Observation("kinect", positions, confidence)]
+        result = fuser.step_observations(observations, i / 30, i)
+        assert result.positions.shape == (15, 3)
+    assert np.isfinite(result.positions).all()
+    # nobody for a while: bridged for hold_s, then reported missing
+    held = fuser.step_observations([], 120 / 30 + 0.1, 121)
+    assert np.isfinite(held.positions).all() and (held.confidence < 0.5).all()
+    gone = fuser.step_observations([], 120 / 30 + 1.0, 122)
+    assert np.isnan(gone.positions).all() and (gone.confidence == 0).all()
+
+
+def test_a_new_person_is_recalibrated(session):
+    fuser = Fuser()
+    for i in range(60):
+        fuser.step_observations([Observation("kinect", session.truth[i], np.ones(15))], i / 30, i)
+    first = fuser.body.lengths.copy()
+    bigger = session.truth * 1.4  # a much larger person (scaled about the camera)
+    for i in range(60, 200):
+        fuser.step_observations([Observation("kinect", bigger[i], np.ones(15))], i / 30, i)
+    assert np.median(fuser.body.lengths[1:] / first[1:]) > 1.3
+
+
+def test_energy_normal_equations_match_the_stacked_form():
+    kin, body = Kinematics(), BodyModel.average()
+    rng = np.random.default_rng(2)
+    theta = rng.normal(scale=0.3, size=kin.n_params)
+    theta[:3] = (0, 0, 2.5)
+    p = kin.forward(theta, body).positions
+    observed = np.stack([p + rng.normal(scale=0.02, size=p.shape) for _ in range(2)])
+    energy = FrameEnergy(
+        kin, body, observed, rng.uniform(0.2, 1, (2, 15)), p + 0.01, p - 0.01, 1 / 30, 1e-4, 1e-8,
+        fit_lengths=True, w_theta=1e-2, theta_prior=theta, w_length=200.0,
+        length_prior=body.lengths * 1.05,
+    )  # fmt: skip
+    x = energy.pack(theta) + rng.normal(scale=0.01, size=kin.n_params + 14)
+    cost, state = energy.evaluate(x)
+    a, g = energy.normal(x, state)
+    f, jac = energy.residuals(x), energy.jacobian(x)
+    assert cost == pytest.approx(0.5 * f @ f)
+    np.testing.assert_allclose(jac.T @ jac, a, atol=1e-10)
+    np.testing.assert_allclose(jac.T @ f, g, atol=1e-10)
+    numeric = np.array(
+        [
+            (energy.evaluate(x + d)[0] - energy.evaluate(x - d)[0]) / 2e-7
+            for d in np.eye(len(x)) * 1e-7
+        ]
+    )
+    np.testing.assert_allclose(g, numeric, atol=1e-7)
+
+
+def test_batch_functions(session):
+    rec = session.recording(with_depth=True)
+    fused = fuse_recording(rec, sources="kinect")
+    assert fused.layout == "kinefit15" and fused.n_frames == rec.n_frames
+    filtered = fuse_sequence(rec.sensor_sequence())
+    assert filtered.metadata["fused"] and np.isfinite(filtered.positions).all()
