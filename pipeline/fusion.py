@@ -10,14 +10,16 @@ and moved into the depth frame) → alignment of Po onto Pk → per-joint weight
 E = ωIK·EIK + ωS·ES + ωD·ED (:mod:`pipeline.energy`), warm-started from the last frame.
 Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches all off):
 - **confidence-weighted** EIK: each joint of each source weighs by its confidence (tracking
-  state for the SDK, 2D confidence × depth support for the lift);
+  state for the SDK, 2D confidence × depth support for the lift), and by how its noise
+  grows with distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``);
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
   cannot drag the fit;
 - **calibrated bones**: lengths are fitted with the angles during a calibration window
-  (paper: every frame), then held at their median, so the skeleton's bones stop changing
-  length; re-estimated when the person changes (the observed bones disagree for a second,
-  or nobody was seen for two);
+  (paper: in every frame), then held at their confidence-weighted median, left and right
+  averaged by how well each was seen, so the bones stop changing length; re-estimated when
+  the person changes (the observed bones a quarter off for two seconds, or nobody seen for
+  two seconds);
 - **weighted alignment** of Po onto Pk over all shared joints, smoothed over time
   (:mod:`pipeline.align`).
 The fuser never raises on missing or NaN input: a frame without observations is bridged by
