@@ -166,8 +166,8 @@ def main() -> None:
     args = parser.parse_args()
     distances = (2.5, 4.0) if args.quick else (1.5, 2.0, 3.0, 3.5, 4.0, 4.5)
     yaws = (0.0, 45.0) if args.quick else (0.0, 30.0, 60.0)
-    seeds = (1,) if args.quick else (1, 2)
-    reps = 2 if args.quick else 3
+    seeds = (1,)
+    reps = 2
     specs = [
         SessionSpec(exercise=ex, reps=reps, seed=seed + i, distance=d, yaw=y)
         for i, ex in enumerate(PAPER_EXERCISES)

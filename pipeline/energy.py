@@ -69,22 +69,23 @@ class FrameEnergy:
         return np.concatenate([theta, self.body.lengths[1:]]) if self.fit_lengths else theta
 
     def evaluate(self, x: np.ndarray):
+        """F(x) = ½E; the state carries what :meth:`normal` needs if x is accepted (the
+        gradient's residual is only formed then: most trial points near the end are not)."""
         theta, body = self._split(x)
         pose = self.kinematics.forward(theta, body)
         positions = pose.positions
-        residual = (self.weights[:, :, None] * (positions[None] - self.observed)).sum(axis=0)
-        cost = float((self.weights[:, :, None] * (positions[None] - self.observed) ** 2).sum())
+        weighted = self.weights[:, :, None] * (positions[None] - self.observed)
+        cost = float((weighted * (positions[None] - self.observed)).sum())
+        velocity = accel = None
         if self.previous is not None:
             velocity = positions - self.previous
-            residual += self.w_s / self.dt**2 * velocity
-            cost += self.w_s * float((velocity**2).sum()) / self.dt**2
+            cost += self.w_s * float((velocity * velocity).sum()) / self.dt**2
             if self.before is not None:
                 accel = positions[:, 2] - 2 * self.previous[:, 2] + self.before[:, 2]
-                residual[:, 2] += self.w_d / self.dt**4 * accel
-                cost += self.w_d * float((accel**2).sum()) / self.dt**4
+                cost += self.w_d * float(accel @ accel) / self.dt**4
         prior = self._prior_residual(x)
         cost += float(prior @ prior)
-        return 0.5 * cost, (theta, body, pose, residual)
+        return 0.5 * cost, (body, pose, weighted, velocity, accel, prior)
 
     def _prior_residual(self, x: np.ndarray) -> np.ndarray:
         """Regularisers, as residuals over the parameters they touch (zero elsewhere):
@@ -104,13 +105,18 @@ class FrameEnergy:
         return out
 
     def normal(self, x: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
-        _, body, pose, residual = state
+        body, pose, weighted, velocity, accel, prior = state
+        residual = weighted.sum(axis=0)
+        if velocity is not None:
+            residual += self.w_s / self.dt**2 * velocity
+            if accel is not None:
+                residual[:, 2] += self.w_d / self.dt**4 * accel
         jac = self.kinematics.jacobian(pose, body, with_lengths=self.fit_lengths)
         a = jac.T @ (self._diag[:, None] * jac)
         g = jac.T @ residual.reshape(-1)
         if self._prior_diag.any():
             a[np.diag_indices_from(a)] += self._prior_diag
-            g += np.sqrt(self._prior_diag) * self._prior_residual(x)
+            g += np.sqrt(self._prior_diag) * prior
         return a, g
 
     # stacked form, for reference solvers

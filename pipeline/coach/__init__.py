@@ -1,0 +1,1 @@
+"""The coach: feature sequences, DTW comparison with templates, recognition and cues."""

@@ -1,0 +1,143 @@
+"""Movement features of a kinefit15 skeleton sequence: what the coach compares.
+
+INPUT: positions (T, 15, 3) metres (camera space, +Y up) and confidence (T, 15).
+OUTPUT: :class:`Features`: values (T, C), NaN where a joint was not seen, with channel
+names, per-channel weights and the joint each channel belongs to (for cues).
+
+Two families:
+- the paper's joint angles (Li et al. §4.2): C = arccos((a−b)·(c−b) / ‖a−b‖‖c−b‖) at the
+  elbows, shoulders (spine, shoulder, elbow), hips (spine, hip, knee) and knees; body-size
+  independent but blind to the plane a limb moves in (a raise to the front and one to the
+  side have the same shoulder angle);
+- segment directions in a *heading frame*: unit vectors of the trunk, upper arms, forearms,
+  thighs and shanks, expressed in a frame with y = up, x = the hips' left-right axis made
+  horizontal, z = forward. Invariant to where the person stands and which way they face,
+  yet they tell a front raise from a side raise and a lean from an upright trunk.
+Channels of the right and left side are paired (``MIRROR_CHANNELS``), so a left-limb rep
+can be compared with a right-limb template by swapping pairs (and x signs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.skeleton import joint_index
+
+J = joint_index
+ANGLES: tuple[tuple[str, str, str, str], ...] = (
+    # name, a, b (vertex), c
+    ("left_elbow_angle", "left_shoulder", "left_elbow", "left_hand"),
+    ("right_elbow_angle", "right_shoulder", "right_elbow", "right_hand"),
+    ("left_shoulder_angle", "spine_base", "left_shoulder", "left_elbow"),
+    ("right_shoulder_angle", "spine_base", "right_shoulder", "right_elbow"),
+    ("left_hip_angle", "spine_shoulder", "left_hip", "left_knee"),
+    ("right_hip_angle", "spine_shoulder", "right_hip", "right_knee"),
+    ("left_knee_angle", "left_hip", "left_knee", "left_foot"),
+    ("right_knee_angle", "right_hip", "right_knee", "right_foot"),
+)
+"""The paper's joint angles (radians); the shoulder's 'thoracic spine' point is the spine
+base here, the line the trunk keeps."""
+
+SEGMENTS: tuple[tuple[str, str, str], ...] = (
+    ("trunk", "spine_base", "spine_shoulder"),
+    ("left_upper_arm", "left_shoulder", "left_elbow"),
+    ("right_upper_arm", "right_shoulder", "right_elbow"),
+    ("left_forearm", "left_elbow", "left_hand"),
+    ("right_forearm", "right_elbow", "right_hand"),
+    ("left_thigh", "left_hip", "left_knee"),
+    ("right_thigh", "right_hip", "right_knee"),
+    ("left_shank", "left_knee", "left_foot"),
+    ("right_shank", "right_knee", "right_foot"),
+)
+"""Segments whose direction is a feature (x, y, z in the heading frame)."""
+
+AXES = ("x", "y", "z")
+
+
+def _channel_table() -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
+    names, joints, weights = [], [], []
+    for name, _, vertex, _ in ANGLES:
+        names.append(name)
+        joints.append(vertex)
+        weights.append(1.0)
+    for name, _, end in SEGMENTS:
+        for axis in AXES:
+            names.append(f"{name}_{axis}")
+            joints.append(end if name != "trunk" else "spine_shoulder")
+            weights.append(1.0)
+    return tuple(names), tuple(joints), np.array(weights)
+
+
+CHANNELS, CHANNEL_JOINTS, DEFAULT_WEIGHTS = _channel_table()
+"""Channel names, the joint a cue about each channel names, default weights (all 1: the
+coach learns per-exercise weights from the templates' own variation)."""
+
+
+def _mirror_name(name: str) -> str:
+    if name.startswith("left_"):
+        return "right_" + name[5:]
+    if name.startswith("right_"):
+        return "left_" + name[6:]
+    return name
+
+
+MIRROR_CHANNELS = np.array([CHANNELS.index(_mirror_name(n)) for n in CHANNELS])
+"""Channel permutation that swaps left and right."""
+MIRROR_SIGNS = np.array([-1.0 if n.endswith("_x") else 1.0 for n in CHANNELS])
+"""Sign flip that goes with the swap: the left-right axis component of a direction."""
+
+
+@dataclass(frozen=True)
+class Features:
+    """Feature sequence of one recording; ``values`` (T, C) with NaN where unseen."""
+
+    values: np.ndarray
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.values)
+
+    def mirrored(self) -> Features:
+        """The features of the mirror-image movement (left and right swapped)."""
+        return Features(self.values[:, MIRROR_CHANNELS] * MIRROR_SIGNS)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def heading_frames(positions: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotations whose columns are the person's left, up and forward axes with
+    up = camera +Y: the hips' left-right line made horizontal (the shoulders' where the hips
+    are not seen). NaN where neither is seen."""
+    up = np.array([0.0, 1.0, 0.0])
+    left = positions[:, J("left_hip")] - positions[:, J("right_hip")]
+    shoulders = positions[:, J("left_shoulder")] - positions[:, J("right_shoulder")]
+    missing = ~np.isfinite(left).all(axis=1)
+    left[missing] = shoulders[missing]
+    left[:, 1] = 0.0
+    left = _unit(left)
+    forward = np.cross(left, up)
+    frames = np.stack([left, np.broadcast_to(up, left.shape), forward], axis=2)
+    return frames
+
+
+def compute_features(positions: np.ndarray, confidence: np.ndarray | None = None) -> Features:
+    """Features (T, C) of kinefit15 positions (T, 15, 3); joints with confidence 0 are NaN."""
+    positions = np.array(positions, dtype=np.float64)
+    if confidence is not None:
+        positions[np.asarray(confidence) <= 0] = np.nan
+    columns = []
+    for _, a, b, c in ANGLES:
+        u = _unit(positions[:, J(a)] - positions[:, J(b)])
+        v = _unit(positions[:, J(c)] - positions[:, J(b)])
+        columns.append(np.arccos(np.clip(np.einsum("ti,ti->t", u, v), -1.0, 1.0)))
+    frames = heading_frames(positions)
+    for _, start, end in SEGMENTS:
+        direction = _unit(positions[:, J(end)] - positions[:, J(start)])
+        local = np.einsum("tij,ti->tj", frames, direction)  # frameᵀ · direction
+        columns.extend(local.T)
+    return Features(np.stack(columns, axis=1))

@@ -1,0 +1,169 @@
+"""The template library: reference moves on disk, per exercise, correct and with errors.
+
+Layout of a library folder (created by the first enrolment)::
+
+    index.json              {"version": 1, "templates": [{id, exercise, correct, error,
+                             n_frames, fps, source}, ...]}
+    templates/<id>.json     one rep as a kinefit15 skeleton sequence (DESIGN.md's JSON)
+
+Templates are stored in kinefit15 whatever their source, so any capture can be compared
+with any template. Writes are atomic (temporary file, then rename), so a crash never leaves
+a half-written template or index. Readers re-read the index when its modification time
+changes: adding or removing a template needs no restart of anything.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from pipeline.errors import KinefitError
+from pipeline.io import read_sequence, write_sequence
+from pipeline.sequence import SkeletonSequence
+
+NAME = re.compile(r"^[a-z][a-z0-9_]{0,62}$")
+INDEX = "index.json"
+FOLDER = "templates"
+
+
+class TemplateError(KinefitError, ValueError):
+    """A bad template request (unknown folder, bad name, missing template)."""
+
+
+@dataclass(frozen=True)
+class Template:
+    id: str
+    exercise: str
+    correct: bool
+    error: str | None
+    n_frames: int
+    fps: float
+    source: str
+
+
+def check_name(kind: str, name: str) -> str:
+    """Exercise and error names are lower_snake_case: safe as file names, never paths."""
+    if not isinstance(name, str) or not NAME.match(name):
+        raise TemplateError(f"{kind} name {name!r} must be lower_snake_case (a-z, 0-9, _)")
+    return name
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class TemplateLibrary:
+    """A folder of templates (see the module docstring)."""
+
+    def __init__(self, root: str | Path, *, create: bool = False) -> None:
+        self.root = Path(root)
+        if not (self.root / INDEX).is_file():
+            if not create:
+                raise TemplateError(f"{self.root}: not a template library (no {INDEX})")
+            (self.root / FOLDER).mkdir(parents=True, exist_ok=True)
+            _atomic_write(self.root / INDEX, json.dumps({"version": 1, "templates": []}))
+        self._mtime: float | None = None
+        self._templates: list[Template] = []
+        self._sequences: dict[str, SkeletonSequence] = {}
+
+    # ---- reading -------------------------------------------------------------------
+    def refresh(self) -> bool:
+        """Re-read the index if it changed on disk; True when it did."""
+        mtime = (self.root / INDEX).stat().st_mtime_ns
+        if mtime == self._mtime:
+            return False
+        try:
+            data = json.loads((self.root / INDEX).read_text())
+            self._templates = [Template(**t) for t in data["templates"]]
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
+        self._mtime = mtime
+        known = {t.id for t in self._templates}
+        self._sequences = {k: v for k, v in self._sequences.items() if k in known}
+        return True
+
+    @property
+    def version(self) -> float | None:
+        """Changes whenever the library does (for caches built on it)."""
+        self.refresh()
+        return self._mtime
+
+    def templates(self, exercise: str | None = None) -> list[Template]:
+        self.refresh()
+        return [t for t in self._templates if exercise is None or t.exercise == exercise]
+
+    def exercises(self) -> list[str]:
+        return sorted({t.exercise for t in self.templates()})
+
+    def sequence(self, template: Template) -> SkeletonSequence:
+        if template.id not in self._sequences:
+            self._sequences[template.id] = read_sequence(self.root / FOLDER / f"{template.id}.json")
+        return self._sequences[template.id]
+
+    # ---- writing -------------------------------------------------------------------
+    def _write_index(self) -> None:
+        data = {"version": 1, "templates": [asdict(t) for t in self._templates]}
+        _atomic_write(self.root / INDEX, json.dumps(data, indent=1))
+        self._mtime = None
+        self.refresh()
+
+    def add(
+        self,
+        seq: SkeletonSequence,
+        exercise: str,
+        *,
+        correct: bool = True,
+        error: str | None = None,
+        source: str = "",
+    ) -> Template:
+        """Store one rep as a template of ``exercise`` (an error example if not correct)."""
+        check_name("exercise", exercise)
+        if error is not None:
+            check_name("error", error)
+            correct = False
+        if seq.n_frames < 2:
+            raise TemplateError(f"{source or 'template'}: a template needs at least 2 frames")
+        self.refresh()
+        used = {t.id for t in self._templates}
+        number = len(self._templates)
+        while f"{exercise}-{number:04d}" in used:
+            number += 1
+        template = Template(
+            f"{exercise}-{number:04d}",
+            exercise,
+            bool(correct),
+            error,
+            seq.n_frames,
+            seq.fps,
+            str(source),
+        )
+        canonical = seq.to_kinefit15()
+        path = self.root / FOLDER / f"{template.id}.json"
+        tmp = path.with_suffix(".tmp.json")
+        write_sequence(canonical, tmp)
+        os.replace(tmp, path)
+        self._templates.append(template)
+        self._write_index()
+        return template
+
+    def remove(self, template_id: str) -> None:
+        self.refresh()
+        match = [t for t in self._templates if t.id == template_id]
+        if not match:
+            raise TemplateError(f"no template {template_id!r} in {self.root}")
+        self._templates = [t for t in self._templates if t.id != template_id]
+        self._write_index()
+        (self.root / FOLDER / f"{template_id}.json").unlink(missing_ok=True)

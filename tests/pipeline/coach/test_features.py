@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from pipeline.coach.features import CHANNELS, compute_features
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import SimulatedSession
+from pipeline.skeleton import mirror_positions
+
+
+@pytest.fixture(scope="module")
+def raise_truth():
+    return SimulatedSession(
+        SessionSpec(exercise="standing_shoulder_abduction", reps=1, seed=1)
+    ).truth
+
+
+def _rotate_about_y(points, degrees, pivot):
+    a = np.radians(degrees)
+    rot = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    return (points - pivot) @ rot.T + pivot
+
+
+def test_features_ignore_where_the_person_stands_and_faces(raise_truth):
+    base = compute_features(raise_truth).values
+    moved = _rotate_about_y(raise_truth + np.array([0.7, 0.0, 1.2]), 50, np.array([0, 0, 3.0]))
+    np.testing.assert_allclose(compute_features(moved).values, base, atol=1e-9)
+
+
+def test_mirror_features_equal_the_features_of_the_mirrored_body(raise_truth):
+    f = compute_features(raise_truth)
+    np.testing.assert_allclose(
+        f.mirrored().values, compute_features(mirror_positions(raise_truth)).values, atol=1e-12
+    )
+
+
+def test_a_side_raise_shows_in_the_right_channels(raise_truth):
+    f = compute_features(raise_truth).values
+    up = CHANNELS.index("right_upper_arm_y")
+    assert f[:, up].min() < -0.9 and f[:, up].max() > 0.5  # from hanging to overhead
+    still = CHANNELS.index("left_upper_arm_y")
+    assert np.ptp(f[:, still]) < 0.2
+
+
+def test_missing_joints_give_nan_only_where_they_matter(raise_truth):
+    conf = np.ones(raise_truth.shape[:2])
+    conf[10:20, 5] = 0  # left wrist unseen
+    f = compute_features(raise_truth, conf).values
+    hit = [CHANNELS.index(c) for c in ("left_elbow_angle", "left_forearm_x")]
+    assert np.isnan(f[10:20, hit]).all()
+    assert np.isfinite(f[10:20, CHANNELS.index("right_elbow_angle")]).all()
+    assert np.isfinite(np.delete(f, range(10, 20), axis=0)).all()

@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from pipeline.coach.templates import TemplateError, TemplateLibrary
+from pipeline.sequence import SkeletonSequence
+
+
+def _seq(n=20):
+    return SkeletonSequence(30.0, "kinefit15", np.random.default_rng(n).normal(size=(n, 15, 3)))
+
+
+def test_add_list_remove_and_reload_without_restart(tmp_path):
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    a = lib.add(_seq(), "deep_squat", source="a.json")
+    b = lib.add(_seq(25), "deep_squat", correct=False, error="knees_caving")
+    other = TemplateLibrary(tmp_path / "lib")  # e.g. the web server's copy
+    assert [t.id for t in other.templates("deep_squat")] == [a.id, b.id]
+    assert b.error == "knees_caving" and not b.correct
+    np.testing.assert_array_equal(other.sequence(a).positions, _seq().positions)
+    lib.remove(a.id)
+    assert [t.id for t in other.templates()] == [b.id]
+    assert not (tmp_path / "lib" / "templates" / f"{a.id}.json").exists()
+
+
+def test_names_are_checked_and_folders_must_exist(tmp_path):
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    for bad in ("../etc", "Deep Squat", "", "a/b"):
+        with pytest.raises(TemplateError, match="lower_snake_case"):
+            lib.add(_seq(), bad)
+    with pytest.raises(TemplateError, match="not a template library"):
+        TemplateLibrary(tmp_path / "missing")
+    with pytest.raises(TemplateError, match="no template"):
+        lib.remove("deep_squat-9999")
+    with pytest.raises(TemplateError, match="at least 2 frames"):
+        lib.add(_seq(1), "deep_squat")
+
+
+def test_a_corrupt_index_is_a_clear_error(tmp_path):
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    (tmp_path / "lib" / "index.json").write_text("{not json")
+    with pytest.raises(TemplateError, match="corrupt index"):
+        lib.templates()
