@@ -95,3 +95,13 @@ class SkeletonSequence:
         positions, confidence = self.layout_spec.to_kinefit15(self.positions, self.confidence)
         metadata = {**self.metadata, "converted_from": self.layout}
         return SkeletonSequence(self.fps, KINEFIT15, positions, confidence, metadata)
+
+    def slice(self, start: int, stop: int) -> SkeletonSequence:
+        """Frames ``start:stop`` as a new sequence (a rep cut out of a longer recording)."""
+        return SkeletonSequence(
+            self.fps,
+            self.layout,
+            self.positions[start:stop],
+            self.confidence[start:stop],
+            dict(self.metadata),
+        )

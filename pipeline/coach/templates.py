@@ -3,7 +3,7 @@
 Layout of a library folder (created by the first enrolment)::
 
     index.json              {"version": 1, "templates": [{id, exercise, correct, error,
-                             n_frames, fps, source}, ...]}
+                             n_frames, fps, source, group}, ...]}
     templates/<id>.json     one rep as a kinefit15 skeleton sequence (DESIGN.md's JSON)
 
 Templates are stored in kinefit15 whatever their source, so any capture can be compared
@@ -43,6 +43,7 @@ class Template:
     n_frames: int
     fps: float
     source: str
+    group: str = ""  # the person/session it came from: spreads are measured across groups
 
 
 def check_name(kind: str, name: str) -> str:
@@ -128,6 +129,7 @@ class TemplateLibrary:
         correct: bool = True,
         error: str | None = None,
         source: str = "",
+        group: str = "",
     ) -> Template:
         """Store one rep as a template of ``exercise`` (an error example if not correct)."""
         check_name("exercise", exercise)
@@ -149,6 +151,7 @@ class TemplateLibrary:
             seq.n_frames,
             seq.fps,
             str(source),
+            str(group or source),
         )
         canonical = seq.to_kinefit15()
         path = self.root / FOLDER / f"{template.id}.json"

@@ -1,0 +1,54 @@
+"""``kinefit enroll FILE... --exercise NAME --templates DIR``: add reference moves."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "enroll",
+        help="add skeleton files as templates of an exercise",
+        description="Add each FILE (any format Kinefit reads) as a reference of the exercise"
+        " in the template folder DIR (created if new). A file holding several reps is cut"
+        " into reps first. With --incorrect the files are examples of the exercise done"
+        " wrongly (optionally a named error, e.g. --error knees_caving).",
+    )
+    parser.add_argument("files", nargs="+", metavar="FILE")
+    parser.add_argument("--exercise", required=True, help="lower_snake_case name")
+    parser.add_argument("--templates", required=True, metavar="DIR")
+    parser.add_argument("--incorrect", action="store_true", help="examples of mistakes")
+    parser.add_argument("--error", metavar="LABEL", help="the mistake's name (with --incorrect)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.coach.reps import split_reps
+    from pipeline.coach.templates import TemplateLibrary, check_name
+    from pipeline.errors import KinefitError
+    from pipeline.io import read_sequence
+
+    if args.error and not args.incorrect:
+        raise KinefitError("--error needs --incorrect")
+    check_name("exercise", args.exercise)
+    if args.error:
+        check_name("error", args.error)
+    sequences = [(path, read_sequence(path)) for path in args.files]  # all readable first
+    library = TemplateLibrary(args.templates, create=True)
+    added = 0
+    for path, seq in sequences:
+        subject = seq.metadata.get("subject")
+        group = f"subject-{subject}" if subject is not None else str(path)
+        for start, end in split_reps(seq):
+            library.add(
+                seq.slice(start, end + 1) if (start, end) != (0, seq.n_frames - 1) else seq,
+                args.exercise,
+                correct=not args.incorrect,
+                error=args.error,
+                source=f"{path}:{start}-{end}",
+                group=group,
+            )
+            added += 1
+    kind = "error examples" if args.incorrect else "references"
+    print(f"enrolled {added} {kind} of {args.exercise} in {args.templates}")
+    return 0

@@ -1,0 +1,57 @@
+"""``kinefit score FILE... --templates DIR [--whole] [--json]``: recognise and score reps."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "score",
+        help="recognise, score and give cues for the reps in skeleton files",
+        description="Cut each FILE into reps (or take it whole with --whole) and score each"
+        " against the templates in DIR. With --json, one line per file:"
+        ' {"file", "reps": [{"start_frame", "end_frame", "exercise", "template",'
+        ' "distance", "score", "standard", "cues", ...}]}.',
+    )
+    parser.add_argument("files", nargs="+", metavar="FILE")
+    parser.add_argument("--templates", required=True, metavar="DIR")
+    parser.add_argument("--whole", action="store_true", help="score each file as one rep")
+    parser.add_argument("--json", action="store_true", help="one JSON line per file")
+    parser.set_defaults(run=run)
+
+
+def _print_text(path: str, results) -> None:
+    print(f"{path}: {len(results)} rep{'s' if len(results) != 1 else ''}")
+    for r in results:
+        verdict = "standard" if r.standard else "needs correction"
+        print(
+            f"  frames {r.start_frame}-{r.end_frame}  {r.exercise:<28} score {r.score:5.1f}"
+            f"  {verdict:<16} {'; '.join(r.cues)}"
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.reps import score_file
+    from pipeline.coach.templates import TemplateLibrary
+    from pipeline.errors import KinefitError
+    from pipeline.io import read_sequence
+
+    coach = Coach(TemplateLibrary(args.templates))
+    failed = 0
+    for path in args.files:
+        try:
+            seq = read_sequence(path)
+        except (KinefitError, OSError) as exc:
+            print(f"kinefit score: error: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        results = score_file(coach, seq, whole=args.whole)
+        if args.json:
+            print(json.dumps({"file": path, "reps": [r.to_json() for r in results]}))
+        else:
+            _print_text(path, results)
+    return 1 if failed else 0

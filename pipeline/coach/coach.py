@@ -1,0 +1,292 @@
+"""Recognise a repetition, score it against the templates and say what to fix.
+
+INPUT: a rep's features (T, C) (or a kinefit15 sequence and a frame range) and a
+:class:`~pipeline.coach.templates.TemplateLibrary`. OUTPUT: :class:`RepResult` — exercise
+(or ``unknown``), nearest template, DTW value, score 0-100, standard or not, cues, tempo,
+range of motion — the fields of ``kinefit score --json``.
+
+Method, per exercise model built from the library (rebuilt when the library changes):
+- **recognition**: the rep, as done and mirrored (left/right swapped), against every
+  template of every exercise (correct ones and error examples: a badly done squat is still
+  a squat) by multichannel DTW (``aligned_dtw``) on all channels with equal weights, so
+  values compare across exercises; the nearest decides. ``unknown`` when even the nearest
+  is far beyond how far that exercise's templates lie from each other.
+- **standard or needs correction**: DTW on the exercise's own channel weights (channels
+  weigh by how much they move in its correct templates) against its nearest correct
+  template. With error examples enrolled: standard when a correct template is nearer than
+  every error example. Without: standard when the value is within λ, calibrated from the
+  spread of the correct references themselves (leave-one-out nearest-neighbour values;
+  λ = their ``lambda_quantile``), not a constant.
+- **score**: 100·2^(−value/λ): 100 for a perfect match, 50 at the threshold.
+- **cues**: the channels that deviate most (weight × mean signed difference along the DTW
+  path), in words with the size and direction of the change; a rep nearest to a named
+  error example gets that error's cue first. A mirrored match names the side actually used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.coach.cues import describe
+from pipeline.coach.dtw import nearest
+from pipeline.coach.features import ANGLES, CHANNELS, Features, compute_features
+from pipeline.coach.templates import Template, TemplateLibrary
+from pipeline.sequence import SkeletonSequence
+
+UNKNOWN = "unknown"
+UNIFORM = np.ones(len(CHANNELS))
+ANGLE_COLUMNS = {name: CHANNELS.index(name) for name, *_ in ANGLES}
+
+
+@dataclass(frozen=True)
+class CoachConfig:
+    window: float = 0.35  # Sakoe–Chiba band, share of the longer sequence
+    lambda_quantile: float = 0.9
+    unknown_factor: float = 3.0  # unknown beyond this × the exercise's largest LOO value
+    weight_floor: float = 0.15  # share of the largest movement weight every channel keeps
+
+
+@dataclass(frozen=True)
+class RepResult:
+    start_frame: int
+    end_frame: int
+    exercise: str
+    template: str
+    distance: float
+    score: float
+    standard: bool
+    cues: list[str]
+    tempo_s: float = 0.0
+    rom_deg: dict[str, float] = field(default_factory=dict)
+    side: str = "as_template"  # or "mirrored": done with the other limb
+
+    def to_json(self) -> dict:
+        """The contract's fields (``kinefit score --json``) plus tempo, ROM and side."""
+        return {
+            "start_frame": self.start_frame,
+            "end_frame": self.end_frame,
+            "exercise": self.exercise,
+            "template": self.template,
+            "distance": round(float(self.distance), 6) if math.isfinite(self.distance) else -1.0,
+            "score": round(float(self.score), 2),
+            "standard": bool(self.standard),
+            "cues": list(self.cues),
+            "tempo_s": round(self.tempo_s, 3),
+            "rom_deg": {k: round(v, 1) for k, v in self.rom_deg.items()},
+            "side": self.side,
+        }
+
+
+@dataclass
+class ExerciseModel:
+    """What the coach knows about one exercise, built from its templates."""
+
+    name: str
+    templates: list[Template]
+    values: list[np.ndarray]  # features per template
+    weights: np.ndarray  # (C,) channel weights for scoring
+    lam: float  # standard threshold on the weighted DTW value
+    spread: float  # largest LOO value among all its templates, equal weights ("unknown")
+
+    @property
+    def correct(self) -> list[int]:
+        return [i for i, t in enumerate(self.templates) if t.correct]
+
+    @property
+    def errors(self) -> list[int]:
+        return [i for i, t in enumerate(self.templates) if not t.correct]
+
+
+def _movement_weights(values: list[np.ndarray], floor: float) -> np.ndarray:
+    spread = np.array([np.nanstd(v, axis=0) for v in values])
+    w = np.nan_to_num(np.nanmean(spread, axis=0))
+    w = np.maximum(w, floor * w.max()) if w.max() > 0 else np.ones(len(CHANNELS))
+    return w / w.sum()
+
+
+def _loo_values(
+    values: list[np.ndarray], groups: list[str], weights: np.ndarray, window: float
+) -> np.ndarray:
+    """Each reference's DTW value to its nearest reference from another group (person or
+    session): a new person is compared with other people's templates, so that is the
+    spread that counts; the reps of one person are far more alike. With one group only,
+    the nearest other reference."""
+    out = []
+    several = len(set(groups)) > 1
+    for i, v in enumerate(values):
+        others = [
+            u for j, u in enumerate(values) if j != i and (not several or groups[j] != groups[i])
+        ]
+        if others:
+            match = nearest(v, others, weights, k=1, keep=len(others), window=window)
+            if match:
+                out.append(match[0].alignment.value)
+    return np.array(out)
+
+
+def build_model(name: str, library: TemplateLibrary, config: CoachConfig) -> ExerciseModel:
+    templates = library.templates(name)
+    values = [compute_features(*_k15(library.sequence(t))).values for t in templates]
+    chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
+    correct = [values[i] for i in chosen]
+    weights = _movement_weights(correct, config.weight_floor)
+    loo = _loo_values(correct, [templates[i].group for i in chosen], weights, config.window)
+    lam = float(np.quantile(loo, config.lambda_quantile)) if len(loo) else 1.0
+    uniform = _loo_values(values, [t.group for t in templates], UNIFORM, config.window)
+    spread = float(uniform.max()) if len(uniform) else math.inf
+    return ExerciseModel(name, templates, values, weights, max(lam, 1e-6), max(spread, 1e-6))
+
+
+def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
+    canonical = seq.to_kinefit15()
+    return canonical.positions, canonical.confidence
+
+
+class Coach:
+    """Scores reps against a template library; see the module docstring."""
+
+    def __init__(self, library: TemplateLibrary, config: CoachConfig | None = None) -> None:
+        self.library = library
+        self.config = config or CoachConfig()
+        self._version: float | None = None
+        self._models: dict[str, ExerciseModel] = {}
+
+    def models(self) -> dict[str, ExerciseModel]:
+        version = self.library.version
+        if version != self._version:
+            self._models = {
+                name: build_model(name, self.library, self.config)
+                for name in self.library.exercises()
+            }
+            self._version = version
+        return self._models
+
+    def score_sequence(
+        self, seq: SkeletonSequence, start: int = 0, end: int | None = None
+    ) -> RepResult:
+        """Score frames ``start``..``end`` (inclusive) of ``seq`` as one rep."""
+        end = seq.n_frames - 1 if end is None else end
+        positions, confidence = _k15(seq)
+        features = compute_features(positions[start : end + 1], confidence[start : end + 1])
+        return self.score_features(features, start, end, seq.fps)
+
+    def score_features(self, features: Features, start: int, end: int, fps: float) -> RepResult:
+        models = self.models()
+        tempo = (end - start + 1) / fps
+        if not models:
+            return RepResult(
+                start, end, UNKNOWN, "", math.inf, 0.0, False, ["no templates enrolled"], tempo
+            )
+        if features.n_frames < 2 or not np.isfinite(features.values).any():
+            return RepResult(
+                start,
+                end,
+                UNKNOWN,
+                "",
+                math.inf,
+                0.0,
+                False,
+                ["too little of the body was seen"],
+                tempo,
+            )
+        exercise, mirrored = self._recognise(features, models)
+        if exercise is None:
+            return RepResult(
+                start,
+                end,
+                UNKNOWN,
+                "",
+                math.inf,
+                0.0,
+                False,
+                ["not like any enrolled exercise"],
+                tempo,
+            )
+        model = models[exercise]
+        rep = features.mirrored() if mirrored else features
+        return self._judge(model, rep, mirrored, start, end, tempo, features)
+
+    def _recognise(
+        self, features: Features, models: dict[str, ExerciseModel]
+    ) -> tuple[str | None, bool]:
+        bank = [(name, v) for name, m in models.items() for v in m.values]
+        values = [v for _, v in bank]
+        best: tuple[float, str, bool] | None = None
+        for mirrored, rep in ((False, features), (True, features.mirrored())):
+            match = nearest(
+                rep.values,
+                values,
+                UNIFORM,
+                k=1,
+                keep=min(12, len(values)),
+                window=self.config.window,
+            )
+            if match and (best is None or match[0].alignment.value < best[0]):
+                best = (match[0].alignment.value, bank[match[0].index][0], mirrored)
+        if best is None:
+            return None, False
+        value, name, mirrored = best
+        if value > self.config.unknown_factor * models[name].spread:
+            return None, False
+        return name, mirrored
+
+    def _judge(
+        self,
+        model: ExerciseModel,
+        rep: Features,
+        mirrored: bool,
+        start: int,
+        end: int,
+        tempo: float,
+        raw: Features,
+    ) -> RepResult:
+        w, window = model.weights, self.config.window
+        correct = model.correct
+        best_correct = nearest(
+            rep.values, [model.values[i] for i in correct], w, k=1, keep=len(correct), window=window
+        )
+        alignment = best_correct[0].alignment
+        template = model.templates[correct[best_correct[0].index]]
+        value = alignment.value
+        nearest_error = None
+        if model.errors:
+            errs = model.errors
+            match = nearest(
+                rep.values, [model.values[i] for i in errs], w, k=1, keep=len(errs), window=window
+            )
+            if match and match[0].alignment.value < value:
+                nearest_error = model.templates[errs[match[0].index]]
+        standard = nearest_error is None and (bool(model.errors) or value <= model.lam)
+        score = 100.0 * 2.0 ** (-value / model.lam)
+        cues = describe(
+            alignment.mean_diff, w, mirrored=mirrored, error=nearest_error, standard=standard
+        )
+        return RepResult(
+            start,
+            end,
+            model.name,
+            template.id,
+            value,
+            score,
+            standard,
+            cues,
+            tempo,
+            _rom(raw),
+            "mirrored" if mirrored else "as_template",
+        )
+
+
+def _rom(features: Features) -> dict[str, float]:
+    """Range of motion (degrees) of the joint angles that moved most."""
+    out = {}
+    for name, column in ANGLE_COLUMNS.items():
+        values = features.values[:, column]
+        if np.isfinite(values).any():
+            out[name.removesuffix("_angle")] = float(
+                np.degrees(np.nanmax(values) - np.nanmin(values))
+            )
+    top = sorted(out.items(), key=lambda kv: -kv[1])[:3]
+    return dict(top)

@@ -1,0 +1,91 @@
+"""Turn per-channel deviations into advice a person understands at a glance.
+
+INPUT: the signed mean difference rep − template per feature channel (C,) along the DTW
+path, the exercise's channel weights, whether the rep was matched mirrored, and the error
+example it was nearest to (if any). OUTPUT: up to ``MAX_CUES`` short sentences such as
+"left knee: bend about 15° more" or "keep the trunk more upright".
+
+Each channel family has its own words; the direction of the change comes from the sign of
+the deviation, its size in degrees (direction components are turned into the angle they
+imply). A mirrored match (done with the other limb than the template's) swaps left and
+right back, so the cue names the side actually used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.coach.features import CHANNELS
+from pipeline.coach.templates import Template
+
+MAX_CUES = 2
+MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
+
+
+def _side_and_part(name: str, mirrored: bool) -> tuple[str, str]:
+    for side in ("left", "right"):
+        if name.startswith(side + "_"):
+            other = "right" if side == "left" else "left"
+            return (other if mirrored else side), name[len(side) + 1 :]
+    return "", name
+
+
+def _degrees(value: float, is_angle: bool) -> int:
+    radians = abs(value) if is_angle else float(np.arcsin(min(abs(value), 1.0)))
+    return int(round(np.degrees(radians) / 5.0) * 5) or 5
+
+
+def _sentence(name: str, diff: float, mirrored: bool) -> str:
+    side, part = _side_and_part(name, mirrored)
+    who = f"{side} " if side else ""
+    is_angle = part.endswith("_angle")
+    deg = _degrees(diff, is_angle)
+    more = diff > 0  # the rep's value is larger than the template's
+    if is_angle:
+        joint = part.removesuffix("_angle")
+        if joint == "shoulder":
+            return f"{who}arm: raise it about {deg}° {'less' if more else 'higher'}"
+        return f"{who}{joint}: bend about {deg}° {'more' if more else 'less'}"
+    segment, axis = part.rsplit("_", 1)
+    if segment == "trunk":
+        if axis == "z":
+            return "keep the chest up, lean forward less" if more else "lean the trunk forward more"
+        if axis == "x":
+            return "keep the trunk upright, do not lean to the side"
+        return "keep the trunk upright"
+    limb = segment.replace("_", " ")
+    outward = (axis == "x") and (more == (side == "left"))
+    if axis == "y":
+        return f"{who}{limb}: about {deg}° {'lower' if more else 'higher'}"
+    if axis == "x":
+        if segment.endswith(("thigh", "shank")):
+            where = "in line, not out" if outward else "out, in line with the foot"
+            return f"{who}knee: keep it {where}"
+        where = "closer to the body" if outward else "further out to the side"
+        return f"{who}{limb}: about {deg}° {where}"
+    return f"{who}{limb}: about {deg}° {'further back' if more else 'further forward'}"
+
+
+def describe(
+    mean_diff: np.ndarray,
+    weights: np.ndarray,
+    *,
+    mirrored: bool,
+    error: Template | None,
+    standard: bool,
+) -> list[str]:
+    """Cues for one rep (see the module docstring); "good rep" when nothing stands out."""
+    cues = []
+    if error is not None and error.error:
+        cues.append(f"looks like the mistake '{error.error.replace('_', ' ')}'")
+    diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
+    importance = np.abs(diff) * weights / max(float(np.max(weights)), 1e-12)
+    for c in np.argsort(-importance):
+        if len(cues) >= MAX_CUES or abs(diff[c]) < MIN_DEVIATION:
+            break
+        sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
+        if sentence not in cues:
+            cues.append(sentence)
+    if not cues:
+        cues.append("good rep" if standard else "close to the template, but not quite: slow down")
+    return cues
