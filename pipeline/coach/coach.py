@@ -127,9 +127,10 @@ def _loo_values(
     return np.array(out)
 
 
-def build_model(name: str, library: TemplateLibrary, config: CoachConfig) -> ExerciseModel:
-    templates = library.templates(name)
-    values = [compute_features(*_k15(library.sequence(t))).values for t in templates]
+def build_model(
+    name: str, templates: list[Template], values: list[np.ndarray], config: CoachConfig
+) -> ExerciseModel:
+    """An exercise's model from its templates and their features (T, C) each."""
     chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
     correct = [values[i] for i in chosen]
     weights = _movement_weights(correct, config.weight_floor)
@@ -148,19 +149,40 @@ def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
 class Coach:
     """Scores reps against a template library; see the module docstring."""
 
-    def __init__(self, library: TemplateLibrary, config: CoachConfig | None = None) -> None:
+    def __init__(self, library: TemplateLibrary | None, config: CoachConfig | None = None) -> None:
         self.library = library
         self.config = config or CoachConfig()
         self._version: float | None = None
         self._models: dict[str, ExerciseModel] = {}
 
+    @classmethod
+    def from_features(
+        cls, items: list[tuple[Template, np.ndarray]], config: CoachConfig | None = None
+    ) -> Coach:
+        """A coach over templates already in memory (evaluation folds), no library."""
+        coach = cls(None, config)
+        by_exercise: dict[str, list[tuple[Template, np.ndarray]]] = {}
+        for template, values in items:
+            by_exercise.setdefault(template.exercise, []).append((template, values))
+        coach._models = {
+            name: build_model(name, [t for t, _ in group], [v for _, v in group], coach.config)
+            for name, group in by_exercise.items()
+        }
+        return coach
+
     def models(self) -> dict[str, ExerciseModel]:
+        """The exercise models, rebuilt whenever the library changed on disk."""
+        if self.library is None:
+            return self._models
         version = self.library.version
         if version != self._version:
-            self._models = {
-                name: build_model(name, self.library, self.config)
-                for name in self.library.exercises()
-            }
+            self._models = {}
+            for name in self.library.exercises():
+                templates = self.library.templates(name)
+                values = [
+                    compute_features(*_k15(self.library.sequence(t))).values for t in templates
+                ]
+                self._models[name] = build_model(name, templates, values, self.config)
             self._version = version
         return self._models
 
@@ -172,6 +194,10 @@ class Coach:
         positions, confidence = _k15(seq)
         features = compute_features(positions[start : end + 1], confidence[start : end + 1])
         return self.score_features(features, start, end, seq.fps)
+
+    def score_features_array(self, values: np.ndarray, fps: float = 30.0) -> RepResult:
+        """Score a feature sequence (T, C) as one rep."""
+        return self.score_features(Features(values), 0, len(values) - 1, fps)
 
     def score_features(self, features: Features, start: int, end: int, fps: float) -> RepResult:
         models = self.models()
