@@ -18,8 +18,9 @@ Two measures:
   average 0.15 rad off", is comparable across channels and rep lengths (a squared cost would
   give rad², and dtaidistance's default √Σ(x − y)² divided by K shrinks as 1/√K, so a longer
   rep would look better), and a single glitch frame of the Kinect counts linearly, not
-  squared. dtaidistance computes it in C (``inner_dist=1``, which for a 1-D series is
-  |x − y|).
+  squared. dtaidistance computes it in C: ``dtw_cc.warping_path`` with ``inner_dist=1``
+  (|x − y| for a 1-D series), called directly because ``dtw.warping_path_fast`` does not
+  pass ``inner_dist`` on.
 - :func:`aligned_dtw` is multivariate "dependent" DTW (DTW_D, Shokoohi-Yekta et al., Data
   Min. Knowl. Disc. 2017): one path for all channels, per-step cost Σ_j w_j (a_ij − b_kj)²,
   value = D/K (units²). One path says which template frame each rep frame corresponds to —
@@ -41,23 +42,32 @@ Conventions shared by both:
   renormalised; when no channel is left the value is NaN and ``valid`` is False, never an
   exception. dtaidistance's C kernels let NaN poison the result (they return inf), so a
   channel (paper) or a pair (aligned) with NaN among its used values goes through
-  :func:`_dp`, a NumPy anti-diagonal dynamic programme with the same recursion and rule;
-  ``bench/dtw.py`` times it against dtaidistance on the same pairs (it is several times
-  slower, which is why it is only the fallback).
+  :func:`_dp`, a NumPy anti-diagonal dynamic programme with the same recursion and rule.
+  On the same NaN-free pairs (30–180 frames, 30 channels) ``bench/dtw.py`` measured it 2.4×
+  slower than dtaidistance for the paper's 30 channels (4.2 against 1.8 ms, the channels
+  batched in one pass) and 23× for one joint path (2.3 against 0.1 ms, nearly all per-step
+  overhead), which is why it is only the fallback.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
   because no path is longer than n + m − 1 cells; every path visits one of any two
   consecutive anti-diagonals and costs are ≥ 0, so once the smallest accumulated cost on
-  two consecutive anti-diagonals exceeds that, the pair is dropped (dtaidistance's
-  ``max_dist`` prunes by the same bound in C). The result is ``inf`` exactly when the value
-  exceeds ``max_value``.
+  two consecutive anti-diagonals exceeds that, the pair is dropped (dtaidistance gets the
+  same threshold on D as ``max_dist`` and prunes in C). The result is ``inf`` exactly when
+  the value exceeds ``max_value``.
 
-Fast path, :func:`nearest`: every template is first screened by the weighted mean squared
-difference between rep and template both resampled to 32 frames (a linear time stretch,
-O(32·C) per template; an upper bound of the DTW value of the two resampled sequences, not a
-bound for the originals), then only the ``keep`` best-screened are aligned, in screen order,
-each abandoned as soon as it cannot beat the k-th best so far. A template outside the
-``keep`` ranks is never aligned; ``bench/dtw.py`` reports how often the exhaustive nearest is
-missed on time-warped synthetic reps.
+Fast path, :func:`nearest`: every template is first screened by dependent DTW between rep
+and template both resampled to 32 frames (a linear time stretch; 32×32 cells in C, about
+25 µs a template), then only the ``keep`` best-screened are aligned, in screen order, each
+abandoned as soon as it cannot beat the k-th best so far; candidates with missing values
+go through :func:`_dp` together in one pass (the kernel's time is per-step overhead, so B
+matrices cost little more than one). A Euclidean screen of the resampled sequences was
+tried first and dropped: on synthetic exercises that share most of their movement it missed
+the DTW-nearest template for 10–50 % of reps even at ``keep`` = 16, the DTW screen for
+none at ``keep`` = 8. A template outside the ``keep`` ranks is never aligned;
+``bench/dtw.py`` reports how often that loses the exhaustive nearest (``screen_miss_rate``).
+Measured there (one core): a rep against 50 templates, nearest plus the paper's value of
+it, 4.5 ms median (6.8 ms worst of 40 reps), 19 ms (27 ms worst) with a few missing
+values; ``paper_dtw`` against all 50 takes 91 ms, so the paper's value is for the nearest
+candidates, not for the search.
 
 Input is checked once by the public functions (``ValueError`` quoting the shapes); the
 private kernels assume checked, C-contiguous float64 input.
@@ -241,9 +251,10 @@ def nearest(
 ) -> tuple[Match, ...]:
     """The ``k`` templates nearest to ``a`` by :func:`aligned_dtw`, fast.
 
-    Screens every template by resampled Euclidean distance (see the module docstring),
+    Screens every template by DTW of 32-frame resampled copies (see the module docstring),
     aligns the ``keep`` best-screened in screen order and abandons each once it cannot beat
-    the k-th best so far. Templates with no channel comparable to ``a`` are skipped.
+    the k-th best so far; exact among those ``keep``. Templates with no channel comparable
+    to ``a`` are skipped.
 
     Parameters
     ----------
@@ -484,11 +495,13 @@ def _resample(x: np.ndarray, n: int) -> np.ndarray:
     i0 = np.minimum(t.astype(np.int64), len(x) - 2)
     f = (t - i0)[:, None]
     lo, hi = x[i0], x[i0 + 1]
-    w_lo = np.where(np.isnan(lo), 0.0, 1.0 - f)
-    w_hi = np.where(np.isnan(hi), 0.0, f)
-    total = w_lo + w_hi
-    blend = np.where(w_lo > 0, lo * w_lo, 0.0) + np.where(w_hi > 0, hi * w_hi, 0.0)
-    return np.where(total > 0, blend / np.where(total > 0, total, 1.0), np.nan)
+    out = (1.0 - f) * lo + f * hi
+    gap = np.isnan(out)
+    if gap.any():
+        only_hi = gap & np.isnan(lo) & ~np.isnan(hi) & (f > 0)
+        only_lo = gap & np.isnan(hi) & ~np.isnan(lo) & (f < 1)
+        out[only_hi], out[only_lo] = hi[only_hi], lo[only_lo]
+    return out
 
 
 def _screen(a: np.ndarray, templates: list[np.ndarray], w: np.ndarray) -> np.ndarray:
@@ -497,11 +510,12 @@ def _screen(a: np.ndarray, templates: list[np.ndarray], w: np.ndarray) -> np.nda
     resampling is copied from the other sequence at the same relative time (0 when both
     miss it), so it contributes nothing, as in the full measures."""
     used = np.flatnonzero(w > 0)
+    every = len(used) == len(w)
     scale = np.sqrt(w[used])
-    rep = _resample(a[:, used], SCREEN_FRAMES) * scale
+    rep = _resample(a if every else a[:, used], SCREEN_FRAMES) * scale
     out = np.empty(len(templates))
     for i, t in enumerate(templates):
-        x, y = rep, _resample(t[:, used], SCREEN_FRAMES) * scale
+        x, y = rep, _resample(t if every else t[:, used], SCREEN_FRAMES) * scale
         if np.isnan(x).any() or np.isnan(y).any():
             x = np.where(np.isnan(x), y, x)
             y = np.where(np.isnan(y), x, y)
