@@ -8,9 +8,11 @@ range of motion — the fields of ``kinefit score --json``.
 Method, per exercise model built from the library (rebuilt when the library changes):
 - **recognition**: the rep, as done and mirrored (left/right swapped), against every
   template of every exercise (correct ones and error examples: a badly done squat is still
-  a squat) by multichannel DTW (``aligned_dtw``) on all channels with equal weights, so
-  values compare across exercises; the nearest decides. ``unknown`` when even the nearest
-  is far beyond how far that exercise's templates lie from each other.
+  a squat) by multichannel DTW (``aligned_dtw``) on all channels (the features and their
+  change from the rep's start, :func:`~pipeline.coach.features.with_motion`) with equal
+  weights, so values compare across exercises; the five nearest vote, weighted by
+  1/value. ``unknown`` when even the nearest is far beyond how far that exercise's
+  templates lie from each other.
 - **standard or needs correction**: DTW on the exercise's own channel weights (channels
   weigh by how much they move in its correct templates) against its nearest correct
   template. With error examples enrolled: standard when a correct template is nearer than
@@ -32,12 +34,12 @@ import numpy as np
 
 from pipeline.coach.cues import describe
 from pipeline.coach.dtw import nearest
-from pipeline.coach.features import ANGLES, CHANNELS, Features, compute_features
+from pipeline.coach.features import ANGLES, CHANNELS, Features, compute_features, with_motion
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 
 UNKNOWN = "unknown"
-UNIFORM = np.ones(len(CHANNELS))
+UNIFORM = np.ones(2 * len(CHANNELS))  # over with_motion's channels
 ANGLE_COLUMNS = {name: CHANNELS.index(name) for name, *_ in ANGLES}
 
 
@@ -46,6 +48,8 @@ class CoachConfig:
     window: float = 0.35  # Sakoe–Chiba band, share of the longer sequence
     lambda_quantile: float = 0.9
     unknown_factor: float = 3.0  # unknown beyond this × the exercise's largest LOO value
+    neighbours: int = 5  # recognition votes among this many nearest templates
+    keep: int = 24  # templates aligned in full after the DTW screen
     weight_floor: float = 0.15  # share of the largest movement weight every channel keeps
 
 
@@ -103,7 +107,7 @@ class ExerciseModel:
 def _movement_weights(values: list[np.ndarray], floor: float) -> np.ndarray:
     spread = np.array([np.nanstd(v, axis=0) for v in values])
     w = np.nan_to_num(np.nanmean(spread, axis=0))
-    w = np.maximum(w, floor * w.max()) if w.max() > 0 else np.ones(len(CHANNELS))
+    w = np.maximum(w, floor * w.max()) if w.max() > 0 else np.ones(len(w))
     return w / w.sum()
 
 
@@ -131,6 +135,7 @@ def build_model(
     name: str, templates: list[Template], values: list[np.ndarray], config: CoachConfig
 ) -> ExerciseModel:
     """An exercise's model from its templates and their features (T, C) each."""
+    values = [with_motion(v) for v in values]
     chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
     correct = [values[i] for i in chosen]
     weights = _movement_weights(correct, config.weight_floor)
@@ -206,6 +211,7 @@ class Coach:
             return RepResult(
                 start, end, UNKNOWN, "", math.inf, 0.0, False, ["no templates enrolled"], tempo
             )
+        raw = features
         if features.n_frames < 2 or not np.isfinite(features.values).any():
             return RepResult(
                 start,
@@ -218,6 +224,7 @@ class Coach:
                 ["too little of the body was seen"],
                 tempo,
             )
+        features = Features(with_motion(features.values))
         exercise, mirrored = self._recognise(features, models)
         if exercise is None:
             return RepResult(
@@ -233,28 +240,29 @@ class Coach:
             )
         model = models[exercise]
         rep = features.mirrored() if mirrored else features
-        return self._judge(model, rep, mirrored, start, end, tempo, features)
+        return self._judge(model, rep, mirrored, start, end, tempo, raw)
 
     def _recognise(
         self, features: Features, models: dict[str, ExerciseModel]
     ) -> tuple[str | None, bool]:
         bank = [(name, v) for name, m in models.items() for v in m.values]
         values = [v for _, v in bank]
-        best: tuple[float, str, bool] | None = None
+        k = min(self.config.neighbours, len(values))
+        candidates: list[tuple[float, str, bool]] = []
         for mirrored, rep in ((False, features), (True, features.mirrored())):
-            match = nearest(
-                rep.values,
-                values,
-                UNIFORM,
-                k=1,
-                keep=min(12, len(values)),
+            for match in nearest(
+                rep.values, values, UNIFORM, k=k, keep=max(k, min(self.config.keep, len(values))),
                 window=self.config.window,
-            )
-            if match and (best is None or match[0].alignment.value < best[0]):
-                best = (match[0].alignment.value, bank[match[0].index][0], mirrored)
-        if best is None:
+            ):  # fmt: skip
+                candidates.append((match.alignment.value, bank[match.index][0], mirrored))
+        if not candidates:
             return None, False
-        value, name, mirrored = best
+        candidates.sort()
+        votes: dict[str, float] = {}
+        for value, name, _ in candidates[:k]:
+            votes[name] = votes.get(name, 0.0) + 1.0 / max(value, 1e-12)
+        name = max(votes, key=votes.get)
+        value, _, mirrored = next(c for c in candidates if c[1] == name)
         if value > self.config.unknown_factor * models[name].spread:
             return None, False
         return name, mirrored
@@ -287,8 +295,13 @@ class Coach:
                 nearest_error = model.templates[errs[match[0].index]]
         standard = nearest_error is None and (bool(model.errors) or value <= model.lam)
         score = 100.0 * 2.0 ** (-value / model.lam)
+        c = len(CHANNELS)  # cue from the absolute half of with_motion's channels
         cues = describe(
-            alignment.mean_diff, w, mirrored=mirrored, error=nearest_error, standard=standard
+            alignment.mean_diff[:c],
+            w[:c],
+            mirrored=mirrored,
+            error=nearest_error,
+            standard=standard,
         )
         return RepResult(
             start,
