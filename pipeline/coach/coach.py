@@ -11,8 +11,8 @@ Method, per exercise model built from the library (rebuilt when the library chan
   a squat) by multichannel DTW (``aligned_dtw``) on all channels (the features and their
   change from the rep's start, :func:`~pipeline.coach.features.with_motion`) with equal
   weights, so values compare across exercises; the five nearest vote, weighted by
-  1/value. ``unknown`` when even the nearest is far beyond how far that exercise's
-  templates lie from each other.
+  1/value. ``unknown`` when even the nearest is beyond half the way to another exercise's
+  templates and beyond how far the exercise's own templates lie from each other.
 - **standard or needs correction**: DTW on the exercise's own channel weights (channels
   weigh by how much they move in its correct templates) against its nearest correct
   template. With error examples enrolled: standard when a correct template is nearer than
@@ -94,6 +94,7 @@ class ExerciseModel:
     weights: np.ndarray  # (C,) channel weights for scoring
     lam: float  # standard threshold on the weighted DTW value
     spread: float  # largest LOO value among all its templates, equal weights ("unknown")
+    separation: float = math.inf  # median nearest value to another exercise's templates
 
     @property
     def correct(self) -> list[int]:
@@ -146,6 +147,23 @@ def build_model(
     return ExerciseModel(name, templates, values, weights, max(lam, 1e-6), max(spread, 1e-6))
 
 
+def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> None:
+    """How far each exercise's templates lie from the nearest template of another exercise:
+    a rep half-way there is still more this exercise than any other, so "unknown" starts
+    beyond half of it (or beyond the exercise's own spread, whichever is larger)."""
+    for name, model in models.items():
+        others = [v for other, m in models.items() if other != name for v in m.values]
+        if not others:
+            continue
+        values = []
+        for v in model.values[:: max(1, len(model.values) // 10)]:
+            match = nearest(v, others, UNIFORM, k=1, keep=min(8, len(others)), window=config.window)
+            if match:
+                values.append(match[0].alignment.value)
+        if values:
+            model.separation = float(np.median(values))
+
+
 def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
     canonical = seq.to_kinefit15()
     return canonical.positions, canonical.confidence
@@ -173,6 +191,7 @@ class Coach:
             name: build_model(name, [t for t, _ in group], [v for _, v in group], coach.config)
             for name, group in by_exercise.items()
         }
+        _set_separations(coach._models, coach.config)
         return coach
 
     def models(self) -> dict[str, ExerciseModel]:
@@ -188,6 +207,7 @@ class Coach:
                     compute_features(*_k15(self.library.sequence(t))).values for t in templates
                 ]
                 self._models[name] = build_model(name, templates, values, self.config)
+            _set_separations(self._models, self.config)
             self._version = version
         return self._models
 
@@ -263,7 +283,8 @@ class Coach:
             votes[name] = votes.get(name, 0.0) + 1.0 / max(value, 1e-12)
         name = max(votes, key=votes.get)
         value, _, mirrored = next(c for c in candidates if c[1] == name)
-        if value > self.config.unknown_factor * models[name].spread:
+        model = models[name]
+        if value > max(self.config.unknown_factor * model.spread, 0.5 * model.separation):
             return None, False
         return name, mirrored
 

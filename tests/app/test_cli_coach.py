@@ -1,0 +1,66 @@
+"""``kinefit enroll`` / ``kinefit score`` contract and errors, on simulator files."""
+
+import json
+
+from app.cli import main
+
+
+def _sim(tmp_path, name, **options):
+    path = tmp_path / f"{name}.json"
+    args = ["simulate", "--out", str(path), "--reps", "3", "--no-depth"]
+    for key, value in options.items():
+        args += [f"--{key.replace('_', '-')}", str(value)]
+    assert main(args) == 0
+    return str(path)
+
+
+def test_enroll_then_score_json_contract(tmp_path, capsys):
+    lib = str(tmp_path / "lib")
+    squats = [_sim(tmp_path, f"sq{s}", exercise="deep_squat", seed=s) for s in (1, 2)]
+    raises = [_sim(tmp_path, f"lr{s}", exercise="lateral_raise", seed=s) for s in (1, 2)]
+    capsys.readouterr()
+    assert main(["enroll", *squats, "--exercise", "deep_squat", "--templates", lib]) == 0
+    assert main(["enroll", *raises, "--exercise", "lateral_raise", "--templates", lib]) == 0
+    assert "enrolled 6 references of deep_squat" in capsys.readouterr().out.splitlines()[0]
+    test = _sim(tmp_path, "test", exercise="deep_squat", seed=5)
+    capsys.readouterr()
+    assert main(["score", test, "--templates", lib, "--json"]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert line["file"] == test and len(line["reps"]) == 3
+    for rep in line["reps"]:
+        assert rep["exercise"] == "deep_squat"
+        assert {
+            "start_frame",
+            "end_frame",
+            "template",
+            "distance",
+            "score",
+            "standard",
+            "cues",
+        } <= set(rep)
+        assert isinstance(rep["standard"], bool) and isinstance(rep["cues"], list)
+    assert main(["score", test, "--templates", lib, "--whole", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["reps"]) == 1
+
+
+def test_bad_input(tmp_path, capsys):
+    lib = str(tmp_path / "lib")
+    good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
+    assert main(["score", good, "--templates", str(tmp_path / "nowhere"), "--json"]) == 1
+    assert "not a template library" in capsys.readouterr().err
+    assert main(["enroll", good, "--exercise", "Deep Squat", "--templates", lib]) == 1
+    assert "lower_snake_case" in capsys.readouterr().err
+    empty = tmp_path / "empty.json"
+    empty.write_text("")
+    assert main(["enroll", str(empty), "--exercise", "deep_squat", "--templates", lib]) == 1
+    assert "empty.json: empty file" in capsys.readouterr().err
+    assert not (tmp_path / "lib").exists()  # nothing half-written
+    assert (
+        main(["enroll", good, "--exercise", "deep_squat", "--templates", lib, "--error", "x"]) == 1
+    )
+    assert "--error needs --incorrect" in capsys.readouterr().err
+    assert main(["enroll", good, "--exercise", "deep_squat", "--templates", lib]) == 0
+    capsys.readouterr()
+    assert main(["score", good, str(empty), "--templates", lib, "--json"]) == 1
+    captured = capsys.readouterr()
+    assert len(captured.out.splitlines()) == 1 and "empty.json" in captured.err
