@@ -13,13 +13,14 @@ Method, per exercise model built from the library (rebuilt when the library chan
   weights, so values compare across exercises; the five nearest vote, weighted by
   1/value. ``unknown`` when even the nearest is beyond half the way to another exercise's
   templates and beyond how far the exercise's own templates lie from each other.
-- **standard or needs correction**: DTW on the exercise's own channel weights (channels
-  weigh by how much they move in its correct templates) against its nearest correct
-  template. With error examples enrolled: standard when a correct template is nearer than
-  every error example. Without: standard when the value is within λ, calibrated from the
-  spread of the correct references themselves (leave-one-out nearest-neighbour values;
-  λ = their ``lambda_quantile``), not a constant.
-- **score**: 100·2^(−value/λ): 100 for a perfect match, 50 at the threshold.
+- **nearest template**: DTW on the exercise's own channel weights (channels weigh by how
+  much they move in its correct templates) against its correct templates; its value is
+  the reported distance, its path gives the cues.
+- **standard or needs correction**: the rep's shape statistics against the references'
+  (:mod:`pipeline.coach.form`): one-class with λ calibrated across persons when only
+  correct references exist, two-class when error examples are enrolled.
+- **score**: 100·2^(−z/λ) of the form statistic: 100 for a textbook rep, 50 at the
+  threshold of the one-class test.
 - **cues**: the channels that deviate most (weight × mean signed difference along the DTW
   path), in words with the size and direction of the change; a rep nearest to a named
   error example gets that error's cue first. A mirrored match names the side actually used.
@@ -35,6 +36,7 @@ import numpy as np
 from pipeline.coach.cues import describe
 from pipeline.coach.dtw import nearest
 from pipeline.coach.features import ANGLES, CHANNELS, Features, compute_features, with_motion
+from pipeline.coach.form import FormModel, fit_form, summarise
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 
@@ -46,7 +48,6 @@ ANGLE_COLUMNS = {name: CHANNELS.index(name) for name, *_ in ANGLES}
 @dataclass(frozen=True)
 class CoachConfig:
     window: float = 0.35  # Sakoe–Chiba band, share of the longer sequence
-    lambda_quantile: float = 0.9
     unknown_factor: float = 3.0  # unknown beyond this × the exercise's largest LOO value
     neighbours: int = 5  # recognition votes among this many nearest templates
     keep: int = 24  # templates aligned in full after the DTW screen
@@ -92,8 +93,8 @@ class ExerciseModel:
     templates: list[Template]
     values: list[np.ndarray]  # features per template
     weights: np.ndarray  # (C,) channel weights for scoring
-    lam: float  # standard threshold on the weighted DTW value
     spread: float  # largest LOO value among all its templates, equal weights ("unknown")
+    form: FormModel | None = None  # standard or needs correction (pipeline.coach.form)
     separation: float = math.inf  # median nearest value to another exercise's templates
 
     @property
@@ -140,11 +141,16 @@ def build_model(
     chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
     correct = [values[i] for i in chosen]
     weights = _movement_weights(correct, config.weight_floor)
-    loo = _loo_values(correct, [templates[i].group for i in chosen], weights, config.window)
-    lam = float(np.quantile(loo, config.lambda_quantile)) if len(loo) else 1.0
     uniform = _loo_values(values, [t.group for t in templates], UNIFORM, config.window)
     spread = float(uniform.max()) if len(uniform) else math.inf
-    return ExerciseModel(name, templates, values, weights, max(lam, 1e-6), max(spread, 1e-6))
+    c = len(CHANNELS)
+    summaries = [summarise(v[:, :c]) for v in values]
+    form = fit_form(
+        [summaries[i] for i in chosen],
+        [templates[i].group for i in chosen],
+        [s for s, t in zip(summaries, templates, strict=True) if not t.correct],
+    )
+    return ExerciseModel(name, templates, values, weights, max(spread, 1e-6), form)
 
 
 def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> None:
@@ -314,8 +320,11 @@ class Coach:
             )
             if match and match[0].alignment.value < value:
                 nearest_error = model.templates[errs[match[0].index]]
-        standard = nearest_error is None and (bool(model.errors) or value <= model.lam)
-        score = 100.0 * 2.0 ** (-value / model.lam)
+        summary = summarise(rep.values[:, : len(CHANNELS)])
+        standard = model.form.standard(summary)
+        if standard:
+            nearest_error = None  # a standard rep is not "like a mistake"
+        score = 100.0 * 2.0 ** (-model.form.z(summary) / max(model.form.lam, 1e-6))
         c = len(CHANNELS)  # cue from the absolute half of with_motion's channels
         cues = describe(
             alignment.mean_diff[:c],
