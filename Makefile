@@ -25,9 +25,11 @@ $(DEV_STAMP): pyproject.toml | $(BIN)/python
 
 run: $(APP_STAMP)
 	@echo "The live app (kinefit serve) is not built yet; until it is, 'make run' shows the"
-	@echo "best end-to-end path there is: a simulated Kinect v2 session, then real recordings."
-	$(BIN)/kinefit simulate --exercise deep_squat --reps 5 --seed 1 --no-depth --out "$(VENV)/sim-squat.npz"
-	$(BIN)/kinefit info "$(VENV)/sim-squat.npz"
+	@echo "best end-to-end path there is: a simulated Kinect v2 session fused into one skeleton,"
+	@echo "then real recordings read and converted."
+	$(BIN)/kinefit simulate --exercise deep_squat --reps 3 --seed 1 --out "$(VENV)/sim-squat.npz"
+	$(BIN)/kinefit fuse "$(VENV)/sim-squat.npz" "$(VENV)/sim-squat-fused.json"
+	$(BIN)/kinefit info "$(VENV)/sim-squat-fused.json"
 	@if [ -d "$(SHARED_DATA)/ui-prmd" ]; then \
 	  $(BIN)/kinefit info "$(SHARED_DATA)/ui-prmd/correct/Positions/m01_s01_e01_positions.txt.gz" \
 	    "$(SHARED_DATA)/kimore-sample/JointPositionExercise1.csv" && \
