@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.rotations import euler_zyx_matrix
+from pipeline.rotations import axis_rotation, euler_zyx_matrix
 from pipeline.skeleton import JOINTS, PARENTS
 
 N_JOINTS = len(JOINTS)
@@ -120,19 +120,6 @@ def _level_blocks() -> tuple[tuple[slice, np.ndarray], ...]:
 
 
 LEVEL_BLOCKS = _level_blocks()
-
-
-def _axis_rotation(angle: np.ndarray, axis: int) -> np.ndarray:
-    """(N, 3, 3) rotations by ``angle`` (N,) radians about x (0), y (1) or z (2)."""
-    c, s = np.cos(angle), np.sin(angle)
-    out = np.zeros((len(angle), 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    out[:, axis, axis] = 1.0
-    out[:, i, i] = c
-    out[:, j, j] = c
-    out[:, i, j] = -s
-    out[:, j, i] = s
-    return out
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -232,8 +219,8 @@ class Kinematics:
         positions, frames = pose.positions, pose.frames
         base = pose.parent_frames.copy()
         base[0] = np.eye(3)  # the root turns about world axes at its own position
-        base_z = base @ _axis_rotation(pose.angles[:, 2], 2)
-        base_zy = base_z @ _axis_rotation(pose.angles[:, 1], 1)
+        base_z = base @ axis_rotation(pose.angles[:, 2], 2)
+        base_zy = base_z @ axis_rotation(pose.angles[:, 1], 1)
         axes = np.stack([base_zy[:, :, 0], base_z[:, :, 1], base[:, :, 2]], axis=1)
         # (15 bones, 3 axes α β γ, 3): F·Rz·Ry·e_x, F·Rz·e_y, F·e_z
         pivots = positions[np.maximum(PARENT_ARRAY, 0)]

@@ -25,3 +25,17 @@ def euler_zyx_matrix(angles: np.ndarray) -> np.ndarray:
     out[..., 2, 1] = cy * sx
     out[..., 2, 2] = cy * cx
     return out
+
+
+def axis_rotation(angle: np.ndarray, axis: int) -> np.ndarray:
+    """Rotations (..., 3, 3) by ``angle`` (...) radians about x (0), y (1) or z (2)."""
+    angle = np.asarray(angle, dtype=np.float64)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros((*angle.shape, 3, 3))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out

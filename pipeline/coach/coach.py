@@ -234,36 +234,14 @@ class Coach:
         models = self.models()
         tempo = (end - start + 1) / fps
         if not models:
-            return RepResult(
-                start, end, UNKNOWN, "", math.inf, 0.0, False, ["no templates enrolled"], tempo
-            )
+            return _unknown(start, end, tempo, "no templates enrolled")
         raw = features
         if features.n_frames < 2 or not np.isfinite(features.values).any():
-            return RepResult(
-                start,
-                end,
-                UNKNOWN,
-                "",
-                math.inf,
-                0.0,
-                False,
-                ["too little of the body was seen"],
-                tempo,
-            )
+            return _unknown(start, end, tempo, "too little of the body was seen")
         features = Features(with_motion(features.values))
         exercise, mirrored = self._recognise(features, models)
         if exercise is None:
-            return RepResult(
-                start,
-                end,
-                UNKNOWN,
-                "",
-                math.inf,
-                0.0,
-                False,
-                ["not like any enrolled exercise"],
-                tempo,
-            )
+            return _unknown(start, end, tempo, "not like any enrolled exercise")
         model = models[exercise]
         rep = features.mirrored() if mirrored else features
         return self._judge(model, rep, mirrored, start, end, tempo, raw)
@@ -346,6 +324,10 @@ class Coach:
             _rom(raw),
             "mirrored" if mirrored else "as_template",
         )
+
+
+def _unknown(start: int, end: int, tempo: float, why: str) -> RepResult:
+    return RepResult(start, end, UNKNOWN, "", math.inf, 0.0, False, [why], tempo)
 
 
 def _rom(features: Features) -> dict[str, float]:

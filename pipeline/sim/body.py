@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.rotations import axis_rotation
 from pipeline.skeleton import KINECT_V2_25
 
 ARM_PARAMS = ("elev", "plane", "axial", "elbow")
@@ -153,33 +154,15 @@ def capsule_radii(shape: BodyShape) -> np.ndarray:
 
 
 def _rx(deg: np.ndarray) -> np.ndarray:
-    a = np.radians(deg)
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros((*a.shape, 3, 3))
-    out[..., 0, 0] = 1
-    out[..., 1, 1], out[..., 1, 2] = c, -s
-    out[..., 2, 1], out[..., 2, 2] = s, c
-    return out
+    return axis_rotation(np.radians(deg), 0)
 
 
 def _ry(deg: np.ndarray) -> np.ndarray:
-    a = np.radians(deg)
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros((*a.shape, 3, 3))
-    out[..., 1, 1] = 1
-    out[..., 0, 0], out[..., 0, 2] = c, s
-    out[..., 2, 0], out[..., 2, 2] = -s, c
-    return out
+    return axis_rotation(np.radians(deg), 1)
 
 
 def _rz(deg: np.ndarray) -> np.ndarray:
-    a = np.radians(deg)
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros((*a.shape, 3, 3))
-    out[..., 2, 2] = 1
-    out[..., 0, 0], out[..., 0, 1] = c, -s
-    out[..., 1, 0], out[..., 1, 1] = s, c
-    return out
+    return axis_rotation(np.radians(deg), 2)
 
 
 def _apply(rot: np.ndarray, vec) -> np.ndarray:

@@ -23,6 +23,7 @@ import numpy as np
 from pipeline.camera import CameraRig
 from pipeline.frame import Frame
 from pipeline.io.recording import Recording
+from pipeline.rotations import axis_rotation
 from pipeline.sim.body import capsules
 from pipeline.sim.depth import DepthNoise, Scene, render_depth
 from pipeline.sim.detector2d import Detector2DModel, coco_points
@@ -32,11 +33,6 @@ from pipeline.sim.occlusion import occluded
 from pipeline.skeleton import COCO18, KINECT_V2_25
 
 WALL_BEHIND_M = 1.5
-
-
-def _ry(deg: float) -> np.ndarray:
-    a = np.radians(deg)
-    return np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
 
 
 @dataclass(frozen=True)
@@ -75,7 +71,7 @@ class SimulatedSession:
         seeds = np.random.SeedSequence([spec.seed, 3]).spawn(3)
         kinect_rng, detector_rng = (np.random.default_rng(s) for s in seeds[:2])
         self._depth_seed = seeds[2]
-        place = _ry(180.0 - spec.yaw)
+        place = axis_rotation(np.radians(180.0 - spec.yaw), 1)
         offset = np.array([0.0, -self.sensors.sensor_height, spec.distance])
         self.truth_skeleton = self.motion.points @ place.T + offset
         self.cap_a, self.cap_b, self.radii = capsules(self.truth_skeleton, self.motion.shape)
