@@ -6,18 +6,18 @@ resting pose, so well within 0.5 s of the rep's end.
 
 Method: an activity signal with hysteresis. Every exercise starts and ends a repetition in
 its resting pose and leaves it in between, so how far the body has turned away from the
-resting pose rises and falls once per rep whatever the exercise. The activity is the
-largest rotation (radians) of any body segment (trunk, upper arms, forearms, thighs,
-shanks) away from its resting direction, median-filtered over 9 frames: a forearm turning
-about a still upper arm moves one segment fully, so it is not diluted by the still ones
-(an average over all channels would be), and a glitching foot (2-8 frames) is filtered
-out. A rep starts when the activity rises ``on`` × the typical rep amplitude above the
-last valley, and ends when it has fallen back by (1 − ``off``) of its own rise: relative
-to the valley, not to zero, so a resting pose learned slightly wrong only raises the
-baseline. The typical amplitude is the running median of past reps (an absolute floor
-before the first). Guards against double counts: a rep must last ``min_seconds`` and reach
-``min_peak_ratio`` of the typical amplitude. The resting pose follows the body slowly
-while idle and is re-centred at each rep's end.
+resting pose rises and falls once per rep whatever the exercise. The activity is the mean
+of the two largest rotations (radians) of any body segments (trunk, upper arms, forearms,
+thighs, shanks) away from their resting directions, median-filtered over 9 frames: a one-
+arm movement moves one or two segments fully, so it is not diluted by the still ones (an
+average over all channels would be), one segment stuck in a wrong direction counts half,
+and a glitching foot (2-8 frames) is filtered out. A rep starts when the activity rises
+``on`` × the typical rep amplitude above the last valley, and ends when it has fallen back
+by (1 − ``off``) of its own rise: relative to the valley, not to zero, so a resting pose
+learned slightly wrong only raises the baseline. The typical amplitude is the running
+median of past reps (an absolute floor before the first). Guards against double counts: a
+rep must last ``min_seconds`` and reach ``min_peak_ratio`` of the typical amplitude. The
+resting pose follows the body slowly while idle and is re-centred at each rep's end.
 We chose this over subsequence DTW against the templates because it needs no template to
 find a rep (so it also runs while a coach records a new exercise), costs O(C) per frame;
 its rep counts on the joined UI-PRMD streams are in the README ("Coach").
@@ -77,10 +77,13 @@ class RepSegmenter:
         return float(np.median(self.amplitudes)) if self.amplitudes else 0.0
 
     def activity(self, directions: np.ndarray) -> float:
-        """Largest segment rotation from rest (radians); 0 when nothing is seen."""
+        """Mean of the two largest segment rotations from rest (radians); 0 when fewer than
+        two segments are seen."""
         cos = np.einsum("si,si->s", directions, self.rest)
         cos = cos[np.isfinite(cos)]
-        return float(np.arccos(np.clip(cos, -1.0, 1.0)).max()) if len(cos) else 0.0
+        if len(cos) < 2:
+            return 0.0
+        return float(np.sort(np.arccos(np.clip(cos, -1.0, 1.0)))[-2:].mean())
 
     def push(self, features: np.ndarray) -> RepSpan | None:
         self.frame += 1
