@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.rotations import axis_rotation, euler_zyx_matrix
+from pipeline.rotations import euler_zyx_matrix
 from pipeline.skeleton import JOINTS, PARENTS
 
 N_JOINTS = len(JOINTS)
@@ -219,10 +219,15 @@ class Kinematics:
         positions, frames = pose.positions, pose.frames
         base = pose.parent_frames.copy()
         base[0] = np.eye(3)  # the root turns about world axes at its own position
-        base_z = base @ axis_rotation(pose.angles[:, 2], 2)
-        base_zy = base_z @ axis_rotation(pose.angles[:, 1], 1)
-        axes = np.stack([base_zy[:, :, 0], base_z[:, :, 1], base[:, :, 2]], axis=1)
-        # (15 bones, 3 axes α β γ, 3): F·Rz·Ry·e_x, F·Rz·e_y, F·e_z
+        # axes of Rz·Ry·Rx in world: F·Rz·Ry·e_x, F·Rz·e_y, F·e_z, written out as they run
+        # in every accepted LM step: Rz·e_x = (cz, sz, 0), Rz·e_y = (−sz, cz, 0),
+        # Ry·e_x = (cy, 0, −sy)
+        cz, sz = np.cos(pose.angles[:, 2:3]), np.sin(pose.angles[:, 2:3])
+        cy, sy = np.cos(pose.angles[:, 1:2]), np.sin(pose.angles[:, 1:2])
+        x_axis, y_axis, z_axis = base[:, :, 0], base[:, :, 1], base[:, :, 2]
+        rz_x = x_axis * cz + y_axis * sz
+        axes = np.stack([rz_x * cy - z_axis * sy, y_axis * cz - x_axis * sz, z_axis], axis=1)
+        # (15 bones, 3 axes α β γ, 3)
         pivots = positions[np.maximum(PARENT_ARRAY, 0)]
         pivots[0] = positions[0]
         bone, axis = self.angle_index[:, 0], self.angle_index[:, 1]

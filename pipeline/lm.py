@@ -15,11 +15,13 @@ Tingleff, *Methods for Non-linear Least Squares Problems*, 2004, Algorithm 3.16)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 
 @dataclass(frozen=True)
@@ -59,12 +61,13 @@ def levenberg_marquardt(
     eye = np.eye(len(x))
     while k < settings.k_max:
         k += 1
-        try:
-            h = np.linalg.solve(a + mu * eye, -g)
-        except np.linalg.LinAlgError:
+        # A + μI is symmetric positive definite for μ > 0: a Cholesky solve (LAPACK dposv,
+        # no input checks) is the cheapest exact solve, and a failure means "raise μ"
+        _, h, info = dposv(a + mu * eye, -g)
+        if info != 0 or not np.isfinite(h).all():
             mu, nu = mu * nu, nu * 2
             continue
-        if np.linalg.norm(h) <= settings.eps2 * (np.linalg.norm(x) + settings.eps2):
+        if math.sqrt(h @ h) <= settings.eps2 * (math.sqrt(x @ x) + settings.eps2):
             return LMResult(x, cost, k, evaluations, "step")
         x_new = x + h
         cost_new, state_new = evaluate(x_new)

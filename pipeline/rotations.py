@@ -12,8 +12,9 @@ import numpy as np
 def euler_zyx_matrix(angles: np.ndarray) -> np.ndarray:
     """Rz(z)·Ry(y)·Rx(x) for angles (..., 3) = (x, y, z) in radians; returns (..., 3, 3)."""
     angles = np.asarray(angles, dtype=np.float64)
-    cx, cy, cz = np.cos(angles[..., 0]), np.cos(angles[..., 1]), np.cos(angles[..., 2])
-    sx, sy, sz = np.sin(angles[..., 0]), np.sin(angles[..., 1]), np.sin(angles[..., 2])
+    cos, sin = np.cos(angles), np.sin(angles)  # two calls: this runs in every LM step
+    cx, cy, cz = cos[..., 0], cos[..., 1], cos[..., 2]
+    sx, sy, sz = sin[..., 0], sin[..., 1], sin[..., 2]
     out = np.empty((*angles.shape[:-1], 3, 3))
     out[..., 0, 0] = cz * cy
     out[..., 0, 1] = cz * sy * sx - sz * cx
