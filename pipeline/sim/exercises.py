@@ -111,6 +111,20 @@ _register(
     )
 )
 
+# mistakes both presses share
+_PRESS_HALF_RANGE = FormError(
+    "half_range",
+    "stops half-way, elbows stay bent",
+    "left_elbow",
+    scale=dict.fromkeys(_both_names("elev", "elbow"), 0.5),
+)
+_PRESS_ASYMMETRIC = FormError(
+    "asymmetric_arms",
+    "the right arm lags below the left",
+    "right_elbow",
+    scale={"right_elev": 0.5, "right_elbow": 0.5},
+)
+
 _register(
     Exercise(
         "shoulder_press",
@@ -123,24 +137,14 @@ _register(
         ),
         rep_seconds=2.6,
         form_errors=(
-            FormError(
-                "half_range",
-                "stops half-way, elbows stay bent",
-                "left_elbow",
-                scale=dict.fromkeys(_both_names("elev", "elbow"), 0.5),
-            ),
+            _PRESS_HALF_RANGE,
             FormError(
                 "elbows_flared",
                 "elbows pushed back behind the shoulders",
                 "left_elbow",
                 add=dict.fromkeys(_both_names("plane"), -35.0),
             ),
-            FormError(
-                "asymmetric_arms",
-                "the right arm lags below the left",
-                "right_elbow",
-                scale={"right_elev": 0.5, "right_elbow": 0.5},
-            ),
+            _PRESS_ASYMMETRIC,
             FormError(
                 "arched_back",
                 "leans back, arching the lower back",
@@ -169,18 +173,8 @@ _register(
                 "left_shoulder",
                 scale=dict.fromkeys(_both_names("plane", "axial"), 0.85),
             ),
-            FormError(
-                "half_range",
-                "stops half-way, elbows stay bent",
-                "left_elbow",
-                scale=dict.fromkeys(_both_names("elev", "elbow"), 0.5),
-            ),
-            FormError(
-                "asymmetric_arms",
-                "the right arm lags below the left",
-                "right_elbow",
-                scale={"right_elev": 0.5, "right_elbow": 0.5},
-            ),
+            _PRESS_HALF_RANGE,
+            _PRESS_ASYMMETRIC,
         ),
     )
 )
