@@ -42,10 +42,14 @@ class Subscription:
         self._ready.set()
 
     async def get(self) -> Any:
+        return (await self.get_item())[0]
+
+    async def get_item(self) -> tuple[Any, bool]:
+        """The next message and whether it is droppable (a frame)."""
         while not self._items:
             self._ready.clear()
             await self._ready.wait()
-        return self._items.popleft()[0]
+        return self._items.popleft()
 
     def __len__(self) -> int:
         return len(self._items)

@@ -5,7 +5,8 @@ set, the viser avatar on) and, for ``--duration`` seconds, keeps up at once:
 
 - ``--clients`` websocket clients on ``/ws/live``, ``--slow`` of them deliberately slow
   (they read 5 messages a second of the ~30 frames a second sent, so the hub must drop
-  their frames, and must not drop their rep events);
+  their frames, and must not drop their rep events); every client acknowledges the frames it
+  has handled, as the dashboard does (``--no-ack``: none does, as an old client);
 - REST polling of ``/api/status`` and the current session (5 times a second), timed;
 - one malformed request a second (:data:`BAD_INPUTS`, in turn), each of which must be a 4xx;
 - faults, unless ``--no-faults``: the worker process killed with SIGKILL at 30 % of the run
@@ -15,8 +16,9 @@ set, the viser avatar on) and, for ``--duration`` seconds, keeps up at once:
 Reps: every rep the server stored during the run (``GET /api/sessions/{id}``, numbered 1…n
 per session) is compared with what each client received: ``lost`` counts stored reps a
 client never got although it went on to receive frames captured more than a second after
-the rep was stored (a slow client is far behind: what is still in the socket buffers when
-it closes is late, not lost; ``slow_client_lag_s`` says how late), ``duplicated`` reps a
+the rep was stored (a client that does not acknowledge and reads slowly is far behind: what
+is still in the socket buffers when it closes is late, not lost; ``slow_client_lag_s`` says
+how late), ``duplicated`` reps a
 client got twice, ``gaps`` missing numbers in the store. Goal: all zero. Latency is the
 frame's capture time (the worker's wall clock) to its arrival at a fast client.
 
@@ -68,8 +70,8 @@ def _free_port() -> int:
 class Client:
     """One websocket client; what it received."""
 
-    def __init__(self, slow: bool) -> None:
-        self.slow = slow
+    def __init__(self, slow: bool, ack: bool) -> None:
+        self.slow, self.ack = slow, ack
         self.frames = 0
         self.latencies: list[float] = []
         self.reps: list[tuple[int, int]] = []  # (session, rep id) per rep event
@@ -90,6 +92,8 @@ class Client:
                     self.newest = max(self.newest, message["t"])
                     if not self.slow:
                         self.latencies.append(time.time() - message["t"])
+                    if self.ack:
+                        await ws.send(json.dumps({"ack": self.frames}))
                 elif message["type"] == "rep" and "id" in message:
                     self.reps.append((message["session"], message["id"]))
                 if self.slow:
@@ -149,7 +153,7 @@ async def _faults(http: httpx.AsyncClient, start: float, seconds: float, out: di
 async def _soak(base: str, args: argparse.Namespace) -> dict:
     start = time.monotonic()
     until = start + args.duration
-    clients = [Client(slow=i < args.slow) for i in range(args.clients)]
+    clients = [Client(slow=i < args.slow, ack=not args.no_ack) for i in range(args.clients)]
     out: dict = {"rest_ms": [], "states": set(), "bad_inputs": 0, "bad_input_5xx": 0,
                  "bad_input_not_4xx": 0, "faults": [], "recovered": []}  # fmt: skip
     async with httpx.AsyncClient(base_url=base, timeout=10) as http:
@@ -223,6 +227,7 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=10)
     parser.add_argument("--slow", type=int, default=2, help="how many clients read slowly")
     parser.add_argument("--no-faults", dest="faults", action="store_false")
+    parser.add_argument("--no-ack", action="store_true", help="clients do not acknowledge frames")
     args = parser.parse_args()
     if args.quick:
         args.duration = 10.0

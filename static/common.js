@@ -38,10 +38,13 @@ function connectLive(handlers) {
     const scheme = location.protocol === "https:" ? "wss" : "ws";
     socket = new WebSocket(`${scheme}://${location.host}/ws/live`);
     socket.onopen = () => { retry = 500; (handlers.open || (() => {}))(); };
+    let frames = 0;
     socket.onmessage = (event) => {
       const message = JSON.parse(event.data);
       const handler = handlers[message.type];
       if (handler) handler(message);
+      // frames handled: the server sends at most a few ahead of this, so a busy tab never lags
+      if (message.type === "frame" && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify({ ack: ++frames }));
     };
     socket.onclose = () => { (handlers.close || (() => {}))(); setTimeout(open, retry); retry = Math.min(retry * 2, 5000); };
   };
