@@ -39,7 +39,6 @@ from scipy.optimize import least_squares
 from pipeline.evaluation.accuracy import skeleton_errors
 from pipeline.fusion import Fuser, FusionConfig, Observation, kinect_observation, lift_observation
 from pipeline.io import read_sequence
-from pipeline.lm import levenberg_marquardt
 from pipeline.sim.exercises import PAPER_EXERCISES
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -91,7 +90,7 @@ def speed(spec: SessionSpec, n_frames: int) -> dict:
     iterations = []
     for p, start in problems:
         t = time.perf_counter()
-        result = levenberg_marquardt(p.evaluate, p.normal, start, fuser.config.lm)
+        result = p.solve(start, fuser.config.lm)
         times["ours"].append(time.perf_counter() - t)
         costs["ours"].append(result.cost)
         iterations.append(result.iterations)

@@ -9,9 +9,12 @@ OUTPUT: F(x) = ½E at a parameter vector and the normal equations A = JᵀJ, g =
 - ES = ‖(P^n − P^(n−1)) / t‖² — velocity;
 - ED = ‖[(P^n − 2P^(n−1) + P^(n−2)) / t²]_z‖² — acceleration along depth, the axis where
   RGB-D noise is worst.
+- priors: √ωθ·(θ − θ_prior) over the bone angles, √ωL·(L − L_prior) over fitted lengths.
 All terms are weighted squared point residuals, so JᵀJ = Jpᵀ·diag(d)·Jp with Jp the
 (45 × n) point Jacobian: the stacked residual Jacobian is never built in the LM loop.
-``residuals``/``jacobian`` give the stacked form for reference solvers (scipy).
+Every method is one call into the compiled kernels (:mod:`pipeline.kernels`); ``solve``
+runs the whole LM there. ``residuals``/``jacobian`` give the stacked form, from the same
+kernels, for reference solvers (scipy).
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.kinematics import N_JOINTS, BodyModel, Kinematics
+from pipeline import kernels
+from pipeline.kinematics import N_JOINTS, PARENT_ARRAY, SUBTREE, BodyModel, Kinematics
+from pipeline.lm import LMResult, LMSettings
 
 
 @dataclass
@@ -43,118 +48,99 @@ class FrameEnergy:
     length_prior: np.ndarray | None = None  # (15,) by child joint
 
     def __post_init__(self) -> None:
-        self.observed = np.nan_to_num(self.observed)
-        self.weights = np.where(np.isfinite(self.weights), self.weights, 0.0)
-        self._n_theta = self.kinematics.n_params
-        self._diag = np.repeat(self.weights.sum(axis=0), 3)
-        n = self._n_theta + (len(self.body.lengths) - 1 if self.fit_lengths else 0)
-        self._prior_diag = np.zeros(n)
+        self.observed = np.ascontiguousarray(np.nan_to_num(self.observed), dtype=np.float64)
+        self.weights = np.ascontiguousarray(
+            np.where(np.isfinite(self.weights), self.weights, 0.0), dtype=np.float64
+        )
+        kin, n_theta = self.kinematics, self.kinematics.n_params
+        n = n_theta + (len(self.body.lengths) - 1 if self.fit_lengths else 0)
+        diag = np.repeat(self.weights.sum(axis=0), 3)
+        prior_diag, prior_center = np.zeros(n), np.zeros(n)
         if self.theta_prior is not None and self.w_theta > 0:
-            self._prior_diag[6 : self._n_theta] = self.w_theta
+            # ties the bone angles to where they were: keeps rotations the points cannot see
+            # (a straight arm's axial turn) in place, so JᵀJ is never singular
+            prior_diag[6:n_theta] = self.w_theta
+            prior_center[6:n_theta] = self.theta_prior[6:n_theta]
         if self.fit_lengths and self.length_prior is not None and self.w_length > 0:
-            self._prior_diag[self._n_theta :] = self.w_length
-        if self.previous is not None:
-            self._diag += self.w_s / self.dt**2
-            if self.before is not None:
-                self._diag[2::3] += self.w_d / self.dt**4
-
-    def _split(self, x: np.ndarray) -> tuple[np.ndarray, BodyModel]:
-        if not self.fit_lengths:
-            return x, self.body
-        lengths = np.concatenate([[0.0], x[self._n_theta :]])
-        return x[: self._n_theta], self.body.with_lengths(lengths)
+            # keeps fitted bone lengths near the observed ones, so a frame's fit cannot trade
+            # a stretched bone for a bent joint
+            prior_diag[n_theta:] = self.w_length
+            prior_center[n_theta:] = self.length_prior[1:]
+        has_previous = self.previous is not None
+        has_before = has_previous and self.before is not None
+        if has_previous:
+            diag += self.w_s / self.dt**2
+            if has_before:
+                diag[2::3] += self.w_d / self.dt**4
+        zeros = np.zeros((N_JOINTS, 3))
+        self._problem = (
+            n_theta,
+            kin.angle_index,
+            PARENT_ARRAY,
+            SUBTREE,
+            np.ascontiguousarray(self.body.lengths, dtype=np.float64),
+            np.ascontiguousarray(self.body.rest, dtype=np.float64),
+            self.fit_lengths,
+            self.observed,
+            self.weights,
+            np.ascontiguousarray(self.previous, dtype=np.float64) if has_previous else zeros,
+            np.ascontiguousarray(self.before, dtype=np.float64) if has_before else zeros,
+            has_previous,
+            has_before,
+            self.w_s / self.dt**2 if has_previous else 0.0,
+            self.w_d / self.dt**4 if has_before else 0.0,
+            np.sqrt(self.w_s) / self.dt if has_previous else 0.0,
+            np.sqrt(self.w_d) / self.dt**2 if has_before else 0.0,
+            diag,
+            prior_diag,
+            np.sqrt(prior_diag),
+            prior_center,
+        )
 
     def pack(self, theta: np.ndarray) -> np.ndarray:
         """The LM vector: θ, plus the 14 bone lengths when they are fitted."""
         return np.concatenate([theta, self.body.lengths[1:]]) if self.fit_lengths else theta
 
-    def evaluate(self, x: np.ndarray):
-        """F(x) = ½E; the state carries what :meth:`normal` needs if x is accepted (the
-        gradient's residual is only formed then: most trial points near the end are not)."""
-        theta, body = self._split(x)
-        pose = self.kinematics.forward(theta, body)
-        positions = pose.positions
-        weighted = self.weights[:, :, None] * (positions[None] - self.observed)
-        cost = float((weighted * (positions[None] - self.observed)).sum())
-        velocity = accel = None
-        if self.previous is not None:
-            velocity = positions - self.previous
-            cost += self.w_s * float((velocity * velocity).sum()) / self.dt**2
-            if self.before is not None:
-                accel = positions[:, 2] - 2 * self.previous[:, 2] + self.before[:, 2]
-                cost += self.w_d * float(accel @ accel) / self.dt**4
-        prior = self._prior_residual(x)
-        cost += float(prior @ prior)
-        return 0.5 * cost, (body, pose, weighted, velocity, accel, prior)
+    def solve(self, x0: np.ndarray, settings: LMSettings | None = None) -> LMResult:
+        """Minimise from ``x0`` with the compiled LM (:func:`pipeline.kernels.solve`): the
+        same algorithm and settings as :func:`pipeline.lm.levenberg_marquardt` on
+        :meth:`evaluate`/:meth:`normal`, in one call instead of dozens per iteration."""
+        settings = settings or LMSettings()
+        x, cost, iterations, evaluations, reason = kernels.solve(
+            np.array(x0, dtype=np.float64),
+            float(settings.tau),  # one argument type: one compiled specialisation
+            float(settings.eps1),
+            float(settings.eps2),
+            int(settings.k_max),
+            *self._problem,
+        )
+        return LMResult(x, cost, iterations, evaluations, _REASONS[reason])
 
-    def _prior_residual(self, x: np.ndarray) -> np.ndarray:
-        """Regularisers, as residuals over the parameters they touch (zero elsewhere):
-        √w_θ·(θ − θ_prior) over the bone angles keeps rotations the points cannot see (a
-        straight arm's axial turn) where they were, so JᵀJ is never singular;
-        √w_L·(L − L_prior) keeps fitted bone lengths near the observed ones, so a frame's
-        fit cannot trade a stretched bone for a bent joint."""
-        out = np.zeros(len(x))
-        if self.theta_prior is not None and self.w_theta > 0:
-            out[6 : self._n_theta] = np.sqrt(self.w_theta) * (
-                x[6 : self._n_theta] - self.theta_prior[6 : self._n_theta]
-            )
-        if self.fit_lengths and self.length_prior is not None and self.w_length > 0:
-            out[self._n_theta :] = np.sqrt(self.w_length) * (
-                x[self._n_theta :] - self.length_prior[1:]
-            )
-        return out
+    def evaluate(self, x: np.ndarray):
+        """F(x) = ½E; the state (the pose) is what :meth:`normal` needs if x is accepted
+        (the gradient is only formed then: most trial points near the end are not)."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        pose = (np.empty((N_JOINTS, 3)), np.empty((N_JOINTS, 3, 3)), np.empty((N_JOINTS, 3)))
+        cost = kernels.energy_cost(x, *self._problem, *pose, np.empty(N_JOINTS))
+        return cost, pose
 
     def normal(self, x: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
-        body, pose, weighted, velocity, accel, prior = state
-        residual = weighted.sum(axis=0)
-        if velocity is not None:
-            residual += self.w_s / self.dt**2 * velocity
-            if accel is not None:
-                residual[:, 2] += self.w_d / self.dt**4 * accel
-        jac = self.kinematics.jacobian(pose, body, with_lengths=self.fit_lengths)
-        a = jac.T @ (self._diag[:, None] * jac)
-        g = jac.T @ residual.reshape(-1)
-        if self._prior_diag.any():
-            a[np.diag_indices_from(a)] += self._prior_diag
-            g += np.sqrt(self._prior_diag) * prior
+        """A = JᵀJ, g = Jᵀf at an accepted x (JᵀJ from the point Jacobian, see above)."""
+        n = len(x)
+        a, g = np.empty((n, n)), np.empty(n)
+        kernels.energy_normal(np.ascontiguousarray(x, dtype=np.float64), *self._problem,
+                              *state, a, g)  # fmt: skip
         return a, g
 
     # stacked form, for reference solvers
-    def _row_scales(self) -> list[np.ndarray]:
-        scales = [np.repeat(np.sqrt(w), 3) for w in self.weights]
-        if self.previous is not None:
-            scales.append(np.full(N_JOINTS * 3, np.sqrt(self.w_s) / self.dt))
-            if self.before is not None:
-                scales.append(np.full(N_JOINTS, np.sqrt(self.w_d) / self.dt**2))
-        return scales
-
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """The stacked residual vector f with F = ½‖f‖²."""
-        theta, body = self._split(x)
-        positions = self.kinematics.forward(theta, body).positions
-        parts = [
-            np.repeat(np.sqrt(w), 3) * (positions - o).ravel()
-            for w, o in zip(self.weights, self.observed, strict=True)
-        ]
-        if self.previous is not None:
-            parts.append(np.sqrt(self.w_s) / self.dt * (positions - self.previous).ravel())
-            if self.before is not None:
-                accel = positions[:, 2] - 2 * self.previous[:, 2] + self.before[:, 2]
-                parts.append(np.sqrt(self.w_d) / self.dt**2 * accel)
-        parts.append(self._prior_residual(x))
-        return np.concatenate(parts)
+        return kernels.residuals(np.ascontiguousarray(x, dtype=np.float64), *self._problem)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """∂f/∂x of :meth:`residuals`."""
-        theta, body = self._split(x)
-        jac = self.kinematics.jacobian(
-            self.kinematics.forward(theta, body), body, with_lengths=self.fit_lengths
-        )
-        scales = self._row_scales()
-        blocks = [s[:, None] * jac for s in scales[: len(self.weights)]]
-        if self.previous is not None:
-            blocks.append(scales[len(self.weights)][:, None] * jac)
-            if self.before is not None:
-                blocks.append(scales[-1][:, None] * jac[2::3])
-        blocks.append(np.diag(np.sqrt(self._prior_diag)))
-        return np.vstack(blocks)
+        return kernels.stacked_jacobian(np.ascontiguousarray(x, dtype=np.float64),
+                                        *self._problem)  # fmt: skip
+
+
+_REASONS = {kernels.GRADIENT: "gradient", kernels.STEP: "step", kernels.ITERATIONS: "iterations"}

@@ -17,7 +17,8 @@ shoulders and hips three.
 
 Jacobian: an angle about world axis a at pivot p moves every joint j below it by
 a × (P_j − p); the axes of Rz·Ry·Rx are F·e_z, F·Rz·e_y and F·Rz·Ry·e_x. A bone length
-moves its subtree along the bone.
+moves its subtree along the bone. Both run as compiled kernels (:mod:`pipeline.kernels`):
+this module holds the tree's layout and the Python-facing API.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.rotations import euler_zyx_matrix
+from pipeline import kernels
 from pipeline.skeleton import JOINTS, PARENTS
 
 N_JOINTS = len(JOINTS)
@@ -95,41 +96,7 @@ def _subtrees() -> np.ndarray:
 
 SUBTREE = _subtrees()
 PARENT_ARRAY = np.array(PARENTS)
-
-
-def _levels() -> tuple[np.ndarray, ...]:
-    depth = np.zeros(N_JOINTS, dtype=int)
-    for j in range(1, N_JOINTS):
-        depth[j] = depth[PARENTS[j]] + 1
-    return tuple(np.flatnonzero(depth == d) for d in range(1, depth.max() + 1))
-
-
-LEVELS = _levels()
-"""Non-root joints grouped by depth in the tree: each group's parents are all known once
-the groups before it are."""
-LEVEL_ORDER = np.concatenate([[0], *LEVELS])  # joints sorted by depth
-LEVEL_RANK = np.argsort(LEVEL_ORDER)  # kinefit15 index → position in LEVEL_ORDER
-
-
-def _level_blocks() -> tuple[tuple[slice, np.ndarray], ...]:
-    blocks, start = [], 1
-    for level in LEVELS:
-        blocks.append((slice(start, start + len(level)), LEVEL_RANK[PARENT_ARRAY[level]]))
-        start += len(level)
-    return tuple(blocks)
-
-
-LEVEL_BLOCKS = _level_blocks()
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis; twice as fast as ``np.cross`` on these small arrays."""
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
-_TRANSLATION_COLUMNS = np.tile(np.eye(3), (N_JOINTS, 1))
+assert (PARENT_ARRAY[1:] < np.arange(1, N_JOINTS)).all()  # the kernels walk joints in order
 
 
 @dataclass(frozen=True)
@@ -138,7 +105,6 @@ class Pose:
 
     positions: np.ndarray  # (15, 3)
     frames: np.ndarray  # (15, 3, 3) each bone's frame (root: the root's)
-    parent_frames: np.ndarray  # (15, 3, 3)
     angles: np.ndarray  # (15, 3) the Euler angles that made it
 
 
@@ -175,12 +141,10 @@ class Kinematics:
             free = np.array([(False,) * 3] + [DOF[j] for j in JOINTS[1:]])
         self.free = np.asarray(free, dtype=bool)
         self.free[0] = False  # the root's rotation has its own three parameters
-        self.angle_index = np.argwhere(self.free)  # (K, 2): bone, axis (0 x, 1 y, 2 z)
+        self.angle_index = np.argwhere(self.free).astype(np.int64)  # (K, 2): bone, axis
         self.n_params = 6 + len(self.angle_index)
-        bones = self.angle_index[:, 0]
-        masks = np.concatenate([np.repeat(SUBTREE[:1], 3, 0), SUBTREE[bones]]).astype(float)
-        masks[:3, 0] = 0.0  # the root's own position does not turn
-        self._masks = masks[:, :, None]
+        # compile (or load) the kernels now, not in the first frame of a live worker
+        kernels.warm_up(self.angle_index, PARENT_ARRAY, SUBTREE)
 
     def angles(self, theta: np.ndarray) -> np.ndarray:
         """(15, 3) Euler angles (α, β, γ) per bone; row 0 is the root's orientation."""
@@ -195,52 +159,30 @@ class Kinematics:
         )
 
     def forward(self, theta: np.ndarray, body: BodyModel) -> Pose:
-        """Joint positions and frames for θ. The tree is walked level by level (4 levels)
-        in an order where each level is one contiguous block, so a level is two batched
-        products: this is what keeps an LM iteration cheap."""
-        angles = self.angles(theta)
-        rot = euler_zyx_matrix(angles)[LEVEL_ORDER]
-        bones = (body.rest * body.lengths[:, None])[LEVEL_ORDER, :, None]
-        frames = np.empty((N_JOINTS, 3, 3))
-        positions = np.empty((N_JOINTS, 3))
-        frames[0] = rot[0]
-        positions[0] = theta[:3]
-        for block, parents in LEVEL_BLOCKS:
-            frame = frames.take(parents, axis=0) @ rot[block]
-            frames[block] = frame
-            positions[block] = positions.take(parents, axis=0) + (frame @ bones[block])[:, :, 0]
-        frames, positions = frames[LEVEL_RANK], positions[LEVEL_RANK]
-        parent_frames = frames[np.maximum(PARENT_ARRAY, 0)]
-        parent_frames[0] = frames[0]
-        return Pose(positions, frames, parent_frames, angles)
+        """Joint positions and frames for θ (compiled: :func:`pipeline.kernels.forward`)."""
+        positions, frames = np.empty((N_JOINTS, 3)), np.empty((N_JOINTS, 3, 3))
+        angles = np.empty((N_JOINTS, 3))
+        kernels.forward(
+            np.ascontiguousarray(theta, dtype=np.float64),
+            self.angle_index,
+            PARENT_ARRAY,
+            np.ascontiguousarray(body.lengths, dtype=np.float64),
+            np.ascontiguousarray(body.rest, dtype=np.float64),
+            positions,
+            frames,
+            angles,
+        )
+        return Pose(positions, frames, angles)
 
     def jacobian(self, pose: Pose, body: BodyModel, *, with_lengths: bool = False) -> np.ndarray:
         """∂positions/∂θ as (45, n_params) [+ 14 length columns when ``with_lengths``]."""
-        positions, frames = pose.positions, pose.frames
-        base = pose.parent_frames.copy()
-        base[0] = np.eye(3)  # the root turns about world axes at its own position
-        # axes of Rz·Ry·Rx in world: F·Rz·Ry·e_x, F·Rz·e_y, F·e_z, written out as they run
-        # in every accepted LM step: Rz·e_x = (cz, sz, 0), Rz·e_y = (−sz, cz, 0),
-        # Ry·e_x = (cy, 0, −sy)
-        cz, sz = np.cos(pose.angles[:, 2:3]), np.sin(pose.angles[:, 2:3])
-        cy, sy = np.cos(pose.angles[:, 1:2]), np.sin(pose.angles[:, 1:2])
-        x_axis, y_axis, z_axis = base[:, :, 0], base[:, :, 1], base[:, :, 2]
-        rz_x = x_axis * cz + y_axis * sz
-        axes = np.stack([rz_x * cy - z_axis * sy, y_axis * cz - x_axis * sz, z_axis], axis=1)
-        # (15 bones, 3 axes α β γ, 3)
-        pivots = positions[np.maximum(PARENT_ARRAY, 0)]
-        pivots[0] = positions[0]
-        bone, axis = self.angle_index[:, 0], self.angle_index[:, 1]
-        all_axes = np.concatenate([axes[0], axes[bone, axis]])  # (3 + K, 3)
-        all_pivots = np.concatenate([np.repeat(pivots[:1], 3, 0), pivots[bone]])
-        cols = _cross(all_axes[:, None, :], positions[None] - all_pivots[:, None, :])
-        cols *= self._masks
-        n = N_JOINTS * 3
-        jac = np.zeros((n, self.n_params + (N_JOINTS - 1 if with_lengths else 0)))
-        jac[:, :3] = _TRANSLATION_COLUMNS
-        jac[:, 3 : self.n_params] = cols.reshape(len(all_axes), n).T
-        if with_lengths:
-            directions = np.einsum("jab,jb->ja", frames, body.rest)  # world bone directions
-            length_cols = SUBTREE[1:, :, None] * directions[1:, None, :]  # (14, 15, 3)
-            jac[:, self.n_params :] = length_cols.reshape(N_JOINTS - 1, n).T
-        return jac
+        return kernels.point_jacobian(
+            pose.positions,
+            pose.frames,
+            pose.angles,
+            self.angle_index,
+            PARENT_ARRAY,
+            SUBTREE,
+            np.ascontiguousarray(body.rest, dtype=np.float64),
+            with_lengths,
+        )

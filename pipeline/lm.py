@@ -11,6 +11,12 @@ fusion energy is a weighted sum of squared point residuals) never builds the sta
 
 Defaults are the paper's: τ = 1e-6, ε1 = ε2 = 1e-12, Kmax = 100, ν0 = 2 (Madsen, Nielsen &
 Tingleff, *Methods for Non-linear Least Squares Problems*, 2004, Algorithm 3.16).
+
+This loop takes any problem as two callables. The per-frame fusion runs the same algorithm
+compiled together with its energy (:meth:`pipeline.energy.FrameEnergy.solve`, in
+:mod:`pipeline.kernels`), where a Python loop's call overhead would be most of the time;
+this one is its reference (``tests/pipeline/test_kernels.py`` checks they take the same
+steps).
 """
 
 from __future__ import annotations
