@@ -6,9 +6,10 @@ INPUT per frame: kinefit15 positions (15, 3) and confidence (15,) (e.g. a
 in a ring buffer long enough for the longest rep. With templates enrolled the reps are cut by
 the :class:`~pipeline.coach.segmentation.TemplateSegmenter` (rebuilt when the library
 changes, so a new template needs no restart), without them by the template-free
-:class:`~pipeline.coach.segmentation.RepSegmenter`. The rep counter counts recognised reps
-only, so walking into position or fidgeting that the segmenter mistakes for a movement does
-not count unless it looks like an exercise.
+:class:`~pipeline.coach.segmentation.RepSegmenter`; the library is asked whether it changed
+every 0.5 s, not every frame (each ask reads the index's modification time). The rep
+counter counts recognised reps only, so walking into position or fidgeting that the
+segmenter mistakes for a movement does not count unless it looks like an exercise.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pipeline.coach.segmentation import (
 )
 
 MAX_REP_SECONDS = 12.0
+CHECK_SECONDS = 0.5  # how often the library is asked whether it changed
 
 
 class LiveCoach:
@@ -46,6 +48,7 @@ class LiveCoach:
         self._axes: list[MotionAxis] | None = None
         self._segmenter: RepSegmenter | TemplateSegmenter | None = None
         self._origin = 0  # stream frame of the current segmenter's first frame
+        self._check_every = max(1, int(CHECK_SECONDS * fps))
 
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
         return self.push_features(compute_features(positions[None], confidence[None]).values[0])
@@ -85,6 +88,10 @@ class LiveCoach:
         return np.array(rows)
 
     def _current_segmenter(self) -> RepSegmenter | TemplateSegmenter:
+        """The segmenter for the library as it is: asked every ``CHECK_SECONDS``, not every
+        frame (each ask stats the library's index), so a new template counts within 0.5 s."""
+        if self._segmenter is not None and self.frame % self._check_every:
+            return self._segmenter
         axes = self.coach.motion_axes()
         if self._segmenter is None or axes is not self._axes:
             self._axes, self._origin = axes, self.frame

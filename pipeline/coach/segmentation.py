@@ -10,6 +10,17 @@ when it has fallen back by (1 − ``off``) of its own rise — relative to the v
 zero, so a baseline a little off only raises the valley. Guards against double counts: a
 rep must last ``min_seconds`` and reach a minimum rise.
 
+The level alone cannot tell a rep that moves twice (a hurdle step lifted twice: the level
+falls part-way and rises again) from two reps, nor two reps that do not come back to rest in
+between (lunges resting half down) from one. For the focus detector (below; every detector
+while none is the focus) the templates decide, by the rep's *phase*
+(:mod:`pipeline.coach.phase`: open-end DTW of the level so far against the templates' level
+curves, the share of a template it covers): a rep that falls past ``off`` and rises again
+before it is back at rest, covering less than ``whole_phase`` of its templates, is held up
+to ``hold_seconds`` and goes on if the level climbs back (once per rep); a dip below
+``split_off`` of the rise that does not reach ``off`` ends the rep when it already covers
+``whole_phase``. A rep's end is still out within 0.5 s.
+
 - :class:`TemplateSegmenter` (used whenever templates are enrolled): each enrolled exercise,
   as recorded and mirrored, gives a :class:`MotionAxis` — its templates' resting pose and the
   direction their segments turn in, scaled so the level is 0 at rest and 1 at the templates'
@@ -18,9 +29,12 @@ rep must last ``min_seconds`` and reach a minimum rise.
   move, and swamp any exercise-blind signal. One detector per axis proposes reps; the
   first proposal the coach's recognition confirms (same exercise) picks the *focus*
   detector, and from then on only the focus detector's reps count, so other exercises'
-  partial projections and the idle arm's counter-movement cannot add reps. The focus is
-  dropped when two reps in a row are recognised as another exercise or other detectors
-  keep proposing reps without the focus one (the person changed exercise or side).
+  partial projections and the idle arm's counter-movement cannot add reps. The focus
+  moves to another detector that keeps seeing a larger share of its own templates'
+  movement (a change of exercise or side) only when recognition calls that rep the new
+  detector's exercise (a shallow side lunge is seen larger by the inline lunge's axis) and
+  never to the mirrored twin of a symmetric exercise (the same movement); it is dropped
+  when two reps in a row are recognised as another exercise.
 - :class:`RepSegmenter` (no templates, e.g. while a coach records a new exercise): the mean
   of the two largest rotations (radians) of any body segments away from a resting pose
   learnt while idle, median-filtered over 9 frames: a one-arm movement moves one or two
@@ -35,10 +49,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from pipeline.coach.features import CHANNELS, SEGMENTS, Features
+from pipeline.coach.phase import phase
 
 SEGMENT_COLUMNS = np.array(
     [[CHANNELS.index(f"{name}_{axis}") for axis in "xyz"] for name, _, _ in SEGMENTS]
@@ -67,8 +83,13 @@ class SegmenterConfig:
     smooth_frames: int = 9  # median window: longer than a tracking glitch (2-8 frames)
     rest_rate: float = 0.05  # per idle frame, how fast the resting pose follows
     axis_floor: float = 0.15  # template detectors: share of the templates' excursion
-    discover_rise: float = 0.3  # share of the templates' excursion a rep must rise to set
+    discover_rise: float = 0.2  # share of the templates' excursion a rep must rise to set
     # the focus (walking in or fidgeting moves far less)
+    split_off: float = 0.6  # a dip below this share of the rise may end a rep (_split)
+    whole_phase: float = 0.75  # a rep so far aligned with this share of its templates is
+    # whole: it may end at a dip (_split); one ending short of it goes on (_resume)
+    hold_seconds: float = 0.5  # how long after its end a part-rep waits for the rest of it
+    history_seconds: float = 12.0  # levels kept for the phase check (the longest rep)
     focus_patience: int = 3  # another detector's reps rising above the focus's before it takes over
 
 
@@ -81,14 +102,26 @@ def _overlap(a: RepSpan, b: RepSpan) -> float:
 class Hysteresis:
     """Cuts one level signal into reps (see the module docstring)."""
 
-    def __init__(self, fps: float, config: SegmenterConfig, floor: float, adaptive: bool):
+    def __init__(
+        self,
+        fps: float,
+        config: SegmenterConfig,
+        floor: float,
+        adaptive: bool,
+        phase: Callable[[int, int, float], float | None] | None = None,
+    ):
         self.fps, self.config, self.floor, self.adaptive = fps, config, floor, adaptive
+        self.phase = phase  # (start, end, start level) → share of a template, None: not asked
+        self.dip: tuple[float, int] | None = None  # the lowest level since a fall past split_off
+        self.resumed = False  # the active rep has been resumed once already
+        self.held: tuple[float, int, int] | None = None  # resumed: (lowest, its frame, since)
         self.amplitudes: deque[float] = deque(maxlen=7)
         self.active = False
         self.valley, self.valley_frame = np.inf, 0
         self.bottom_frame = 0  # the last frame the level was near the valley
         self.start, self.start_level, self.peak = 0, 0.0, 0.0
         self.ended = False  # the active phase ended on the last frame pushed
+        self.last = (0, np.inf)  # the last frame pushed and its level
         self.tail: tuple[int, float, int] | None = None  # fallen past ``off``, still falling
 
     def typical_amplitude(self) -> float:
@@ -96,7 +129,7 @@ class Hysteresis:
 
     def push(self, frame: int, level: float) -> RepSpan | None:
         cfg = self.config
-        self.ended = False
+        self.ended, self.last = False, (frame, level)
         if not self.active:
             rise = max(self.floor, cfg.on * self.typical_amplitude())
             if level < self.valley:
@@ -111,10 +144,12 @@ class Hysteresis:
                 lead = int(cfg.lead_seconds * self.fps)
                 self.start = max(self.valley_frame, self.bottom_frame - lead)
             return None
+        if self.held is not None:
+            return self._hold(frame, level)
         if self.tail is None:
             self.peak = max(self.peak, level)
             if level - self.start_level > cfg.off * (self.peak - self.start_level):
-                return None
+                return self._split(frame, level)
             self.tail = (frame, level, frame)  # crossed: (since, lowest level, its frame)
         since, lowest, end = self.tail
         if level < lowest:
@@ -126,15 +161,70 @@ class Hysteresis:
         rising = level > lowest + 0.05 * (self.peak - self.start_level)
         if not (bottom or rising or frame - since >= cfg.tail_seconds * self.fps):
             return None  # still coming down: the rep ends where the fall stops
+        if not bottom and self._resume(lowest, end):
+            return None
         return self._finish(lowest, end)
 
+    def _split(self, frame: int, level: float) -> RepSpan | None:
+        """A dip below ``split_off`` of the rise that rises again without reaching ``off``:
+        the rep ends there when the templates say it is a whole one (reps that do not come back
+        to rest in between, e.g. lunges resting half down)."""
+        rise = self.peak - self.start_level
+        if self.phase is None or level - self.start_level > self.config.split_off * rise:
+            self.dip = None
+            return None
+        if self.dip is None or level < self.dip[0]:
+            self.dip = (level, frame)
+            return None
+        if level <= self.dip[0] + 0.05 * rise:
+            return None
+        lowest, end = self.dip
+        self.dip = None
+        share = self.phase(self.start, end, self.start_level)
+        if share is None or share < self.config.whole_phase:
+            return None
+        return self._finish(lowest, end)
+
+    def _resume(self, lowest: float, end: int) -> bool:
+        """When the templates say the rep so far is only part of one (a movement done twice
+        per rep, e.g. a hurdle step lifted twice), hold its end: see :meth:`_hold`."""
+        if self.phase is None or self.resumed:
+            return False
+        share = self.phase(self.start, end, self.start_level)
+        if share is None or share >= self.config.whole_phase:
+            return False
+        self.resumed, self.tail, self.held = True, None, (lowest, end, end)
+        return True
+
+    def _hold(self, frame: int, level: float) -> RepSpan | None:
+        """A held rep goes on if the level climbs back past ``off`` within ``hold_seconds``
+        of where it had ended; else it ends there after all, out ``hold_seconds`` after."""
+        lowest, end, since = self.held  # since: the end it was held at
+        if level < lowest:
+            lowest, end = level, frame
+        self.held = (lowest, end, since)
+        if level - self.start_level > self.config.off * (self.peak - self.start_level):
+            self.held = None  # the second half of the rep
+            return None
+        if frame - since >= self.config.hold_seconds * self.fps:
+            return self._finish(lowest, end)
+        return None
+
     def flush(self) -> RepSpan | None:
-        """The stream ended: a rep on its way down ends here (recorded files)."""
-        return None if self.tail is None else self._finish(self.tail[1], self.tail[2])
+        """The stream ended: a rep on its way down ends here (recorded files: the file is
+        cut as the last rep comes down, maybe before it has fallen past ``off``)."""
+        if self.held is not None:
+            return self._finish(self.held[0], self.held[1])
+        if self.tail is not None:
+            return self._finish(self.tail[1], self.tail[2])
+        frame, level = self.last
+        fallen = level - self.start_level <= self.config.split_off * (self.peak - self.start_level)
+        return self._finish(level, frame) if self.active and fallen else None
 
     def _finish(self, level: float, end: int) -> RepSpan | None:
         cfg = self.config
-        self.active, self.ended, self.tail = False, True, None
+        self.active, self.ended, self.tail, self.resumed = False, True, None, False
+        self.held = self.dip = None
         self.valley, self.valley_frame = level, end
         amplitude = self.peak - self.start_level
         long_enough = (end - self.start + 1) >= cfg.min_seconds * self.fps
@@ -201,14 +291,20 @@ class MotionAxis:
     mirrored: bool
     rest: np.ndarray  # (S·3,) segment directions at rest
     gain: np.ndarray  # (S·3,) peak − rest, divided by its squared norm
+    curves: tuple[np.ndarray, ...] = ()  # each template's level, frame by frame
+
+
+def _filled(values: np.ndarray) -> np.ndarray:
+    """Unseen values replaced by the channel's mean (0 when never seen)."""
+    with np.errstate(all="ignore"):
+        fill = np.nan_to_num(np.nanmean(values, axis=0))
+    return np.where(np.isfinite(values), values, fill)
 
 
 def _rest_and_peak(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """A template's resting pose (median of its first and last frames: a rep starts and
     ends at rest) and peak (mean of the frames ≥ 80 % of the way furthest from rest)."""
-    with np.errstate(all="ignore"):
-        fill = np.nan_to_num(np.nanmean(values, axis=0))
-    x = np.where(np.isfinite(values), values, fill)
+    x = _filled(values)
     rest = np.median(np.vstack([x[:3], x[-3:]]), axis=0)
     distance = np.linalg.norm((x - rest)[:, DIRECTION_COLUMNS], axis=1)
     if len(x) < 2 or distance.max() <= 0:
@@ -219,7 +315,8 @@ def _rest_and_peak(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
     """Each exercise's axis as recorded and mirrored, from its templates' features (T, C)
     (the median resting pose and peak over templates, so one odd recording cannot steer
-    it)."""
+    it), with each template's level on it (the same on the mirrored axis, which sees the
+    templates mirrored)."""
     axes = []
     for name, templates in exercises.items():
         found = [rp for rp in (_rest_and_peak(v) for v in templates) if rp is not None]
@@ -228,11 +325,20 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
         rows = np.vstack(
             [np.median([r for r, _ in found], axis=0), np.median([p for _, p in found], axis=0)]
         )
+        rest, peak = rows[:, DIRECTION_COLUMNS]
+        step = peak - rest
+        if np.dot(step, step) <= 1e-6:
+            continue
+        gain = step / np.dot(step, step)
+        curves = tuple(
+            np.ascontiguousarray((_filled(v)[:, DIRECTION_COLUMNS] - rest) @ gain)
+            for v in templates
+            if len(v) >= 2
+        )
         for mirrored, pose in ((False, Features(rows)), (True, Features(rows).mirrored())):
             rest, peak = pose.values[:, DIRECTION_COLUMNS]
             step = peak - rest
-            if np.dot(step, step) > 1e-6:
-                axes.append(MotionAxis(name, mirrored, rest, step / np.dot(step, step)))
+            axes.append(MotionAxis(name, mirrored, rest, step / np.dot(step, step), curves))
     return axes
 
 
@@ -258,8 +364,12 @@ class TemplateSegmenter:
         self.rest = np.array([a.rest for a in axes])
         self.gain = np.array([a.gain for a in axes])
         self.asymmetric = self._asymmetric(axes)
-        self.detectors = [Hysteresis(fps, cfg, cfg.axis_floor, adaptive=False) for _ in axes]
+        self.detectors = [
+            Hysteresis(fps, cfg, cfg.axis_floor, adaptive=False, phase=partial(self._phase, d))
+            for d in range(len(axes))
+        ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
+        self.levels: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
@@ -285,6 +395,7 @@ class TemplateSegmenter:
         x = np.where(np.isfinite(self.last_seen), self.last_seen, self.rest)  # unseen: at rest
         self.recent.append(np.einsum("dk,dk->d", self.gain, x - self.rest))
         levels = np.median(np.array(self.recent), axis=0)
+        self.levels.append(levels)
         out = None
         for d, detector in enumerate(self.detectors):
             span = detector.push(self.frame, float(levels[d]))
@@ -317,23 +428,45 @@ class TemplateSegmenter:
         if self.focus is not None:
             if d == self.focus:
                 return self._emit(d, span)
-            if span.peak <= float(np.median(self.peaks[self.focus])):
+            if span.peak <= float(np.median(self.peaks[self.focus])) or self._twin(d):
                 return None
             self.better[d] = self.better.get(d, 0) + 1  # this axis sees more of the movement
             if self.better[d] < self.config.focus_patience:
                 return None
-            self._set_focus(self._best_fit())
+            best = self._best_fit()
+            if not self._confirmed(best, span):
+                return None  # a similar exercise's axis, not a change of exercise
+            self._set_focus(best)
             return self._emit(d, span) if d == self.focus else None
-        if span.peak < self.config.discover_rise:
-            return None
-        exercise, mirrored = self._recognised(span)
-        axis = self.axes[d]
-        if exercise != axis.exercise:
-            return None
-        if axis.exercise in self.asymmetric and mirrored != axis.mirrored:
+        if span.peak < self.config.discover_rise or not self._confirmed(d, span):
             return None
         self._set_focus(d)
         return self._emit(d, span)
+
+    def _twin(self, d: int) -> bool:
+        """Detector ``d`` is the focus exercise mirrored, and the exercise is symmetric:
+        the same movement, so seeing more of it is noise, not a change of side."""
+        exercise = self.axes[d].exercise
+        return exercise == self.axes[self.focus].exercise and exercise not in self.asymmetric
+
+    def _confirmed(self, d: int, span: RepSpan) -> bool:
+        """Recognition calls ``span`` detector ``d``'s exercise (and side, if one-sided)."""
+        exercise, mirrored = self._recognised(span)
+        axis = self.axes[d]
+        if exercise != axis.exercise:
+            return False
+        return axis.exercise not in self.asymmetric or mirrored == axis.mirrored
+
+    def _phase(self, d: int, start: int, end: int, start_level: float) -> float | None:
+        """The share of its templates detector ``d``'s rep start..end covers
+        (:mod:`pipeline.coach.phase`); None (not asked) for detectors other than the focus
+        once one is set, or when the rep began before the levels kept."""
+        first = self.frame - len(self.levels) + 1
+        if (self.focus is not None and d != self.focus) or start < first:
+            return None
+        rows = list(self.levels)[start - first : end - first + 1]
+        candidate = np.array([row[d] for row in rows]) - start_level
+        return phase(candidate, list(self.axes[d].curves))
 
     def _best_fit(self) -> int:
         """Of the detectors that keep seeing more than the focus, the one whose rises come

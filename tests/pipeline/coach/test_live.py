@@ -1,6 +1,7 @@
 import numpy as np
 
 from pipeline.coach.coach import Coach
+from pipeline.coach.features import CHANNELS
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
@@ -30,3 +31,26 @@ def test_live_stream_counts_and_scores_reps_as_they_end(tmp_path):
     for (i, result), (_, end) in zip(events, session.motion.reps, strict=True):
         assert result.exercise == "deep_squat" and i <= end + 15  # within 0.5 s of the end
     assert live.push(np.full((15, 3), np.nan), np.zeros(15)) is None
+
+
+def test_the_library_is_asked_twice_a_second_and_a_new_template_counts_from_then(tmp_path):
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=1))
+    seq = SkeletonSequence(30.0, "kinefit15", session.truth)
+    a, b = session.motion.reps[0]
+    lib.add(seq.slice(a, b + 1), "deep_squat", group="p1")
+    coach = Coach(lib)
+    calls = []
+    ask = coach.motion_axes
+    coach.motion_axes = lambda: calls.append(1) or ask()
+    live = LiveCoach(coach)
+    rows = np.full((90, len(CHANNELS)), np.nan)  # no one in view
+    for row in rows:
+        live.push_features(row)
+    assert len(calls) == 6  # every 0.5 s, not every frame
+    first = live._segmenter
+    a, b = session.motion.reps[1]
+    lib.add(seq.slice(a, b + 1), "deep_squat", group="p2")
+    for row in rows[:15]:
+        live.push_features(row)
+    assert live._segmenter is not first  # rebuilt within 0.5 s of the library's change

@@ -8,6 +8,7 @@ from pipeline.coach.coach import Coach
 from pipeline.coach.evaluation import _coach, load_uiprmd
 from pipeline.coach.features import compute_features
 from pipeline.coach.live import LiveCoach
+from pipeline.coach.phase import phase
 from pipeline.coach.segmentation import (
     DIRECTION_COLUMNS,
     Hysteresis,
@@ -53,6 +54,61 @@ def test_hysteresis_drops_reps_shorter_than_min_seconds():
 def test_a_rep_starts_where_the_level_leaves_the_bottom_not_at_the_idles_start():
     spans = _cut(_bumps(2))  # the first bump begins at frame 45, after 45 idle frames
     assert 45 - 15 <= spans[0].start <= 50  # at most lead_seconds (0.5 s) before
+
+
+def _lift(frames: int = 40) -> np.ndarray:
+    return np.sin(np.linspace(0, np.pi, frames)) ** 2
+
+
+def _double_lift() -> np.ndarray:
+    """One rep that moves twice, dipping to 20 % in between (a hurdle step lifted twice)."""
+    up, down = _lift()[:20], _lift()[20:]
+    return np.concatenate([up, 0.2 + 0.8 * down, 0.2 + 0.8 * up, down])
+
+
+def test_phase_is_the_share_of_a_template_the_candidate_aligns_with():
+    curves = [_double_lift()]
+    half = curves[0][:40]  # up and down to the dip
+    assert 0.3 < phase(half, curves) < 0.6
+    assert phase(curves[0], curves) > 0.95
+    assert phase(0.3 * curves[0], curves) > 0.95  # shallow but whole: compared by shape
+    # against single-lift templates it is a whole rep, ended a little before rest
+    assert phase(half, [_lift()]) > SegmenterConfig().whole_phase
+
+
+def _cut_with_phase(level: np.ndarray, curves: list[np.ndarray]) -> list:
+    """Hysteresis on ``level`` asking the templates' phase of each rep so far."""
+
+    def share(start: int, end: int, start_level: float) -> float:
+        return phase(level[start : end + 1] - start_level, curves)
+
+    detector = Hysteresis(FPS, SegmenterConfig(), 0.15, adaptive=False, phase=share)
+    return [s for s in (detector.push(i, v) for i, v in enumerate(level)) if s is not None]
+
+
+def test_a_rep_that_moves_twice_is_one_rep_when_its_templates_move_twice():
+    rest = np.zeros(30)
+    level = np.concatenate([rest, *[np.concatenate([_double_lift(), rest]) for _ in range(4)]])
+    level = level + 0.01 * np.random.default_rng(2).standard_normal(len(level))
+    assert len(_cut(level)) == 8  # the level alone cuts each lift
+    spans = _cut_with_phase(level, [_double_lift()])
+    assert len(spans) == 4
+    for k, span in enumerate(spans):
+        end = 30 + k * (len(_double_lift()) + 30) + len(_double_lift()) - 1
+        assert end - 15 <= span.end <= end + 15  # within 0.5 s of the rep's end
+    assert len(_cut_with_phase(level, [_lift()])) == 8  # single-lift templates: 8 reps
+
+
+def test_reps_that_do_not_come_back_to_rest_are_split_when_the_templates_say_whole():
+    up, down = _lift(60)[:30], _lift(60)[30:]
+    between = [0.35 + 0.65 * down, 0.35 + 0.65 * up]  # resting part-way (a lunge held down)
+    level = np.concatenate([np.zeros(20), up, *between, *between, *between, down, np.zeros(30)])
+    assert len(_cut(level)) == 1  # never back below 30 % of the rise: one long rep
+    template = np.concatenate([np.zeros(3), _lift(60), np.zeros(3)])  # a rep cut at rest
+    spans = _cut_with_phase(level, [template])
+    assert len(spans) == 4
+    for span, dip in zip(spans, [79, 139, 199], strict=False):
+        assert dip - 5 <= span.end <= dip  # at the dip between reps, not later
 
 
 def _truth_reps(exercise: str, seed: int, reps: int = 2, **spec) -> list[np.ndarray]:
@@ -170,15 +226,29 @@ def uiprmd_reps(uiprmd_dir):
 
 
 @pytest.mark.parametrize(
-    ("exercise", "subject"),
-    [("inline_lunge", 2), ("side_lunge", 5), ("standing_shoulder_extension", 3)],
+    ("exercise", "subject", "correct"),
+    [
+        ("inline_lunge", 2, True),
+        ("side_lunge", 5, True),
+        ("standing_shoulder_extension", 3, True),
+        ("hurdle_step", 5, True),
+        ("side_lunge", 5, False),
+        ("sit_to_stand", 5, False),
+    ],
 )
-def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, subject):
-    """Ten real Kinect reps end to end, templates from the other subjects (these three
-    streams were miscounted by 10, 2 and 2 before the template-driven segmenter)."""
+def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, subject, correct):
+    """Ten real Kinect reps end to end, templates from the other subjects (the first three
+    streams were miscounted by 10, 2 and 2 before the template-driven segmenter; the others
+    by +5 (each rep lifted twice), -3 (shallow side lunges, the focus lost to the inline
+    lunge) and -1 (a rep lost while the focus moved to the mirrored sit-to-stand) before the
+    templates' phase, recognition-confirmed focus moves and symmetric twins)."""
     coach = _coach([r for r in uiprmd_reps if r.subject != subject], with_errors=False)
     test = sorted(
-        (r for r in uiprmd_reps if (r.exercise, r.subject, r.correct) == (exercise, subject, True)),
+        (
+            r
+            for r in uiprmd_reps
+            if (r.exercise, r.subject, r.correct) == (exercise, subject, correct)
+        ),
         key=lambda r: r.path,
     )
     live = LiveCoach(coach)
