@@ -5,22 +5,28 @@ INPUT: a rep's features (T, C) (or a kinefit15 sequence and a frame range) and a
 (or ``unknown``), nearest template, DTW value, score 0-100, standard or not, cues, tempo,
 range of motion — the fields of ``kinefit score --json``.
 
-Method, per exercise model built from the library (rebuilt when the library changes):
+Method, per exercise model built from the library (when the library changes, only the
+exercises whose templates changed are refitted; features are cached per template):
 - **recognition**: the rep, as done and mirrored (left/right swapped), against every
   template of every exercise (correct ones and error examples: a badly done squat is still
   a squat) by multichannel DTW (``aligned_dtw``) on all channels (the features and their
   change from the rep's start, :func:`~pipeline.coach.features.with_motion`) with equal
   weights, so values compare across exercises; the five nearest vote, weighted by
   1/value. ``unknown`` when even the nearest is beyond half the way to another exercise's
-  templates and beyond how far the exercise's own templates lie from each other.
+  templates and beyond how far the exercise's own templates lie from each other, unless
+  it is clearly more this exercise than any other (every other exercise's nearest, as far
+  as the candidates show, at least twice as far): an incorrect rep lies beyond the spread
+  of the correct ones yet is still its exercise, done badly (UI-PRMD, LOSO, correct
+  references only: recognition of all reps 93.7 % → 94.7 %).
 - **nearest template**: DTW on the exercise's own channel weights (channels weigh by how
   much they move in its correct templates) against its correct templates; its value is
   the reported distance, its path gives the cues.
-- **standard or needs correction**: the rep's shape statistics against the references'
+- **standard or needs correction**: the rep's movement statistics against the references'
   (:mod:`pipeline.coach.form`): one-class with λ calibrated across persons when only
-  correct references exist, two-class when error examples are enrolled.
-- **score**: 100·2^(−z/λ) of the form statistic: 100 for a textbook rep, 50 at the
-  threshold of the one-class test.
+  correct references exist, a class-balanced logistic regression fitted on the correct
+  references and the error examples when error examples are enrolled.
+- **score**: 50 at the decision: 100·2^(−z/λ) of the one-class statistic (100 for a
+  textbook rep), or 100·P(correct) of the two-class model.
 - **cues**: the channels that deviate most (weight × mean signed difference along the DTW
   path), in words with the size and direction of the change; a rep nearest to a named
   error example gets that error's cue first. A mirrored match names the side actually used.
@@ -57,6 +63,7 @@ ANGLE_COLUMNS = {name: CHANNELS.index(name) for name, *_ in ANGLES}
 class CoachConfig:
     window: float = 0.35  # Sakoe–Chiba band, share of the longer sequence
     unknown_factor: float = 3.0  # unknown beyond this × the exercise's largest LOO value
+    clear_margin: float = 2.0  # ...unless another exercise's nearest is this many times further
     neighbours: int = 5  # recognition votes among this many nearest templates
     keep: int = 24  # templates aligned in full after the DTW screen
     weight_floor: float = 0.15  # share of the largest movement weight every channel keeps
@@ -166,6 +173,7 @@ def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> N
     a rep half-way there is still more this exercise than any other, so "unknown" starts
     beyond half of it (or beyond the exercise's own spread, whichever is larger)."""
     for name, model in models.items():
+        model.separation = math.inf
         others = [v for other, m in models.items() if other != name for v in m.values]
         if not others:
             continue
@@ -191,6 +199,7 @@ class Coach:
         self.config = config or CoachConfig()
         self._version: float | None = None
         self._models: dict[str, ExerciseModel] = {}
+        self._features: dict[str, np.ndarray] = {}  # per template id, for incremental rebuilds
         self._axes: tuple[dict[str, ExerciseModel], list[MotionAxis]] | None = None
 
     @classmethod
@@ -210,21 +219,33 @@ class Coach:
         return coach
 
     def models(self) -> dict[str, ExerciseModel]:
-        """The exercise models, rebuilt whenever the library changed on disk."""
+        """The exercise models, refreshed whenever the library changed on disk: only the
+        exercises whose templates changed are refitted (features are cached per template),
+        then the separations between exercises, which depend on all of them."""
         if self.library is None:
             return self._models
         version = self.library.version
         if version != self._version:
-            self._models = {}
+            models = {}
             for name in self.library.exercises():
                 templates = self.library.templates(name)
-                values = [
-                    compute_features(*_k15(self.library.sequence(t))).values for t in templates
-                ]
-                self._models[name] = build_model(name, templates, values, self.config)
-            _set_separations(self._models, self.config)
-            self._version = version
+                old = self._models.get(name)
+                if old is not None and old.templates == templates:
+                    models[name] = old
+                    continue
+                values = [self._template_features(t) for t in templates]
+                models[name] = build_model(name, templates, values, self.config)
+            known = {t.id for t in self.library.templates()}
+            self._features = {k: v for k, v in self._features.items() if k in known}
+            _set_separations(models, self.config)
+            self._models, self._version = models, version
         return self._models
+
+    def _template_features(self, template: Template) -> np.ndarray:
+        if template.id not in self._features:
+            seq = self.library.sequence(template)
+            self._features[template.id] = compute_features(*_k15(seq)).values
+        return self._features[template.id]
 
     def motion_axes(self) -> list[MotionAxis]:
         """The exercises' motion axes for rep segmentation (rebuilt with the models)."""
@@ -313,6 +334,10 @@ class Coach:
         value, _, mirrored = next(c for c in candidates if c[1] == name)
         model = models[name]
         far = value > max(self.config.unknown_factor * model.spread, 0.5 * model.separation)
+        if far and len(models) > 1:  # unless clearly nearer this exercise than any other
+            rivals = [c[0] for c in candidates if c[1] != name]
+            rival = rivals[0] if rivals else candidates[-1][0]  # none among them: beyond all
+            far = value * self.config.clear_margin > rival
         if strict and far:
             return None, False
         return name, mirrored
@@ -347,7 +372,7 @@ class Coach:
         standard = model.form.standard(summary)
         if standard:
             nearest_error = None  # a standard rep is not "like a mistake"
-        score = 100.0 * 2.0 ** (-model.form.z(summary) / max(model.form.lam, 1e-6))
+        score = model.form.score(summary)
         c = len(CHANNELS)  # cue from the absolute half of with_motion's channels
         cues = describe(
             alignment.mean_diff[:c],

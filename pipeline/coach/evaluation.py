@@ -5,7 +5,8 @@ OUTPUT: a dict of figures, each averaged over the folds (one fold per subject: t
 from the other subjects, test on the held-out one; nothing is tuned on the test subject):
 - movement recognition on correct reps and on all reps with correct references only, and
   on all reps with the training subjects' incorrect reps enrolled as error examples;
-- correct-vs-incorrect accuracy with correct references only and with error examples;
+- correct-vs-incorrect accuracy with correct references only and with error examples,
+  overall and per exercise (``by_exercise``, also recognition of all reps);
 - rep count on the 10 reps of each subject × movement × correctness joined end to end:
   share counted exactly, and the largest miscount;
 - the paper-faithful baseline in the same run: the paper's joint angles only, per-channel
@@ -118,6 +119,7 @@ def evaluate_uiprmd(
     reps = load_uiprmd(folder)
     folds = subjects or sorted({r.subject for r in reps})
     per_fold: list[dict[str, float]] = []
+    by_exercise: dict[str, dict[str, list[float]]] = {}
     count_errors: list[int] = []
     for subject in folds:
         train = [r for r in reps if r.subject != subject]
@@ -136,12 +138,26 @@ def evaluate_uiprmd(
                 )
             fold["recognition_all" + suffix] = float(np.mean(recognised))
             fold["correct_vs_incorrect" + suffix] = float(np.mean(standard))
+            for name in sorted({r.exercise for r in test}):
+                rows = by_exercise.setdefault(name, {})
+                mine = [i for i, r in enumerate(test) if r.exercise == name]
+                for key, hits in (
+                    ("recognition_all", recognised),
+                    ("correct_vs_incorrect", standard),
+                ):
+                    rows.setdefault(key + suffix, []).append(
+                        float(np.mean([hits[i] for i in mine]))
+                    )
         if baseline:
             fold.update({f"paper_{k}": v for k, v in _paper_baseline(train, test).items()})
         per_fold.append(fold)
     summary = {key: float(np.mean([f[key] for f in per_fold])) for key in per_fold[0]}
     summary["rep_count_exact"] = float(np.mean(np.array(count_errors) == 0))
     summary["rep_count_max_off"] = int(np.max(np.abs(count_errors)))
+    summary["by_exercise"] = {
+        name: {key: round(float(np.mean(v)), 4) for key, v in rows.items()}
+        for name, rows in sorted(by_exercise.items())
+    }
     summary["folds"] = len(folds)
     summary["reps"] = len(reps)
     return summary

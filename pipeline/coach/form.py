@@ -1,22 +1,29 @@
-"""Standard or needs correction: a rep's shape statistics against the references'.
+"""Standard or needs correction: a rep's movement statistics against the references'.
 
 INPUT: a rep's features (T, C) and an exercise's templates (correct, and error examples
-when enrolled), each with its group (person). OUTPUT: a z-statistic and a decision.
+when enrolled), each with its group (person). OUTPUT: a z-statistic, a score and a decision.
 
 Why not the DTW value: on real data the distance between two people's correct reps is as
 large as between a correct and an incorrect rep of one person (UI-PRMD: a DTW threshold
 separates them 52-65 %, leave-one-subject-out). What the mistakes change are a few numbers
-per rep — the range of motion of the moving channels, the posture held, how far each
-channel goes from the start — so a rep is summarised by those (:func:`summarise`, 4C
-numbers) and compared with their spread over the references:
-- correct references only (one class): z = the 90th percentile over the summary numbers of
-  |x − μ| / σ (μ, σ over the references); standard when z ≤ λ, with λ the 80 % quantile of
-  the references' own z measured across persons (each person's reps against the others'
-  statistics), so it is calibrated, not a constant (LOSO on UI-PRMD: 70 % correct-vs-
-  incorrect, against 61 % for the DTW threshold);
-- with error examples (two classes): each summary number weighs by how well it separates
-  the classes (squared standardised mean difference), and the rep goes to the nearer class
-  (LOSO on UI-PRMD: 81 %, against 78 % for nearest-neighbour DTW).
+per rep — how far each channel moves, how far it goes up and down from the start (a trunk
+that leans, a hip that hikes, a squat not deep enough) — so a rep is summarised by those
+(:func:`summarise`, 3C numbers). The posture held (each channel's mean) is left out: it
+says more about the person than about the rep (UI-PRMD, LOSO: 83 % two-class with it,
+86 % without).
+- correct references only (one class): z = the mean of the three largest |x − μ| / σ over
+  the summary numbers (μ, σ over the references: an error is a few channels far off, the
+  rest normal); standard when z ≤ λ. λ is calibrated across persons: each person's reps
+  against the other persons' statistics give that person's 80 % quantile of z, and λ is
+  the median of those over the persons, so one unusual person cannot loosen it for all
+  (LOSO on UI-PRMD: 76 %, against 70 % for the pooled quantile of a 90th-percentile z and
+  61 % for the DTW threshold); without persons of several reps each (templates enrolled
+  from files with no subject are a group each), the pooled 80 % quantile;
+- with error examples (two classes): an L2-regularised, class-balanced logistic regression
+  on the standardised summary numbers (:mod:`pipeline.coach.logistic`) learns which
+  channels and directions tell the exercise's mistakes from its correct reps (LOSO on
+  UI-PRMD: 86 %, against 81 % for per-number separation weights and 78 % for
+  nearest-neighbour DTW).
 """
 
 from __future__ import annotations
@@ -27,20 +34,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.coach.features import START_FRAMES
+from pipeline.coach.logistic import fit_logistic, probability
 
-SD_FLOOR = 0.03  # radians / direction units: below this a spread is noise, not a signal
+SD_FLOOR = 0.01  # radians / direction units: below this a spread is noise, not a signal
 QUANTILE = 0.8
+TOP = 3  # the z-statistic averages this many of the largest deviations
+MIN_REPS = 5  # a person's own quantile of z needs this many of their reps
+RIDGE = 0.1  # the logistic regression's L2 strength, on standardised numbers
 
 
 def summarise(values: np.ndarray) -> np.ndarray:
-    """(4C,) range of motion, mean, furthest rise and fall from the start, per channel."""
+    """(3C,) range of motion, furthest rise and furthest fall from the start, per channel."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a channel never seen: NaN
         start = np.nanmedian(values[:START_FRAMES], axis=0)
         return np.concatenate(
             [
                 np.nanmax(values, axis=0) - np.nanmin(values, axis=0),
-                np.nanmean(values, axis=0),
                 np.nanmax(values - start, axis=0),
                 np.nanmin(values - start, axis=0),
             ]
@@ -49,8 +59,8 @@ def summarise(values: np.ndarray) -> np.ndarray:
 
 def _z(x: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:
     z = np.abs((x - mu) / sd)
-    z = z[np.isfinite(z)]
-    return float(np.percentile(z, 90)) if z.size else float("inf")
+    z = np.sort(z[np.isfinite(z)])
+    return float(z[-TOP:].mean()) if z.size else float("inf")
 
 
 @dataclass(frozen=True)
@@ -58,48 +68,74 @@ class FormModel:
     mu: np.ndarray
     sd: np.ndarray
     lam: float
-    error_mean: np.ndarray | None = None  # two-class part, when error examples exist
-    pooled_sd: np.ndarray | None = None
-    weights: np.ndarray | None = None
+    scale: np.ndarray | None = None  # two-class part, when error examples exist
+    coef: np.ndarray | None = None
+    intercept: float = 0.0
 
     def z(self, summary: np.ndarray) -> float:
         return _z(summary, self.mu, self.sd)
 
-    def standard(self, summary: np.ndarray) -> bool:
-        if self.error_mean is None:
-            return self.z(summary) <= self.lam
+    def p_correct(self, summary: np.ndarray) -> float:
+        """The two-class probability that the rep is correct (needs error examples)."""
         x = np.where(np.isfinite(summary), summary, self.mu)
-        to_good = np.nansum(self.weights * ((x - self.mu) / self.pooled_sd) ** 2)
-        to_bad = np.nansum(self.weights * ((x - self.error_mean) / self.pooled_sd) ** 2)
-        return bool(to_good < to_bad)
+        return float(probability((x - self.mu) / self.scale, self.coef, self.intercept))
+
+    @property
+    def two_class(self) -> bool:
+        return self.coef is not None
+
+    def standard(self, summary: np.ndarray) -> bool:
+        if self.two_class:
+            return self.p_correct(summary) >= 0.5
+        return self.z(summary) <= self.lam
+
+    def score(self, summary: np.ndarray) -> float:
+        """0-100, 50 at the decision: 100·P(correct) with two classes, else 100·2^(−z/λ)."""
+        if self.two_class:
+            return 100.0 * self.p_correct(summary)
+        return 100.0 * 2.0 ** (-self.z(summary) / max(self.lam, 1e-6))
 
 
 def _stats(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a number never seen: NaN
         return np.nanmean(rows, axis=0), np.nanstd(rows, axis=0) + SD_FLOOR
+
+
+def _threshold(rows: np.ndarray, groups: list[str]) -> float:
+    """λ: the median over persons of each person's 80 % quantile of z against the other
+    persons; a person needs ``MIN_REPS`` reps for a quantile of their own, so with fewer
+    such persons (files without a subject are a group each), the 80 % quantile of all the
+    cross z values, and with one group only, of leave-one-rep-out z."""
+    distinct = sorted(set(groups))
+    cross: dict[str, list[float]] = {}
+    for g in distinct if len(distinct) > 1 else []:
+        inside = np.array([grp == g for grp in groups])
+        m, s = _stats(rows[~inside])
+        cross[g] = [_z(x, m, s) for x in rows[inside]]
+    if not cross:
+        cross = {
+            str(i): [_z(rows[i], *_stats(np.delete(rows, i, axis=0)))] for i in range(len(rows))
+        }
+    persons = [np.quantile(z, QUANTILE) for z in cross.values() if len(z) >= MIN_REPS]
+    if len(persons) > 1:
+        return float(np.median(persons))
+    pooled = [z for zs in cross.values() for z in zs]
+    return float(np.quantile(pooled, QUANTILE)) if len(rows) > 1 else 2.0
 
 
 def fit_form(correct: list[np.ndarray], groups: list[str], errors: list[np.ndarray]) -> FormModel:
     """A form model from correct summaries (with their groups) and error summaries."""
     rows = np.array(correct)
     mu, sd = _stats(rows)
-    cross = []
-    distinct = sorted(set(groups))
-    for g in distinct if len(distinct) > 1 else []:
-        inside = np.array([grp == g for grp in groups])
-        m, s = _stats(rows[~inside])
-        cross += [_z(x, m, s) for x in rows[inside]]
-    if not cross:  # one person only: leave one rep out
-        for i in range(len(rows)):
-            if len(rows) > 1:
-                m, s = _stats(np.delete(rows, i, axis=0))
-                cross.append(_z(rows[i], m, s))
-    lam = float(np.quantile(cross, QUANTILE)) if cross else 2.0
+    lam = _threshold(rows, groups)
     if not errors:
         return FormModel(mu, sd, lam)
-    bad = np.array(errors)
-    error_mean, _ = _stats(bad)
-    with np.errstate(all="ignore"):
-        pooled = np.sqrt((np.nanvar(rows, axis=0) + np.nanvar(bad, axis=0)) / 2) + SD_FLOOR
-    weights = np.nan_to_num(((mu - error_mean) / pooled) ** 2)
-    return FormModel(mu, sd, lam, error_mean, pooled, weights)
+    both = np.vstack([rows, np.array(errors)])
+    both = np.where(np.isfinite(both), both, mu)
+    centre, scale = np.mean(both, axis=0), np.std(both, axis=0) + SD_FLOOR
+    labels = np.arange(len(both)) < len(rows)
+    coef, intercept = fit_logistic((both - centre) / scale, labels, RIDGE)
+    # folded into the one-class centre: p_correct standardises with (mu, scale)
+    intercept += float(coef @ ((mu - centre) / scale))
+    return FormModel(mu, sd, lam, scale, coef, intercept)

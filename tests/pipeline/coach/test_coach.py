@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from pipeline.coach.coach import UNKNOWN, Coach
-from pipeline.coach.features import compute_features
+from pipeline.coach.features import CHANNELS, compute_features
 from pipeline.coach.reps import score_file, split_reps
 from pipeline.coach.segmentation import segment
-from pipeline.coach.templates import TemplateLibrary
+from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -125,3 +125,62 @@ def test_score_file_whole_and_segmented(library):
     assert len(score_file(coach, seq, whole=True)) == 1
     results = score_file(coach, seq)
     assert len(results) == 3 and all(r.exercise == "hurdle_step" for r in results)
+
+
+def test_a_library_change_refits_only_the_exercises_it_touched(library, tmp_path):
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    for ex in ("deep_squat", "hurdle_step"):
+        for t in library.templates(ex)[:4]:
+            lib.add(library.sequence(t), ex, group=t.group)
+    coach = Coach(lib)
+    before = coach.models()
+    extra = library.templates("hurdle_step")[4]
+    added = lib.add(library.sequence(extra), "hurdle_step", group=extra.group)
+    after = coach.models()
+    assert after["deep_squat"] is before["deep_squat"]  # untouched: not refitted
+    assert after["hurdle_step"] is not before["hurdle_step"]
+    assert len(after["hurdle_step"].templates) == 5
+    for t in lib.templates("hurdle_step"):
+        lib.remove(t.id)
+    assert list(coach.models()) == ["deep_squat"]
+    assert coach.models()["deep_squat"].separation == float("inf")  # no other exercise left
+    assert added.id not in coach._features
+
+
+def _wave(channel: int, amplitude: float, rng, frames: int = 40) -> np.ndarray:
+    values = np.full((frames, len(CHANNELS)), 0.5) + rng.normal(0, 0.003, (frames, len(CHANNELS)))
+    values[:, channel] += amplitude * np.sin(np.linspace(0, np.pi, frames))
+    return values
+
+
+def _synthetic(exercises: dict[str, int], rng) -> Coach:
+    items = []
+    for name, channel in exercises.items():
+        for person in range(3):
+            for rep in range(3):
+                values = _wave(channel, 0.8 + 0.02 * person, rng)
+                items.append(
+                    (
+                        Template(
+                            f"{name}-{person}-{rep}", name, True, None, 40, 30.0, "", f"p{person}"
+                        ),
+                        values,
+                    )
+                )
+    return Coach.from_features(items)
+
+
+def test_a_rep_beyond_the_spread_but_clearly_one_exercise_is_that_exercise():
+    rng = np.random.default_rng(3)
+    coach = _synthetic(
+        {
+            "knee_bend": CHANNELS.index("left_knee_angle"),
+            "raise": CHANNELS.index("left_shoulder_angle"),
+        },
+        rng,
+    )
+    overdone = _wave(CHANNELS.index("left_knee_angle"), 2.0, rng)  # far beyond the references
+    assert coach.recognise(overdone)[0] == "knee_bend"
+    assert coach.score_features_array(overdone).exercise == "knee_bend"
+    elsewhere = _wave(CHANNELS.index("right_hip_angle"), 0.8, rng)  # as far from both
+    assert coach.recognise(elsewhere)[0] is None

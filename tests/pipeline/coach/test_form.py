@@ -1,0 +1,63 @@
+"""The form decision: one-class calibration across persons, two-class logistic regression."""
+
+import numpy as np
+import pytest
+
+from pipeline.coach.form import fit_form, summarise
+from pipeline.coach.logistic import fit_logistic, probability
+
+D = 12
+
+
+def _person(rng, offset: float, n: int = 10) -> list[np.ndarray]:
+    return list(rng.normal(0.0, 0.05, (n, D)) + offset)
+
+
+def test_logistic_separates_and_weighs_the_classes_equally():
+    rng = np.random.default_rng(0)
+    good, bad = rng.normal(-1.0, 0.3, (40, 2)), rng.normal(1.0, 0.3, (4, 2))
+    w, b = fit_logistic(np.vstack([good, bad]), np.arange(44) < 40, 0.1)
+    assert (probability(good, w, b) > 0.5).mean() > 0.95
+    assert (probability(bad, w, b) < 0.5).all()
+    # balanced: the boundary lies between the classes, not pushed onto the rare one
+    assert 0.3 < probability(np.zeros(2), w, b) < 0.7
+
+
+def test_logistic_needs_both_classes():
+    with pytest.raises(ValueError, match="both classes"):
+        fit_logistic(np.zeros((3, 2)), np.ones(3, dtype=bool), 0.1)
+
+
+def test_one_unusual_person_does_not_loosen_the_one_class_threshold():
+    rng = np.random.default_rng(1)
+    usual = [_person(rng, 0.0) for _ in range(4)]
+    groups = [f"p{i}" for i in range(4) for _ in range(10)]
+    plain = fit_form([x for p in usual for x in p], groups, [])
+    odd = [*usual[:3], _person(rng, 1.0)]
+    with_odd = fit_form([x for p in odd for x in p], groups, [])
+    # a pooled quantile would jump to the odd person's z (~20); the median over persons stays
+    assert with_odd.lam < 2.0 * plain.lam
+    mistake = np.zeros(D)
+    mistake[:3] = 0.6  # three numbers far off, the rest normal
+    assert not plain.standard(mistake) and plain.standard(np.zeros(D))
+    assert plain.score(np.zeros(D)) > 50 > plain.score(mistake)
+
+
+def test_error_examples_learn_the_mistakes_direction():
+    rng = np.random.default_rng(2)
+    correct = [x for g in range(3) for x in _person(rng, 0.0)]
+    groups = [f"p{g}" for g in range(3) for _ in range(10)]
+    errors = list(rng.normal(0.0, 0.05, (6, D)) + np.r_[0.3, np.zeros(D - 1)])
+    model = fit_form(correct, groups, errors)
+    bad, good = np.r_[0.3, np.zeros(D - 1)], np.zeros(D)
+    assert model.standard(good) and not model.standard(bad)
+    assert model.score(good) > 50 > model.score(bad)
+    assert model.standard(np.full(D, np.nan))  # nothing seen: no evidence of a mistake
+
+
+def test_summary_is_movement_not_posture():
+    t = np.linspace(0, np.pi, 30)[:, None]
+    rep = np.hstack([np.sin(t), -np.sin(t)])
+    shifted = summarise(rep + 0.5)  # same movement from another standing posture
+    np.testing.assert_allclose(summarise(rep), shifted)
+    np.testing.assert_allclose(summarise(rep)[:2], [1.0, 1.0], atol=0.01)  # ranges of motion
