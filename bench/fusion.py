@@ -4,7 +4,9 @@ Simulator (ground truth known): for every exercise at distances 1.5-4.5 m and ya
 over several seeds, MPJPE (mm) and the abnormal-frame rate (any joint > 100 mm from truth
 or any bone > 20 % off its true length) of: the raw SDK skeleton, the raw lift, the paper's
 fusion (root x/y alignment, fixed ω, all joints alike, bones fitted per frame) and
-Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment).
+Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment), by
+distance and yaw, and what makes Kinefit's abnormal frames (the share of frames each bone is
+> 20 % off and each joint > 100 mm off).
 Speed, in the same run and on the same frames: our LM's time per frame (median, one
 thread) against ``scipy.optimize.least_squares(method="lm")`` (MINPACK) started from the
 same point on the same energy, with its default tolerances (1e-8) and with 1e-12 (about
@@ -36,13 +38,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from pipeline.evaluation.accuracy import skeleton_errors
+from pipeline.evaluation.accuracy import ABNORMAL_BONE_RATIO, ABNORMAL_JOINT_MM, skeleton_errors
 from pipeline.fusion import Fuser, FusionConfig, Observation, kinect_observation, lift_observation
 from pipeline.io import read_sequence
 from pipeline.sim.exercises import PAPER_EXERCISES
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
-from pipeline.skeleton import bone_lengths
+from pipeline.skeleton import BONE_NAMES, JOINTS, bone_lengths
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ui-prmd"
 METHODS = ("kinect", "lift", "paper", "kinefit")
@@ -62,7 +64,10 @@ def run_session(spec: SessionSpec) -> dict:
             fuser.step_observations(list(o), f.timestamp, f.index)
             for o, f in zip(obs, frames, strict=True)
         ]
-        out[name] = skeleton_errors(np.stack([r.positions for r in fused]), session.truth)
+        positions = np.stack([r.positions for r in fused])
+        out[name] = skeleton_errors(positions, session.truth)
+        if name == "kinefit":
+            out["causes"] = abnormal_causes(positions, session.truth)
     out["spec"] = {
         "exercise": spec.exercise,
         "distance": spec.distance,
@@ -70,6 +75,18 @@ def run_session(spec: SessionSpec) -> dict:
         "seed": spec.seed,
     }
     return out
+
+
+def abnormal_causes(estimate: np.ndarray, truth: np.ndarray) -> dict[str, np.ndarray]:
+    """Share of frames in which each bone is > 20 % off and each joint > 100 mm off: what
+    makes the abnormal frames."""
+    err = np.linalg.norm(estimate - truth, axis=-1) * 1000
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = np.abs(bone_lengths(estimate) / bone_lengths(truth) - 1)
+    return {
+        "bones": (rel > ABNORMAL_BONE_RATIO).mean(axis=0),
+        "joints": (err > ABNORMAL_JOINT_MM).mean(axis=0),
+    }
 
 
 def speed(spec: SessionSpec, n_frames: int) -> dict:
@@ -199,6 +216,34 @@ def main() -> None:
                 for m in METHODS
             }
             for y in yaws
+        },
+        "abnormal_by_distance": {
+            str(d): {
+                m: float(
+                    np.mean([s[m]["abnormal"] for s in sessions if s["spec"]["distance"] == d])
+                )
+                for m in METHODS
+            }
+            for d in distances
+        },
+        "abnormal_by_yaw": {
+            str(y): {
+                m: float(np.mean([s[m]["abnormal"] for s in sessions if s["spec"]["yaw"] == y]))
+                for m in METHODS
+            }
+            for y in yaws
+        },
+        "kinefit_abnormal_causes": {
+            kind: {
+                name: round(float(share), 4)
+                for name, share in zip(
+                    BONE_NAMES if kind == "bones" else JOINTS,
+                    np.mean([s["causes"][kind] for s in sessions], axis=0),
+                    strict=True,
+                )
+                if share >= 0.001
+            }
+            for kind in ("bones", "joints")
         },
         "speed": speed(
             SessionSpec(exercise="deep_squat", reps=2, seed=3), 60 if args.quick else 200

@@ -10,16 +10,25 @@ and moved into the depth frame) → alignment of Po onto Pk → per-joint weight
 E = ωIK·EIK + ωS·ES + ωD·ED (:mod:`pipeline.energy`), warm-started from the last frame.
 Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches all off):
 - **confidence-weighted** EIK: each joint of each source weighs by its confidence (tracking
-  state for the SDK, 2D confidence × depth support for the lift), and by how its noise
-  grows with distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``);
+  state for the SDK, 2D confidence × depth support for the lift; a joint the SDK only
+  "inferred" weighs ``inferred_weight`` of a tracked one), and by how its noise grows with
+  distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``);
+- **occluders**: a lifted joint more than ``occluder_margin_m`` nearer than the fit
+  predicts was read off the body part hiding it; it keeps its keypoint's view ray and
+  takes the predicted depth along it;
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
   cannot drag the fit;
 - **calibrated bones**: lengths are fitted with the angles during a calibration window
-  (paper: in every frame), tied to and then held at the sources' own estimate (each
-  source's median over the window of its confidently seen bones, sources averaged by the
-  fit's trust in them, left and right mirrored), so the bones stop changing length;
-  re-estimated when the person changes (the observed bones a quarter off for two
+  (paper: in every frame), tied to and then held at the sources' own estimate; the held
+  lengths are re-estimated every ``length_update_frames`` from a longer window
+  (``length_window``) and stay constant in between. The estimate: per source and side,
+  the weighted median of its confidently seen bones; sides and then sources averaged by
+  their exposure (share of frames seen, times, for a camera-side source, how squarely
+  the bone faced the camera, and, for the SDK, its inverse noise scale), so a bone the
+  lift sees end-on or the SDK sees from far counts less. The pelvis shape (hip
+  directions) comes only from observations that see both hips confidently. The body is
+  re-calibrated when the person changes (the observed bones a quarter off for two
   seconds, or nobody seen for two seconds);
 - **weighted alignment** of Po onto Pk over all shared joints, smoothed over time
   (:mod:`pipeline.align`), into a frame halfway between the sources.
@@ -41,7 +50,7 @@ from pipeline.frame import Frame
 from pipeline.io.recording import Recording
 from pipeline.kinematics import DEFAULT_REST, PARENT_ARRAY, BodyModel, Kinematics
 from pipeline.lift import kinect_style_spine, lift_keypoints
-from pipeline.lm import LMSettings, levenberg_marquardt
+from pipeline.lm import LMSettings
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import BONES, JOINTS, KINEFIT15, MIRROR, get_layout, joint_index
 
@@ -49,6 +58,7 @@ KINECT, LIFT = "kinect", "lift"
 HIPS = (joint_index("left_hip"), joint_index("right_hip"))
 SPINE = (joint_index("spine_base"), joint_index("spine_shoulder"))
 MIN_LENGTH_FRAMES = 5  # a source's bone needs this many confident frames to count
+INFERRED_CONFIDENCE = 0.5  # the SDK's "inferred" tracking state (pipeline.io.kinect_export)
 LENGTH_MIN_CONFIDENCE = 0.6  # above the SDK's "inferred" (0.5): a guessed joint's bone lies
 
 
@@ -96,7 +106,9 @@ class FusionConfig:
     distance_noise: bool = True  # weigh sources by how their noise grows with distance
     reference_distance_m: float = 2.5
     confidence_weighting: bool = True
+    inferred_weight: float = 0.25  # an SDK joint it only guessed, against a tracked one (1)
     robust: bool = True
+    occluder_margin_m: float = 0.1  # a lifted joint this much nearer than the fit: on the occluder
     robust_scale_m: float = 0.06
     outlier_frames: int = 8  # longer than a glitch: a joint this long "far" is re-acquired
     alignment: Literal["paper", "weighted"] = "weighted"
@@ -104,6 +116,8 @@ class FusionConfig:
     align_share: float = 0.5  # 1: the SDK's frame; 0.5: halfway to the camera-side sources
     hold_lengths: bool = True
     calibration_frames: int = 30
+    length_window: int = 900  # frames of bone samples behind the held lengths (30 s)
+    length_update_frames: int = 15  # held lengths re-estimated this often; 0: never
     hold_s: float = 0.5
     lm: LMSettings = field(default_factory=LMSettings)
 
@@ -115,6 +129,7 @@ class FusionConfig:
         base = cls(
             confidence_weighting=False,
             robust=False,
+            occluder_margin_m=np.inf,
             alignment="paper",
             align_share=1.0,
             hold_lengths=False,
@@ -174,6 +189,26 @@ def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
     return float(values[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
 
 
+def view_weight(positions: np.ndarray) -> np.ndarray:
+    """(15,) by child joint: how squarely each bone faces a camera at the origin, 1 − cos²
+    of the angle between the bone and the view ray to its middle (NaN → 0).
+
+    A camera-side source places a joint precisely across the image (2D keypoints) but
+    only roughly along the ray (a surface depth plus a typical radius, the far one of two
+    joints often read off the nearer body): a bone seen end-on gets its length from two
+    depth errors, a bone square to the view from the precise 2D positions.
+    """
+    out = np.zeros(len(JOINTS))
+    parents, children = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
+    bone = positions[children] - positions[parents]
+    middle = 0.5 * (positions[children] + positions[parents])
+    norm = np.linalg.norm(bone, axis=1) * np.linalg.norm(middle, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("ij,ij->i", bone, middle) / norm
+    out[children] = np.nan_to_num(1 - cos**2, nan=0.0) ** 2
+    return out
+
+
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
     """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen)."""
     out = np.full(len(JOINTS), np.nan)
@@ -214,7 +249,9 @@ class Fuser:
         self.outlier_streak: dict[int, np.ndarray] = {}  # by number of sources
 
         self.calibration_frames_seen = 0
-        self.seen_lengths: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}  # by source
+        self.held_frames = 0  # frames since the lengths were last re-estimated
+        # by source: per frame its bone lengths, their weights and how squarely they were seen
+        self.seen_lengths: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self.pelvis: list[np.ndarray] = []
         self.calibrated = False
         self.mismatch_frames = 0
@@ -237,12 +274,13 @@ class Fuser:
         if not observations or sum((o.confidence > 0).sum() for o in observations) < 3:
             return self._bridge(index, timestamp)
         observations = self._align(observations)
+        observations = self._behind_occluders(observations)
         self._check_person(observations)
         if self.body is None:
             self._start(observations)
         weights, outliers = self._weights(observations, dt)
         fit_lengths = not self.calibrated or not self.config.hold_lengths
-        if fit_lengths:
+        if fit_lengths or self.config.length_update_frames > 0:
             self._observe_lengths(observations, weights)
         energy = FrameEnergy(
             self.kinematics,
@@ -262,7 +300,7 @@ class Fuser:
         )
         start = energy.pack(self._predicted_theta())
         self.last_problem = (energy, start)
-        result = levenberg_marquardt(energy.evaluate, energy.normal, start, self.config.lm)
+        result = energy.solve(start, self.config.lm)
         theta = result.x[: self.kinematics.n_params]
         body = self.body
         if fit_lengths:
@@ -359,6 +397,32 @@ class Fuser:
             out = [replace(o, positions=o.positions - shift) for o in out]
         return out
 
+    def _behind_occluders(self, observations: list[Observation]) -> list[Observation]:
+        """A camera-side joint far nearer to the camera than the fit predicts was read off
+        whatever hides it (the far shoulder lifted onto the chest at yaw): its keypoint
+        (the view ray) is still right, its depth is not. Such a joint is moved along its
+        ray to the fit's predicted depth, so it constrains the fit across the ray only."""
+        prediction = self._prediction()
+        if prediction is None or not np.isfinite(self.config.occluder_margin_m):
+            return observations
+        out = []
+        for obs in observations:
+            if obs.source == KINECT:
+                out.append(obs)
+                continue
+            distance = np.linalg.norm(obs.positions, axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ray = obs.positions / distance[:, None]
+                predicted = np.einsum("ij,ij->i", prediction, ray)
+                hidden = predicted - distance > self.config.occluder_margin_m
+            if not hidden.any():
+                out.append(obs)
+                continue
+            positions = obs.positions.copy()
+            positions[hidden] = ray[hidden] * predicted[hidden, None]
+            out.append(replace(obs, positions=positions))
+        return out
+
     def _predicted_theta(self) -> np.ndarray:
         """Where LM starts: the last θ moved on by its last change (a constant-velocity
         guess is nearer this frame's minimum than the last pose, so fewer iterations)."""
@@ -387,6 +451,10 @@ class Fuser:
         weights = self.config.w_ik * (
             conf if self.config.confidence_weighting else (conf > 0) * 1.0
         )
+        if self.config.confidence_weighting:
+            sdk = np.array([o.source == KINECT for o in observations])[:, None]
+            guessed = sdk & (conf > 0) & (conf <= INFERRED_CONFIDENCE)
+            weights = np.where(guessed, self.config.w_ik * self.config.inferred_weight, weights)
         if self.config.distance_noise:
             weights = weights / np.array([self._noise_scale(o) ** 2 for o in observations])[:, None]
 
@@ -422,38 +490,61 @@ class Fuser:
 
     # ---- the person's body ---------------------------------------------------------
     def _observe_lengths(self, observations: list[Observation], weights: np.ndarray) -> None:
-        """Keep each source's confidently seen bone lengths and how much the fit trusts
-        them (the weaker end's weight), for :meth:`_estimated_lengths`."""
+        """Keep each source's confidently seen bone lengths, the fit's trust in them (the
+        weaker end's weight) and how much each source's steady bias is to be trusted: for a
+        camera-side source how squarely the bone faced the camera (:func:`view_weight`,
+        judged on the SDK's skeleton, else the last fused pose: a bone the lift shortens
+        along the ray looks square to the view in the lift itself), for the SDK the inverse
+        of its noise scale (its joint placement degrades with distance like its depth), for
+        :meth:`_estimated_lengths`."""
+        window = self.config.calibration_frames
+        if self.config.hold_lengths and self.config.length_update_frames > 0:
+            window = max(window, self.config.length_window)
+        kinect = next((o for o in observations if o.source == KINECT), None)
+        geometry = kinect.positions if kinect is not None else None
+        if geometry is None:
+            geometry = self.history[-1] if self.history else observations[0].positions
         for obs, w in zip(observations, weights, strict=True):
             bone_weight = np.minimum(w, w[PARENT_ARRAY])
             bone_weight[0] = 0.0
+            if obs.source == KINECT:  # its placement errors grow with its depth noise
+                view = np.full(len(JOINTS), 1.0 / self._noise_scale(obs))
+            else:
+                view = view_weight(geometry)
             samples = self.seen_lengths.setdefault(obs.source, [])
-            samples.append((observed_lengths([obs], LENGTH_MIN_CONFIDENCE), bone_weight))
-            del samples[: -self.config.calibration_frames]
+            lengths = observed_lengths([obs], LENGTH_MIN_CONFIDENCE)
+            samples.append((lengths, bone_weight * view, view))
+            del samples[:-window]
 
     def _estimated_lengths(self) -> np.ndarray:
         """(15,) the person's bone lengths from what the sources saw so far.
 
-        Per source, the median over the window of its confidently seen lengths (robust to
-        glitches and to a far limb's guessed joints); across sources, their mean weighted
-        by the trust the fit gives them there (confidence and distance: at 4.5 m the lift,
-        at 2 m both alike). Each source places joints its own way (the SDK's head sits low
-        for one person and high for another, the lift's girdle is narrow when turned), so
-        no source is the reference and their errors partly cancel. Left and right are then
-        averaged by how much each was seen; a bone nobody saw keeps its current length.
+        Per source and side, the weighted median over the window of its confidently seen
+        lengths (robust to glitches and to a far limb's guessed joints). Over a long window
+        what is left is each source's steady bias (the SDK puts each joint too far up or
+        down its limb for a whole session, one hip differently from the other; the lift
+        reads a far joint off the nearer body, so bones along the view ray come out short),
+        and that bias is what the weights must judge, not the noise: each estimate counts by
+        its exposure, the share of frames it was seen times how squarely (for a camera-side
+        source) or its inverse noise scale (for the SDK). Left and right (independent biases
+        of one symmetric body) are averaged by exposure, then the sources by theirs. A bone
+        nobody saw keeps its current length.
         """
-        total, weight = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
+        total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
             lengths = np.array([s[0] for s in samples])
-            seen = np.isfinite(lengths)
-            trust = np.where(seen, np.array([s[1] for s in samples]), 0.0).sum(axis=0)
+            weights = np.where(np.isfinite(lengths), np.array([s[1] for s in samples]), 0.0)
+            seen = weights > 0
+            median = np.zeros(len(JOINTS))
             ok = seen.sum(axis=0) >= min(MIN_LENGTH_FRAMES, len(samples))
-            median = np.nanmedian(np.where(ok, lengths, 0.0), axis=0)
-            total += np.where(ok, trust * median, 0.0)
-            weight += np.where(ok, trust, 0.0)
-        both = weight + weight[MIRROR]
-        symmetric = (total + total[MIRROR]) / np.maximum(both, 1e-12)
-        return np.where(both > 0, symmetric, self.body.lengths)
+            for j in np.flatnonzero(ok):
+                median[j] = _weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
+            share = np.where(ok, (seen * np.array([s[2] for s in samples])).mean(axis=0), 0.0)
+            sides = share + share[MIRROR]
+            symmetric = (median * share + median[MIRROR] * share[MIRROR]) / np.maximum(sides, 1e-12)
+            total += symmetric * sides
+            exposure += sides
+        return np.where(exposure > 0, total / np.maximum(exposure, 1e-12), self.body.lengths)
 
     def _start(self, observations: list[Observation]) -> None:
         lengths = observed_lengths(observations, min_confidence=0.0)
@@ -482,10 +573,14 @@ class Fuser:
 
     @staticmethod
     def _pelvis_directions(observations: list[Observation]) -> np.ndarray | None:
-        """Hip directions (2, 3) in the body frame, from the most confident observation."""
+        """Hip directions (2, 3) in the body frame, from the most confident observation
+        that sees both hips and the spine base confidently: a guessed far hip (the SDK's
+        "inferred", the lift's hip read off the near thigh) would set a pelvis shape that
+        then holds the far hip 10-20 cm off for the whole session."""
         for obs in sorted(observations, key=lambda o: -o.confidence[list(HIPS)].min()):
             frame = _body_frame(obs.positions)
-            if frame is None or obs.confidence[list(HIPS)].min() <= 0 or obs.confidence[0] <= 0:
+            seen = min(obs.confidence[list(HIPS)].min(), obs.confidence[0])
+            if frame is None or seen < LENGTH_MIN_CONFIDENCE:
                 continue
             offsets = obs.positions[list(HIPS)] - obs.positions[0]
             local = offsets @ frame
@@ -497,6 +592,10 @@ class Fuser:
             self.body = body
             return
         if self.calibrated:
+            self.held_frames += 1
+            if 0 < self.config.length_update_frames <= self.held_frames:
+                self.body = self.body.with_lengths(self._estimated_lengths())
+                self.held_frames = 0
             return
         self.calibration_frames_seen += 1
         pelvis = self._pelvis_directions(observations)

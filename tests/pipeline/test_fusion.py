@@ -12,6 +12,7 @@ from pipeline.fusion import (
     fuse_sequence,
     kinect_observation,
     lift_observation,
+    view_weight,
 )
 from pipeline.kinematics import BodyModel, Kinematics
 from pipeline.sim.motion import SessionSpec
@@ -53,13 +54,69 @@ def test_fusion_beats_both_raw_sources(session, observations):
 
 def test_bones_are_held_after_calibration(observations):
     frames, obs = observations
-    fuser, fused = _run(FusionConfig(), frames, obs)
+    fuser, fused = _run(FusionConfig(length_update_frames=0), frames, obs)
     assert fused[0].calibrating and not fused[-1].calibrating
     held = np.stack([f.positions for f in fused[fuser.config.calibration_frames + 1 :]])
     lengths = bone_lengths(held)
     np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
     left, right = fuser.body.lengths[[4, 5, 10, 11]], fuser.body.lengths[[7, 8, 13, 14]]
     np.testing.assert_allclose(left, right)  # symmetric
+
+
+def test_held_bones_change_only_at_re_estimates_and_little(observations):
+    frames, obs = observations
+    fuser, fused = _run(FusionConfig(), frames, obs)
+    start, every = fuser.config.calibration_frames, fuser.config.length_update_frames
+    lengths = np.stack([f.lengths for f in fused[start:]])
+    steps = np.abs(np.diff(lengths, axis=0)).max(axis=1)
+    changed = np.flatnonzero(steps > 1e-12) + 1  # frame offsets from the calibration's end
+    assert changed.size > 0 and (changed % every == 0).all()
+    assert np.abs(lengths[every:] - lengths[-1]).max() < 0.02  # settles: within 2 cm
+    np.testing.assert_allclose(
+        fuser.body.lengths[[4, 5, 10, 11]], fuser.body.lengths[[7, 8, 13, 14]]
+    )
+
+
+def test_lengths_are_re_estimated_from_the_longer_window(session):
+    """A forearm seen 30 % long during the calibration second, right afterwards: the held
+    length follows the longer window; without re-estimates it keeps the first second's."""
+    truth = session.truth[:150]
+    seen = truth.copy()
+    forearm = seen[:30, 5] - seen[:30, 4]
+    seen[:30, 5] = seen[:30, 4] + 1.3 * forearm
+    true_forearm = np.median(bone_lengths(truth)[:, 4])
+    final = {}
+    for every in (0, 15):
+        fuser = Fuser(FusionConfig(length_update_frames=every))
+        for i in range(150):
+            fuser.step_observations([Observation("kinect", seen[i], np.ones(15))], i / 30, i)
+        final[every] = fuser.body.lengths[5] / true_forearm
+    assert abs(final[15] - 1) < 0.05
+    assert final[0] > 1.1
+
+
+def test_view_weight_favours_bones_square_to_the_camera():
+    positions = np.zeros((15, 3))
+    positions[:, 2] = 3.0
+    positions[4] = (0.0, 0.0, 3.0)
+    positions[5] = (0.25, 0.0, 3.0)  # forearm across the view
+    positions[7] = (0.0, 0.0, 3.0)
+    positions[8] = (0.0, 0.0, 3.25)  # forearm along the view ray
+    positions[13] = np.nan
+    weight = view_weight(positions)
+    assert weight[5] > 0.99 and weight[8] < 0.01
+    assert weight[13] == 0.0 and weight[14] == 0.0  # a missing end: no weight
+
+
+def test_a_guessed_hip_does_not_set_the_pelvis_shape(session):
+    truth = session.truth[0]
+    guessed = truth.copy()
+    guessed[12] += (0.0, -0.15, 0.1)
+    confidence = np.ones(15)
+    confidence[12] = 0.5  # the SDK's "inferred" far hip
+    assert Fuser._pelvis_directions([Observation("kinect", guessed, confidence)]) is None
+    directions = Fuser._pelvis_directions([Observation("kinect", truth, np.ones(15))])
+    assert directions is not None and np.isfinite(directions).all()
 
 
 @pytest.mark.parametrize("use", [(0,), (1,)])
@@ -180,7 +237,8 @@ def test_a_guessed_joint_does_not_spoil_the_held_bones(session):
 def test_a_joint_only_one_source_gets_wrong_stays_down_weighted(session):
     truth = session.truth
     lift = truth.copy()
-    lift[40:, 6, 2] -= 0.25  # lifted onto the occluding chest, from frame 40 on
+    ray = truth[40:, 6] / np.linalg.norm(truth[40:, 6], axis=-1, keepdims=True)
+    lift[40:, 6] -= 0.25 * ray  # lifted onto the occluding chest (its keypoint, the ray, is right)
     fused = _two_sources(truth, lift)
     assert np.linalg.norm(fused[-20:, 6] - truth[100:120, 6], axis=-1).max() < 0.05
 
@@ -191,3 +249,35 @@ def test_the_common_frame_lies_between_the_sources(session):
     fused = _two_sources(truth + kinect_offset, truth + lift_offset, frames=90)
     offset = (fused[60:] - truth[60:]).mean(axis=(0, 1))
     np.testing.assert_allclose(offset, 0.5 * (kinect_offset + lift_offset), atol=3e-3)
+
+
+def test_a_joint_lifted_onto_its_occluder_is_put_back_behind_it(session):
+    """At yaw the far shoulder's keypoint is right but its depth is the chest's, and the SDK
+    only guesses the joint: moved along its ray to the fit's depth, the lift's ray places it."""
+    truth = session.truth[:120]
+    ray = truth[:, 6] / np.linalg.norm(truth[:, 6], axis=-1, keepdims=True)
+    lift = truth.copy()
+    lift[:, 6] -= 0.25 * ray
+    kinect = truth.copy()
+    kinect[:, 6] += (0.12, 0.0, 0.0)  # the SDK's guess, off for as long as it is hidden
+    kinect_conf = np.ones(15)
+    kinect_conf[6] = 0.5
+    error = {}
+    for margin in (0.1, np.inf):
+        fuser = Fuser(FusionConfig(occluder_margin_m=margin))
+        fused = np.stack(
+            [
+                fuser.step_observations(
+                    [
+                        Observation("kinect", kinect[i], kinect_conf),
+                        Observation("lift", lift[i], np.full(15, 0.9)),
+                    ],
+                    i / 30,
+                    i,
+                ).positions
+                for i in range(120)
+            ]
+        )
+        error[margin] = np.linalg.norm(fused[60:, 6] - truth[60:, 6], axis=-1).mean()
+    assert error[0.1] < 0.04
+    assert error[0.1] < 0.5 * error[np.inf]
