@@ -44,6 +44,7 @@ from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.frame import Frame
+from pipeline.fusion import Observation
 
 STATUS_EVERY_S = 1.0
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
@@ -86,9 +87,11 @@ class Pipeline:
         if frame.depth is not None:  # RGB-D: lift the 2D keypoints through the depth
             keypoints = pose.keypoints() if pose is not None else None
             return self.fuser.step(replace(frame, keypoints=keypoints))
-        from pipeline.pose2d.webcam3d import webcam_observation
+        from pipeline.pose2d.webcam3d import SOURCE, webcam_skeleton
 
-        observations = [webcam_observation(pose, frame.camera)] if pose is not None else []
+        observations = []
+        if pose is not None:
+            observations.append(Observation(SOURCE, *webcam_skeleton(pose, frame.camera)))
         return self.fuser.step_observations(observations, frame.timestamp, frame.index)
 
     def step(self, frame: Frame, captured: float) -> tuple[dict, dict | None]:

@@ -18,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.camera import CameraRig, Intrinsics
-from pipeline.fusion import Observation
 from pipeline.lift import kinect_style_spine
 from pipeline.pose2d.pose import Pose2D
 from pipeline.skeleton import get_layout
@@ -58,11 +57,15 @@ def camera_positions(pose: Pose2D, camera: Intrinsics) -> np.ndarray:
     return body + t
 
 
-def webcam_observation(pose: Pose2D, rig: CameraRig, camera: Intrinsics | None = None):
-    """The pose as a fuser :class:`~pipeline.fusion.Observation` (kinefit15, the rig's depth
-    frame, confidence × ``CONFIDENCE_SCALE``); ``camera`` defaults to the rig's colour one."""
+def webcam_skeleton(
+    pose: Pose2D, rig: CameraRig, camera: Intrinsics | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pose as kinefit15 positions (15, 3) in the rig's depth frame and confidences
+    × ``CONFIDENCE_SCALE``, ready to be a fuser observation named :data:`SOURCE` (built
+    by the caller: the 2D stage knows nothing of the fuser); ``camera`` defaults to the
+    rig's colour one."""
     positions = camera_positions(pose, camera or rig.color)
     confidence = np.where(np.isfinite(positions).all(axis=1), pose.confidence, 0.0)
     k15, conf = get_layout(pose.layout).to_kinefit15(positions[None], confidence[None])
     k15, conf = kinect_style_spine(rig.color_to_depth(k15[0]), conf[0])
-    return Observation(SOURCE, k15, np.clip(conf * CONFIDENCE_SCALE, 0.0, 1.0))
+    return k15, np.clip(conf * CONFIDENCE_SCALE, 0.0, 1.0)

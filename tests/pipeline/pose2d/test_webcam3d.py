@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.camera import CameraRig
-from pipeline.fusion import Fuser
+from pipeline.fusion import Fuser, Observation
 from pipeline.pose2d.pose import Pose2D
-from pipeline.pose2d.webcam3d import camera_positions, webcam_intrinsics, webcam_observation
+from pipeline.pose2d.webcam3d import SOURCE, camera_positions, webcam_intrinsics, webcam_skeleton
 from tests.pipeline.pose2d.reference import case_image, reference_cases
 
 
@@ -40,7 +40,7 @@ def test_a_real_photo_gives_a_person_a_few_metres_away_and_the_fuser_takes_it(bl
     positions = camera_positions(pose, camera)
     assert 0.5 < np.median(positions[:, 2]) < 4.0
     rig = CameraRig(color=camera)
-    observation = webcam_observation(pose, rig)
+    observation = Observation(SOURCE, *webcam_skeleton(pose, rig))
     assert observation.positions.shape == (15, 3) and observation.confidence.max() <= 0.3
     fused = Fuser().step_observations([observation], 0.0)
     assert np.isfinite(fused.positions).all() and fused.sources == ("webcam",)
