@@ -170,6 +170,17 @@ def uiprmd(files: list[str]) -> dict:
     }
 
 
+def _mean_by(sessions: list[dict], key: str, values: tuple, figure: str) -> dict:
+    """{value: {method: mean figure}} over the sessions whose spec[key] is that value."""
+    return {
+        str(v): {
+            m: float(np.mean([s[m][figure] for s in sessions if s["spec"][key] == v]))
+            for m in METHODS
+        }
+        for v in values
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true")
@@ -201,38 +212,10 @@ def main() -> None:
         "simulator": summary,
         "kinefit_over_best_raw": summary["kinefit"]["mpjpe_mm"] / best_raw,
         "paper_over_best_raw": summary["paper"]["mpjpe_mm"] / best_raw,
-        "by_distance": {
-            str(d): {
-                m: float(
-                    np.mean([s[m]["mpjpe_mm"] for s in sessions if s["spec"]["distance"] == d])
-                )
-                for m in METHODS
-            }
-            for d in distances
-        },
-        "by_yaw": {
-            str(y): {
-                m: float(np.mean([s[m]["mpjpe_mm"] for s in sessions if s["spec"]["yaw"] == y]))
-                for m in METHODS
-            }
-            for y in yaws
-        },
-        "abnormal_by_distance": {
-            str(d): {
-                m: float(
-                    np.mean([s[m]["abnormal"] for s in sessions if s["spec"]["distance"] == d])
-                )
-                for m in METHODS
-            }
-            for d in distances
-        },
-        "abnormal_by_yaw": {
-            str(y): {
-                m: float(np.mean([s[m]["abnormal"] for s in sessions if s["spec"]["yaw"] == y]))
-                for m in METHODS
-            }
-            for y in yaws
-        },
+        "by_distance": _mean_by(sessions, "distance", distances, "mpjpe_mm"),
+        "by_yaw": _mean_by(sessions, "yaw", yaws, "mpjpe_mm"),
+        "abnormal_by_distance": _mean_by(sessions, "distance", distances, "abnormal"),
+        "abnormal_by_yaw": _mean_by(sessions, "yaw", yaws, "abnormal"),
         "kinefit_abnormal_causes": {
             kind: {
                 name: round(float(share), 4)

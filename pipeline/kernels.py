@@ -253,16 +253,24 @@ def energy_normal(
 
 
 @_jit
+def _posed(x, n_theta, angle_index, parents, body_lengths, rest, fit_lengths):
+    """FK of x into fresh buffers: (positions, frames, angles), for the reference solvers'
+    residuals and Jacobian (the LM loop reuses its own buffers instead)."""
+    positions, frames = np.empty((N_JOINTS, 3)), np.empty((N_JOINTS, 3, 3))
+    angles, lengths = np.empty((N_JOINTS, 3)), np.empty(N_JOINTS)
+    _lengths_of(x, n_theta, body_lengths, fit_lengths, lengths)
+    forward(x, angle_index, parents, lengths, rest, positions, frames, angles)
+    return positions, frames, angles
+
+
+@_jit
 def residuals(
     x, n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,
     observed, weights, previous, before, has_previous, has_before, w_vel, w_acc,
     s_vel, s_acc, diag, prior_diag, prior_sqrt, prior_center,
 ) -> np.ndarray:  # fmt: skip
     """The stacked residual vector f with F = ½‖f‖² (for reference solvers)."""
-    positions, frames = np.empty((N_JOINTS, 3)), np.empty((N_JOINTS, 3, 3))
-    angles, lengths = np.empty((N_JOINTS, 3)), np.empty(N_JOINTS)
-    _lengths_of(x, n_theta, body_lengths, fit_lengths, lengths)
-    forward(x, angle_index, parents, lengths, rest, positions, frames, angles)
+    positions, _, _ = _posed(x, n_theta, angle_index, parents, body_lengths, rest, fit_lengths)
     n_sources = observed.shape[0]
     rows = 3 * N_JOINTS * (n_sources + has_previous) + N_JOINTS * (has_previous and has_before)
     out = np.empty(rows + x.shape[0])
@@ -300,10 +308,9 @@ def stacked_jacobian(
     s_vel, s_acc, diag, prior_diag, prior_sqrt, prior_center,
 ) -> np.ndarray:  # fmt: skip
     """∂f/∂x of :func:`residuals`."""
-    positions, frames = np.empty((N_JOINTS, 3)), np.empty((N_JOINTS, 3, 3))
-    angles, lengths = np.empty((N_JOINTS, 3)), np.empty(N_JOINTS)
-    _lengths_of(x, n_theta, body_lengths, fit_lengths, lengths)
-    forward(x, angle_index, parents, lengths, rest, positions, frames, angles)
+    positions, frames, angles = _posed(
+        x, n_theta, angle_index, parents, body_lengths, rest, fit_lengths
+    )
     jac = point_jacobian(positions, frames, angles, angle_index, parents, subtree, rest,
                          fit_lengths)  # fmt: skip
     n, n_sources = x.shape[0], observed.shape[0]
