@@ -51,8 +51,10 @@ class Live:
         frame_queue: int = 8,
         silent_s: float = 20.0,
         on_frame: Callable[[dict], None] | None = None,
+        pose_model: str | None = None,
     ) -> None:
         self.store, self.hub, self.templates_dir = store, hub, templates_dir
+        self.pose_model = pose_model
         self.spec = spec
         self.recorder = Recorder()
         self.on_frame = on_frame
@@ -103,7 +105,13 @@ class Live:
         self._commands = self._context.Queue()
         self._process = self._context.Process(
             target=worker.run,
-            args=(self.templates_dir, self.spec.model_dump(), self._out, self._commands),
+            args=(
+                self.templates_dir,
+                self.spec.model_dump(),
+                self._out,
+                self._commands,
+                self.pose_model,
+            ),
             name="kinefit-worker",
             daemon=True,
         )

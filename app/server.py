@@ -77,6 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 frame_queue=settings.frame_queue,
                 silent_s=settings.worker_silent_s,
                 on_frame=app.state.avatar.offer if app.state.avatar else None,
+                pose_model=str(settings.pose_model) if settings.pose_model else None,
             )
             app.state.live.start(asyncio.get_running_loop())
         try:

@@ -65,20 +65,37 @@ class SourceStalled(Exception):
 class Pipeline:
     """One source's per-frame state: fuser, live coach, ghost, 2D model if needed."""
 
-    def __init__(self, spec: SourceSpec, coach: Coach, library: TemplateLibrary, fps: float):
+    def __init__(
+        self,
+        spec: SourceSpec,
+        coach: Coach,
+        library: TemplateLibrary,
+        fps: float,
+        pose_model: str | None = None,
+    ):
         self.spec = spec
+        self.pose_model = pose_model
         self.fuser = Fuser()
         self.live = LiveCoach(coach, fps)
         self.ghost = Ghost(library)
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
-        self._pose2d = None
+        self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
 
     def _pose(self, frame: Frame):
-        if self._pose2d is None:
-            from pipeline.pose2d import BlazePose
+        """The 2D pose of the colour image: the plug-in model (``--pose-model``) when the
+        frame has depth to lift its keypoints, else BlazePose, whose world landmarks give
+        webcam-only 3D."""
+        plugin = self.pose_model is not None and frame.depth is not None
+        if plugin not in self._pose2d:
+            if plugin:
+                from pipeline.pose2d.topdown import load_topdown
 
-            self._pose2d = BlazePose()
-        return self._pose2d.estimate(frame.color, frame.timestamp)
+                self._pose2d[plugin] = load_topdown(self.pose_model)
+            else:
+                from pipeline.pose2d import BlazePose
+
+                self._pose2d[plugin] = BlazePose()
+        return self._pose2d[plugin].estimate(frame.color, frame.timestamp)
 
     def fuse(self, frame: Frame):
         if frame.color is None or frame.keypoints is not None:
@@ -135,7 +152,10 @@ class Pipeline:
 class Worker:
     """The process body; :func:`run` is its entry point."""
 
-    def __init__(self, templates_dir: str, out: Queue, commands: Queue) -> None:
+    def __init__(
+        self, templates_dir: str, out: Queue, commands: Queue, pose_model: str | None = None
+    ) -> None:
+        self.pose_model = pose_model
         self.library = GuardedLibrary(templates_dir, create=True)
         self.coach = Coach(self.library)
         self.out = out
@@ -239,7 +259,7 @@ class Worker:
             reader.close()
 
     def _stream(self, spec: SourceSpec, source: Source, reader: Reader) -> None:
-        pipeline = Pipeline(spec, self.coach, self.library, source.fps)
+        pipeline = Pipeline(spec, self.coach, self.library, source.fps, self.pose_model)
         self.status(spec, "starting", fps=0.0)
         costs: deque[float] = deque(maxlen=90)
         delivered: deque[float] = deque(maxlen=90)
@@ -300,8 +320,10 @@ class Worker:
                 )
 
 
-def run(templates_dir: str, spec: dict, out: Queue, commands: Queue) -> None:
+def run(
+    templates_dir: str, spec: dict, out: Queue, commands: Queue, pose_model: str | None = None
+) -> None:
     """Process entry point (picklable for ``spawn``)."""
-    worker = Worker(templates_dir, out, commands)
+    worker = Worker(templates_dir, out, commands, pose_model)
     with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C reaches the whole group
         worker.run(SourceSpec.model_validate(spec))

@@ -26,12 +26,19 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--hfov", type=float, default=65.0, help="horizontal field of view, °")
     parser.add_argument("--smooth", action="store_true", help="One-Euro filter (videos)")
     parser.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
+    parser.add_argument(
+        "--model",
+        metavar="TOML",
+        help="your own ONNX 2D model (pipeline/pose2d/plugin.py) instead of BlazePose: 2D"
+        " keypoints only, so with --draw, not --out",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from pipeline.errors import KinefitError
     from pipeline.io import write_sequence
     from pipeline.pose2d import BlazePose, OneEuroConfig
     from pipeline.pose2d.draw import draw_pose
@@ -39,23 +46,35 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.pose2d.webcam3d import camera_positions, webcam_intrinsics
     from pipeline.sequence import SkeletonSequence
 
+    if args.model and args.out:
+        raise KinefitError(
+            f"{args.model}: a plug-in model gives 2D keypoints only, no 3D skeleton for --out"
+            " (check it with --draw; `kinefit serve --pose-model` lifts them through depth)"
+        )
     video = is_video(args.input)
     if video:
         fps, frames = read_video(args.input)
     else:
         fps, frames = 30.0, iter([read_image(args.input)])
-    model = BlazePose(threads=args.threads, smoothing=OneEuroConfig() if args.smooth else None)
+    if args.model:
+        from pipeline.pose2d.topdown import load_topdown
+
+        model = load_topdown(args.model, threads=args.threads)
+    else:
+        model = BlazePose(threads=args.threads, smoothing=OneEuroConfig() if args.smooth else None)
     writer = VideoWriter(args.draw, fps) if (args.draw and video) else None
     positions, confidence, pixels, size = [], [], [], None
+    n_frames = seen = 0
     try:
         for i, bgr in enumerate(frames):
             size = bgr.shape[1], bgr.shape[0]
             pose = model.estimate(bgr, i / fps)
-            if pose is None:
+            n_frames, seen = n_frames + 1, seen + (pose is not None)
+            if args.out and pose is None:
                 positions.append(np.full((33, 3), np.nan))
                 confidence.append(np.zeros(33))
                 pixels.append(np.full((33, 2), np.nan))
-            else:
+            elif args.out:
                 positions.append(camera_positions(pose, webcam_intrinsics(*size, args.hfov)))
                 confidence.append(pose.confidence)
                 pixels.append(pose.pixels)
@@ -65,8 +84,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if writer:
             writer.close()
-    seen = sum(bool(c.any()) for c in confidence)
-    print(f"{args.input}: {len(positions)} frame(s), a person in {seen}", file=sys.stderr)
+    print(f"{args.input}: {n_frames} frame(s), a person in {seen}", file=sys.stderr)
     if args.out:
         metadata = {
             "source": str(args.input),

@@ -1,4 +1,5 @@
-"""``kinefit serve [--source sim|replay FILE|video FILE|webcam N]``: the web app.
+"""``kinefit serve [--source sim|replay FILE|video FILE|webcam N] [--pose-model TOML]``: the
+web app.
 
 The token comes from the environment (``KINEFIT_TOKEN`` or ``KINEFIT_TOKEN_FILE``), never
 from an argument, which any user of the machine could read in the process list.
@@ -35,6 +36,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--port", type=int, default=8000, help="0: any free port")
     parser.add_argument("--viser-port", type=int, default=8081, help="taken: the next free one")
     parser.add_argument("--data", default="kinefit-data", metavar="DIR")
+    parser.add_argument(
+        "--pose-model",
+        metavar="TOML",
+        help="your own ONNX 2D model (pipeline/pose2d/plugin.py) for RGB-D sources;"
+        " default BlazePose",
+    )
     parser.set_defaults(run=run)
 
 
@@ -59,9 +66,13 @@ def run(args: argparse.Namespace) -> int:
     try:
         settings = Settings(
             host=args.host, port=args.port, viser_port=args.viser_port, data_dir=args.data,
-            source=kind, **options,
+            source=kind, pose_model=args.pose_model, **options,
         )  # fmt: skip
         initial_source(settings)  # a bad file or exercise fails here, not in the worker
+        if settings.pose_model is not None:
+            from pipeline.pose2d.topdown import load_topdown
+
+            load_topdown(settings.pose_model)  # a bad model file fails here too
     except ValidationError as exc:
         raise KinefitError(
             "; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())

@@ -81,3 +81,12 @@ def test_installed_console_script(tmp_path):
     bad.write_text("")
     proc = subprocess.run([*cmd, "info", str(bad)], capture_output=True, text=True)
     assert proc.returncode == 1 and "empty.json: empty file" in proc.stderr
+
+
+def test_serve_refuses_a_bad_pose_model_before_listening(tmp_path, capsys):
+    bad = tmp_path / "mine.toml"
+    bad.write_text('[model]\npath = "absent.onnx"\nlayout = "coco18"\n')
+    assert main(["serve", "--pose-model", str(bad), "--data", str(tmp_path / "d")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("kinefit serve: error: ") and "mine.toml" in err and "'input'" in err
+    assert not (tmp_path / "d").exists()  # nothing started, nothing written

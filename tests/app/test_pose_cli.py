@@ -45,3 +45,19 @@ def test_a_file_that_is_no_image_is_named(tmp_path, capsys):
     bad.write_text("hello")
     assert main(["pose", str(bad)]) == 1
     assert f"{bad}: not an image" in capsys.readouterr().err
+
+
+def test_pose_with_a_plugin_model_draws_its_keypoints(tmp_path, capsys):
+    from tests.pipeline.pose2d.test_plugin import config, simcc_model
+
+    cached_models()
+    simcc_model(tmp_path / "m.onnx")
+    plugin = config(tmp_path, "simcc", "m.onnx")
+    photo, drawn = tmp_path / "astronaut.png", tmp_path / "drawn.png"
+    cv2.imwrite(str(photo), case_image(reference_cases()[0]))
+    assert main(["pose", str(photo), "--model", str(plugin), "--draw", str(drawn)]) == 0
+    assert "1 frame(s), a person in 1" in capsys.readouterr().err
+    assert (cv2.imread(str(drawn)) != case_image(reference_cases()[0])).any()
+    out = str(tmp_path / "o.json")
+    assert main(["pose", str(photo), "--model", str(plugin), "--out", out]) == 1
+    assert "2D keypoints only" in capsys.readouterr().err

@@ -62,3 +62,31 @@ def test_source_specs_are_validated():
     with pytest.raises(ValidationError, match="needs a file"):
         SourceSpec(kind="video")
     assert SourceSpec(kind="sim", exercise="deadlift").label() == "simulator: deadlift"
+
+
+def test_a_plugin_pose_model_serves_rgbd_frames_and_blazepose_the_rest(templates, tmp_path):
+    """``--pose-model``: the plug-in runs on RGB-D colour images (its keypoints are lifted
+    through the depth); colour-only frames keep BlazePose, whose world landmarks give 3D."""
+    from dataclasses import replace
+
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+    from pipeline.pose2d import BlazePose
+    from pipeline.pose2d.topdown import TopDownPose
+    from tests.pipeline.pose2d.test_plugin import config, simcc_model
+
+    simcc_model(tmp_path / "m.onnx")
+    plugin = str(config(tmp_path, "simcc", "m.onnx"))
+    library = TemplateLibrary(templates)
+    spec = SourceSpec.model_construct(kind="video")
+    pipeline = Pipeline(spec, Coach(library), library, 30.0, plugin)
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=1, seed=2))
+    frame = next(session.frames()).frame
+    size = (frame.camera.color.height, frame.camera.color.width, 3)
+    rgbd = replace(frame, keypoints=None, color=np.zeros(size, np.uint8))
+    fused = pipeline.fuse(rgbd)  # nobody in a black image: the SDK skeleton alone carries
+    assert np.isfinite(fused.positions).all()
+    assert isinstance(pipeline._pose2d[True], TopDownPose) and False not in pipeline._pose2d
+    pipeline.fuse(replace(rgbd, depth=None, skeleton=None))
+    assert isinstance(pipeline._pose2d[False], BlazePose)
