@@ -4,9 +4,12 @@ Simulator (ground truth known): for every exercise at distances 1.5-4.5 m and ya
 over several seeds, MPJPE (mm) and the abnormal-frame rate (any joint > 100 mm from truth
 or any bone > 20 % off its true length) of: the raw SDK skeleton, the raw lift, the paper's
 fusion (root x/y alignment, fixed ω, all joints alike, bones fitted per frame) and
-Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment), by
-distance and yaw, and what makes Kinefit's abnormal frames (the share of frames each bone is
-> 20 % off and each joint > 100 mm off).
+Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment +
+visibility), both as the live worker runs it (``kinefit``: the causal streaming ``Fuser``)
+and as a recording can be fused (``kinefit_batch``: :func:`pipeline.fusion_batch.fuse_batch`,
+the session's own body and forward-backward smoothing), by distance and yaw, whether issue
+#4's accuracy goals are met for each, and what makes their abnormal frames (the share of
+frames each bone is > 20 % off and each joint > 100 mm off).
 Speed, in the same run and on the same frames: our LM's time per frame (median, one
 thread) against ``scipy.optimize.least_squares(method="lm")`` (MINPACK) started from the
 same point on the same energy, with its default tolerances (1e-8) and with 1e-12 (about
@@ -15,7 +18,7 @@ UI-PRMD (real Kinect, subjects 1-5, correct reps; fusion as a kinematic filter o
 source): bone-length std within a rep and frame-to-frame jitter (median |second difference|)
 before/after, and the MPJPE of the filtered skeleton to the raw input.
 
-    python bench/fusion.py [--quick]
+    python bench/fusion.py [--quick] [--seed 1]
 
 Prints one JSON object as its last line.
 """
@@ -40,6 +43,7 @@ from scipy.optimize import least_squares
 
 from pipeline.evaluation.accuracy import ABNORMAL_BONE_RATIO, ABNORMAL_JOINT_MM, skeleton_errors
 from pipeline.fusion import Fuser, FusionConfig, Observation, kinect_observation, lift_observation
+from pipeline.fusion_batch import fuse_batch
 from pipeline.io import read_sequence
 from pipeline.sim.exercises import PAPER_EXERCISES
 from pipeline.sim.motion import SessionSpec
@@ -47,7 +51,7 @@ from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import BONE_NAMES, JOINTS, bone_lengths
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ui-prmd"
-METHODS = ("kinect", "lift", "paper", "kinefit")
+METHODS = ("kinect", "lift", "paper", "kinefit", "kinefit_batch")
 
 
 def run_session(spec: SessionSpec) -> dict:
@@ -68,6 +72,14 @@ def run_session(spec: SessionSpec) -> dict:
         out[name] = skeleton_errors(positions, session.truth)
         if name == "kinefit":
             out["causes"] = abnormal_causes(positions, session.truth)
+    batch = fuse_batch(
+        [[o for o in pair if o is not None] for pair in obs],
+        np.array([f.timestamp for f in frames]),
+        np.array([f.index for f in frames]),
+    )
+    positions = np.stack([r.positions for r in batch])
+    out["kinefit_batch"] = skeleton_errors(positions, session.truth)
+    out["causes_batch"] = abnormal_causes(positions, session.truth)
     out["spec"] = {
         "exercise": spec.exercise,
         "distance": spec.distance,
@@ -181,13 +193,33 @@ def _mean_by(sessions: list[dict], key: str, values: tuple, figure: str) -> dict
     }
 
 
+def _causes(sessions: list[dict], key: str) -> dict:
+    """{"bones"/"joints": {name: share of all frames it is abnormal}} (shares ≥ 0.1 %)."""
+    return {
+        kind: {
+            name: round(float(share), 4)
+            for name, share in zip(
+                BONE_NAMES if kind == "bones" else JOINTS,
+                np.mean([s[key][kind] for s in sessions], axis=0),
+                strict=True,
+            )
+            if share >= 0.001
+        }
+        for kind in ("bones", "joints")
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument(
+        "--seed", type=int, default=1,
+        help="first session seed (the bench's figures: 1; development runs: 11, disjoint)",
+    )  # fmt: skip
     args = parser.parse_args()
     distances = (2.5, 4.0) if args.quick else (1.5, 2.0, 3.0, 3.5, 4.0, 4.5)
     yaws = (0.0, 45.0) if args.quick else (0.0, 30.0, 60.0)
-    seeds = (1,)
+    seeds = (args.seed,)
     reps = 2
     specs = [
         SessionSpec(exercise=ex, reps=reps, seed=seed + i, distance=d, yaw=y)
@@ -206,28 +238,29 @@ def main() -> None:
         for m in METHODS
     }
     best_raw = min(summary["kinect"]["mpjpe_mm"], summary["lift"]["mpjpe_mm"])
+    ratios = {m: summary[m]["mpjpe_mm"] / best_raw for m in ("paper", "kinefit", "kinefit_batch")}
     result = {
         "bench": "fusion",
         "sessions": len(sessions),
+        "seeds": f"{args.seed}-{args.seed + len(PAPER_EXERCISES) - 1}",
         "simulator": summary,
-        "kinefit_over_best_raw": summary["kinefit"]["mpjpe_mm"] / best_raw,
-        "paper_over_best_raw": summary["paper"]["mpjpe_mm"] / best_raw,
+        "kinefit_over_best_raw": ratios["kinefit"],
+        "kinefit_batch_over_best_raw": ratios["kinefit_batch"],
+        "paper_over_best_raw": ratios["paper"],
+        # issue #4's goals, judged for the live (streaming) fuser and the recordings' batch path
+        "goals": {
+            m: {
+                "mpjpe_le_0.6_best_raw": bool(ratios[m] <= 0.6),
+                "abnormal_le_2pct": bool(summary[m]["abnormal"] <= 0.02),
+            }
+            for m in ("kinefit", "kinefit_batch")
+        },
         "by_distance": _mean_by(sessions, "distance", distances, "mpjpe_mm"),
         "by_yaw": _mean_by(sessions, "yaw", yaws, "mpjpe_mm"),
         "abnormal_by_distance": _mean_by(sessions, "distance", distances, "abnormal"),
         "abnormal_by_yaw": _mean_by(sessions, "yaw", yaws, "abnormal"),
-        "kinefit_abnormal_causes": {
-            kind: {
-                name: round(float(share), 4)
-                for name, share in zip(
-                    BONE_NAMES if kind == "bones" else JOINTS,
-                    np.mean([s["causes"][kind] for s in sessions], axis=0),
-                    strict=True,
-                )
-                if share >= 0.001
-            }
-            for kind in ("bones", "joints")
-        },
+        "kinefit_abnormal_causes": _causes(sessions, "causes"),
+        "kinefit_batch_abnormal_causes": _causes(sessions, "causes_batch"),
         "speed": speed(
             SessionSpec(exercise="deep_squat", reps=2, seed=3), 60 if args.quick else 200
         ),

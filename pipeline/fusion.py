@@ -13,9 +13,15 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   state for the SDK, 2D confidence × depth support for the lift; a joint the SDK only
   "inferred" weighs ``inferred_weight`` of a tracked one), and by how its noise grows with
   distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``);
-- **occluders**: a lifted joint more than ``occluder_margin_m`` nearer than the fit
-  predicts was read off the body part hiding it; it keeps its keypoint's view ray and
-  takes the predicted depth along it;
+- **visibility** (:mod:`pipeline.visibility`): on the predicted pose, a joint hidden from
+  a source's camera behind another body part weighs ``hidden_weight`` of a seen one, and
+  a joint hidden from every source is tied to its own constant-velocity prediction
+  (weight ``blind_weight``, a pseudo observation), so it follows its motion instead of the
+  sources' two guesses;
+- **occluders**: a lifted joint more than ``occluder_margin_m`` (``hidden_margin_m`` where
+  the predicted pose hides it from the camera) nearer to its camera than the fit predicts
+  was read off the body part hiding it; it keeps its keypoint's view ray and takes the
+  predicted depth along it;
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
   cannot drag the fit;
@@ -34,7 +40,8 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   (:mod:`pipeline.align`), into a frame halfway between the sources.
 The fuser never raises on missing or NaN input: a frame without observations is bridged by
 the prediction for up to ``hold_s`` seconds with decaying confidence, then reported
-missing.
+missing. The fuser is causal (what a live worker needs); a recording can instead be fused
+as a whole (``batch=True``, :mod:`pipeline.fusion_batch`).
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ from pipeline.lift import kinect_style_spine, lift_keypoints
 from pipeline.lm import LMSettings
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import BONES, JOINTS, KINEFIT15, MIRROR, get_layout, joint_index
+from pipeline.visibility import visibility
 
 KINECT, LIFT = "kinect", "lift"
 HIPS = (joint_index("left_hip"), joint_index("right_hip"))
@@ -69,6 +77,7 @@ class Observation:
     source: str
     positions: np.ndarray  # (15, 3) metres, NaN where missing
     confidence: np.ndarray  # (15,) in [0, 1]
+    eye: np.ndarray | None = None  # the source camera's centre (3,); None: the depth camera's
 
 
 @dataclass(frozen=True)
@@ -85,6 +94,7 @@ class FusedSkeleton:
     calibrating: bool = False
     sources: tuple[str, ...] = ()
     outliers: int = 0  # observed joints down-weighted as outliers
+    theta: np.ndarray | None = None  # the fitted parameters; None when not fitted (bridged)
 
 
 @dataclass(frozen=True)
@@ -119,6 +129,10 @@ class FusionConfig:
     length_window: int = 900  # frames of bone samples behind the held lengths (30 s)
     length_update_frames: int = 15  # held lengths re-estimated this often; 0: never
     hold_s: float = 0.5
+    visibility: bool = True  # weigh joints by whether the fit says each camera sees them
+    hidden_weight: float = 0.6  # a joint hidden from a source's camera, against a seen one
+    blind_weight: float = 0.5  # tie of a joint hidden from every source to the prediction
+    hidden_margin_m: float = 0.03  # occluder margin for a joint the fit hides from the camera
     lm: LMSettings = field(default_factory=LMSettings)
 
     @classmethod
@@ -134,6 +148,7 @@ class FusionConfig:
             align_share=1.0,
             hold_lengths=False,
             distance_noise=False,
+            visibility=False,
         )
         return replace(base, **changes)
 
@@ -161,7 +176,11 @@ def lift_observation(frame: Frame) -> Observation | None:
     positions, confidence = kinect_style_spine(
         frame.camera.color_to_depth(lifted.positions), lifted.confidence
     )
-    return Observation(LIFT, positions, confidence)
+    return Observation(LIFT, positions, confidence, frame.camera.color_to_depth(np.zeros(3)))
+
+
+def _eye(obs: Observation) -> np.ndarray:
+    return np.zeros(3) if obs.eye is None else np.asarray(obs.eye, dtype=np.float64)
 
 
 def _body_frame(positions: np.ndarray) -> np.ndarray | None:
@@ -227,13 +246,16 @@ def observed_lengths(observations: list[Observation], min_confidence: float = 0.
 class Fuser:
     """Per-frame fusion with state (warm start, temporal terms, calibrated body).
 
-    ``step(frame)`` is what a live worker calls; :func:`fuse_observations` runs it over a
+    ``step(frame)`` is what a live worker calls; :func:`fuse_recording` runs it over a
     recorded sequence. Sources may come and go frame by frame.
     """
 
-    def __init__(self, config: FusionConfig | None = None) -> None:
+    def __init__(self, config: FusionConfig | None = None, body: BodyModel | None = None) -> None:
+        """``body``: the person's shape when it is known beforehand (a recording's own,
+        :mod:`pipeline.fusion_batch`): held from the first frame, never re-estimated."""
         self.config = config or FusionConfig()
         self.kinematics = Kinematics()
+        self.given_body = body
         self.reset()
 
     def reset(self) -> None:
@@ -274,19 +296,21 @@ class Fuser:
         if not observations or sum((o.confidence > 0).sum() for o in observations) < 3:
             return self._bridge(index, timestamp)
         observations = self._align(observations)
-        observations = self._behind_occluders(observations)
+        seen = self._seen(observations)
+        observations = self._behind_occluders(observations, seen)
         self._check_person(observations)
         if self.body is None:
             self._start(observations)
         weights, outliers = self._weights(observations, dt)
+        prior, prior_weight = self._visibility(observations, weights, seen)
         fit_lengths = not self.calibrated or not self.config.hold_lengths
         if fit_lengths or self.config.length_update_frames > 0:
             self._observe_lengths(observations, weights)
         energy = FrameEnergy(
             self.kinematics,
             self.body,
-            np.stack([o.positions for o in observations]),
-            weights,
+            np.concatenate([np.stack([o.positions for o in observations]), prior[None]]),
+            np.concatenate([weights, prior_weight[None]]),
             self.history[-1] if self.history else None,
             self.history[-2] if len(self.history) > 1 else None,
             dt,
@@ -326,6 +350,7 @@ class Fuser:
             not self.calibrated,
             tuple(o.source for o in observations),
             outliers,
+            theta.copy(),
         )
 
     # ---- helpers -----------------------------------------------------------------
@@ -336,7 +361,7 @@ class Fuser:
         bad = ~np.isfinite(positions).all(axis=1)
         positions[bad] = np.nan
         confidence[bad] = 0.0
-        return Observation(obs.source, positions, np.clip(confidence, 0.0, 1.0))
+        return replace(obs, positions=positions, confidence=np.clip(confidence, 0.0, 1.0))
 
     def _advance_clock(self, timestamp: float) -> float:
         dt = 1 / 30 if self.last_time is None else timestamp - self.last_time
@@ -397,29 +422,46 @@ class Fuser:
             out = [replace(o, positions=o.positions - shift) for o in out]
         return out
 
-    def _behind_occluders(self, observations: list[Observation]) -> list[Observation]:
-        """A camera-side joint far nearer to the camera than the fit predicts was read off
+    def _seen(self, observations: list[Observation]) -> np.ndarray | None:
+        """(S, 15) how plainly each source's camera sees each joint of the predicted pose
+        (:func:`pipeline.visibility.visibility`); None without a prediction or visibility."""
+        prediction = self._prediction()
+        if prediction is None or not self.config.visibility:
+            return None
+        return visibility(prediction, np.stack([_eye(o) for o in observations]))
+
+    def _behind_occluders(
+        self, observations: list[Observation], seen: np.ndarray | None
+    ) -> list[Observation]:
+        """A camera-side joint far nearer to its camera than the fit predicts was read off
         whatever hides it (the far shoulder lifted onto the chest at yaw): its keypoint
         (the view ray) is still right, its depth is not. Such a joint is moved along its
-        ray to the fit's predicted depth, so it constrains the fit across the ray only."""
+        ray to the fit's predicted depth, so it constrains the fit across the ray only.
+        "Far nearer" is ``occluder_margin_m``, or ``hidden_margin_m`` for a joint the
+        predicted pose hides from that camera (:mod:`pipeline.visibility`)."""
         prediction = self._prediction()
         if prediction is None or not np.isfinite(self.config.occluder_margin_m):
             return observations
         out = []
-        for obs in observations:
+        for s, obs in enumerate(observations):
             if obs.source == KINECT:
                 out.append(obs)
                 continue
-            distance = np.linalg.norm(obs.positions, axis=1)
+            eye = _eye(obs)
+            margin = np.full(len(JOINTS), self.config.occluder_margin_m)
+            if seen is not None:
+                hidden = seen[s] < 0.5
+                margin[hidden] = min(self.config.hidden_margin_m, self.config.occluder_margin_m)
+            distance = np.linalg.norm(obs.positions - eye, axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                ray = obs.positions / distance[:, None]
-                predicted = np.einsum("ij,ij->i", prediction, ray)
-                hidden = predicted - distance > self.config.occluder_margin_m
-            if not hidden.any():
+                ray = (obs.positions - eye) / distance[:, None]
+                predicted = np.einsum("ij,ij->i", prediction - eye, ray)
+                behind = predicted - distance > margin
+            if not behind.any():
                 out.append(obs)
                 continue
             positions = obs.positions.copy()
-            positions[hidden] = ray[hidden] * predicted[hidden, None]
+            positions[behind] = eye + ray[behind] * predicted[behind, None]
             out.append(replace(obs, positions=positions))
         return out
 
@@ -484,6 +526,22 @@ class Fuser:
         robust = np.where(lost, 1.0, robust)
         return weights * robust, int(flagged.sum())
 
+    def _visibility(
+        self, observations: list[Observation], weights: np.ndarray, seen: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Scale each source's joint weights by how plainly its camera sees the joint on
+        the predicted pose (``seen``, :meth:`_seen`; in place), and return a pseudo
+        observation: the prediction, weighted where every source is blind, so such a joint
+        follows its own motion instead of the sources' guesses."""
+        prediction = self._prediction()  # None if _check_person just forgot the person
+        if seen is None or prediction is None:
+            return np.zeros((len(JOINTS), 3)), np.zeros(len(JOINTS))
+        weights *= self.config.hidden_weight + (1 - self.config.hidden_weight) * seen
+        blind = 1 - np.max(
+            np.where(np.stack([o.confidence for o in observations]) > 0, seen, 0.0), axis=0
+        )
+        return prediction, self.config.w_ik * self.config.blind_weight * blind
+
     def _confidence(self, observations: list[Observation], weights: np.ndarray) -> np.ndarray:
         per_source = np.clip(weights / max(self.config.w_ik, 1e-12), 0, 1)
         return 1 - np.prod(1 - per_source, axis=0)
@@ -546,7 +604,19 @@ class Fuser:
             exposure += sides
         return np.where(exposure > 0, total / np.maximum(exposure, 1e-12), self.body.lengths)
 
+    def session_body(self) -> BodyModel:
+        """The body as estimated from every sample kept so far (lengths over the whole
+        ``length_window``, pelvis shape over all its confident views)."""
+        rest = self.body.rest.copy()
+        if self.pelvis:
+            rest[list(HIPS)] = _symmetric_pelvis(self.pelvis)
+        return BodyModel(self._estimated_lengths(), rest)
+
     def _start(self, observations: list[Observation]) -> None:
+        self.theta = self._initial_theta(observations)
+        if self.given_body is not None:
+            self.body, self.calibrated = self.given_body, True
+            return
         lengths = observed_lengths(observations, min_confidence=0.0)
         average = BodyModel.average()
         lengths = np.where(np.isfinite(lengths), lengths, average.lengths)
@@ -555,7 +625,6 @@ class Fuser:
         if pelvis is not None:
             rest[list(HIPS)] = pelvis
         self.body = BodyModel(lengths, rest)
-        self.theta = self._initial_theta(observations)
         self.calibration_frames_seen, self.pelvis = 0, []
         self.seen_lengths = {}
         self.calibrated = False
@@ -588,9 +657,15 @@ class Fuser:
         return None
 
     def _learn_body(self, observations: list[Observation], body: BodyModel) -> None:
+        if self.given_body is not None:
+            return
         if not self.config.hold_lengths:
             self.body = body
             return
+        pelvis = self._pelvis_directions(observations)
+        if pelvis is not None:  # kept for a whole-session body (session_body)
+            self.pelvis.append(pelvis)
+            del self.pelvis[: -max(self.config.length_window, self.config.calibration_frames)]
         if self.calibrated:
             self.held_frames += 1
             if 0 < self.config.length_update_frames <= self.held_frames:
@@ -598,16 +673,11 @@ class Fuser:
                 self.held_frames = 0
             return
         self.calibration_frames_seen += 1
-        pelvis = self._pelvis_directions(observations)
-        if pelvis is not None:
-            self.pelvis.append(pelvis)
         self.body = body
         if self.calibration_frames_seen >= self.config.calibration_frames:
             rest = body.rest.copy()
             if self.pelvis:
-                median = np.median(self.pelvis, axis=0)
-                median = 0.5 * (median + median[::-1] * np.array([-1.0, 1.0, 1.0]))  # symmetric
-                rest[list(HIPS)] = median / np.linalg.norm(median, axis=1, keepdims=True)
+                rest[list(HIPS)] = _symmetric_pelvis(self.pelvis)
             self.body = BodyModel(self._estimated_lengths(), rest)
             self.calibrated = True
 
@@ -615,7 +685,7 @@ class Fuser:
         """A held body that no longer fits what is seen (bones a quarter off, for two
         seconds) means a new person. Generous, because one source alone misjudges bones in
         some poses (a lifted thigh pointing at the camera looks short)."""
-        if not self.calibrated or self.body is None:
+        if not self.calibrated or self.body is None or self.given_body is not None:
             return
         seen = observed_lengths(observations)
         ok = np.isfinite(seen) & (self.body.lengths > 0)
@@ -625,6 +695,13 @@ class Fuser:
         self.mismatch_frames = self.mismatch_frames + 1 if ratio > 0.25 else 0
         if self.mismatch_frames > 60:
             self.reset()
+
+
+def _symmetric_pelvis(samples: list[np.ndarray]) -> np.ndarray:
+    """(2, 3) unit hip directions: the median of the samples, made left-right symmetric."""
+    median = np.median(samples, axis=0)
+    median = 0.5 * (median + median[::-1] * np.array([-1.0, 1.0, 1.0]))
+    return median / np.linalg.norm(median, axis=1, keepdims=True)
 
 
 def _as_sequence(fused: list[FusedSkeleton], fps: float, metadata: dict) -> SkeletonSequence:
@@ -637,33 +714,60 @@ def _as_sequence(fused: list[FusedSkeleton], fps: float, metadata: dict) -> Skel
     )
 
 
+def _fuse_frames(
+    frames: list[list[Observation]],
+    timestamps: np.ndarray,
+    indices: np.ndarray,
+    config: FusionConfig | None,
+    batch: bool,
+) -> list[FusedSkeleton]:
+    """One causal Fuser over the frames in order, or (``batch``) the whole-recording fusion
+    of :func:`pipeline.fusion_batch.fuse_batch`."""
+    if batch:
+        from pipeline.fusion_batch import fuse_batch  # it builds on this module's Fuser
+
+        return fuse_batch(frames, timestamps, indices, config)
+    fuser = Fuser(config)
+    return [
+        fuser.step_observations(obs, float(t), int(i))
+        for obs, t, i in zip(frames, timestamps, indices, strict=True)
+    ]
+
+
 def fuse_recording(
     recording: Recording,
     config: FusionConfig | None = None,
     *,
     sources: Literal["both", "kinect", "camera"] = "both",
+    batch: bool = False,
 ) -> SkeletonSequence:
-    """Batch fusion of a session recording (one Fuser over its frames in order)."""
-    fuser = Fuser(config)
-    fused = []
+    """Fusion of a session recording: as the live worker would (causal), or with
+    ``batch`` using the whole recording (:mod:`pipeline.fusion_batch`)."""
+    frames, timestamps, indices = [], [], []
     for frame in recording.frames():
         observations = []
         if sources in ("both", "kinect"):
             observations.append(kinect_observation(frame))
         if sources in ("both", "camera"):
             observations.append(lift_observation(frame))
-        observations = [o for o in observations if o is not None]
-        fused.append(fuser.step_observations(observations, frame.timestamp, frame.index))
+        frames.append([o for o in observations if o is not None])
+        timestamps.append(frame.timestamp)
+        indices.append(frame.index)
+    fused = _fuse_frames(frames, np.array(timestamps), np.array(indices), config, batch)
     return _as_sequence(fused, recording.fps, recording.metadata)
 
 
-def fuse_sequence(seq: SkeletonSequence, config: FusionConfig | None = None) -> SkeletonSequence:
+def fuse_sequence(
+    seq: SkeletonSequence, config: FusionConfig | None = None, *, batch: bool = False
+) -> SkeletonSequence:
     """Run one skeleton source through the kinematic fit: the fuser as a filter (rigid,
-    calibrated bones; glitches down-weighted; missing frames bridged)."""
+    calibrated bones; glitches down-weighted; missing frames bridged); ``batch`` as in
+    :func:`fuse_recording`."""
     canonical = seq.to_kinefit15()
-    fuser = Fuser(config)
-    fused = [
-        fuser.step_observations([Observation(KINECT, p, c)], i / seq.fps, i)
-        for i, (p, c) in enumerate(zip(canonical.positions, canonical.confidence, strict=True))
+    frames = [
+        [Observation(KINECT, p, c)]
+        for p, c in zip(canonical.positions, canonical.confidence, strict=True)
     ]
+    n = len(frames)
+    fused = _fuse_frames(frames, np.arange(n) / seq.fps, np.arange(n), config, batch)
     return _as_sequence(fused, seq.fps, canonical.metadata)

@@ -27,6 +27,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--paper", action="store_true", help="Li et al.'s fusion as published")
     parser.add_argument(
+        "--batch",
+        action="store_true",
+        help="use the whole file: the body from the whole session, fitted forward and"
+        " backward (better offline, about 3x the time); default: as the live worker fuses",
+    )
+    parser.add_argument(
         "--calibrate",
         action="store_true",
         help="run the paper's coefficient calibration on IN's ground truth (or IN itself,"
@@ -71,11 +77,11 @@ def run(args: argparse.Namespace) -> int:
                 f"{args.input}: no depth images in this recording (made with --no-depth), so"
                 " the camera source cannot be lifted; use --sources kinect"
             )
-        fused = fuse_recording(recording, config, sources=args.sources)
+        fused = fuse_recording(recording, config, sources=args.sources, batch=args.batch)
     else:
         if args.sources == "camera":
             raise KinefitError(f"{args.input}: a skeleton file has no camera images to lift")
-        fused = fuse_sequence(seq, config)
+        fused = fuse_sequence(seq, config, batch=args.batch)
     write_sequence(fused, Path(args.output))
     message = f"wrote {args.output}: {fused.n_frames} frames, kinefit15"
     if recording is not None and recording.truth is not None:

@@ -30,6 +30,15 @@ def test_fuse_a_recording_reports_truth_errors(tmp_path, capsys):
     assert "MPJPE to truth: Kinect" in printed and "lift" in printed and "fused" in printed
     seq = read_sequence(out)
     assert seq.layout == "kinefit15" and seq.metadata["exercise"] == "lateral_raise"
+    batch = tmp_path / "batch.json"
+    assert main(["fuse", str(rec), str(batch), "--batch"]) == 0
+    printed_batch = capsys.readouterr().out
+    assert read_sequence(batch).n_frames == seq.n_frames
+    assert _fused_mm(printed_batch) < _fused_mm(printed)  # the whole file helps
+
+
+def _fused_mm(printed: str) -> float:
+    return float(printed.rsplit("fused ", 1)[1].split(" mm")[0])
 
 
 def test_filter_a_real_recording(uiprmd_dir, tmp_path, capsys):

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from pipeline.energy import FrameEnergy
 from pipeline.fusion import (
@@ -14,6 +15,7 @@ from pipeline.fusion import (
     lift_observation,
     view_weight,
 )
+from pipeline.fusion_batch import fuse_batch
 from pipeline.kinematics import BodyModel, Kinematics
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -202,6 +204,38 @@ def test_batch_functions(session):
     assert fused.layout == "kinefit15" and fused.n_frames == rec.n_frames
     filtered = fuse_sequence(rec.sensor_sequence())
     assert filtered.metadata["fused"] and np.isfinite(filtered.positions).all()
+    batch = fuse_sequence(rec.sensor_sequence(), batch=True)
+    assert batch.positions.shape == filtered.positions.shape
+    assert np.isfinite(batch.positions).all()
+
+
+def test_the_batch_path_is_no_worse_than_streaming_and_keeps_its_gaps(session, observations):
+    """Over a recording with a 1 s gap (nobody seen: bridged, then missing, then a fresh
+    calibration), the batch path has the streaming fuser's shape and missing frames, its
+    bones are the session's own from the first frame, and its error is lower."""
+    frames, obs = observations
+    gap = range(200, 230)
+    pairs = [[] if i in gap else [o for o in pair if o is not None] for i, pair in enumerate(obs)]
+    timestamps = np.array([f.timestamp for f in frames])
+    indices = np.array([f.index for f in frames])
+    fuser = Fuser()
+    streamed = [
+        fuser.step_observations(p, t, i) for p, t, i in zip(pairs, timestamps, indices, strict=True)
+    ]
+    batch = fuse_batch(pairs, timestamps, indices)
+    stream_pos = np.stack([f.positions for f in streamed])
+    batch_pos = np.stack([f.positions for f in batch])
+    assert batch_pos.shape == stream_pos.shape
+    np.testing.assert_array_equal(np.isnan(batch_pos), np.isnan(stream_pos))
+    assert np.isnan(stream_pos).any()  # the gap outlasted the bridge
+    assert [f.index for f in batch] == list(indices)
+    before = np.arange(len(frames)) < gap.start
+    first_person = bone_lengths(batch_pos[before])
+    assert np.ptp(first_person, axis=0).max() < 1e-6  # held from the first frame
+    seen = ~np.isnan(stream_pos).any(axis=(1, 2))
+    assert _mpjpe(batch_pos[seen], session.truth[seen]) < _mpjpe(
+        stream_pos[seen], session.truth[seen]
+    )
 
 
 def _two_sources(kinect, lift, frames=120):
@@ -281,3 +315,31 @@ def test_a_joint_lifted_onto_its_occluder_is_put_back_behind_it(session):
         error[margin] = np.linalg.norm(fused[60:, 6] - truth[60:, 6], axis=-1).mean()
     assert error[0.1] < 0.04
     assert error[0.1] < 0.5 * error[np.inf]
+
+
+def test_joints_hidden_behind_the_body_weigh_less_and_lean_on_the_prediction(session):
+    """Turned side on, the far shoulder is behind the torso for both cameras (judged on the
+    fit's own predicted pose): both sources' weights there drop to ``hidden_weight`` and
+    the prediction takes over with ``blind_weight``; joints in plain view are untouched."""
+    truth = session.truth[:40]
+    turn = Rotation.from_euler("y", 85, degrees=True).as_matrix()
+    truth = (truth - truth[:, :1]) @ turn.T + truth[:, :1]
+    eye = np.array([0.052, 0.0, 0.0])
+    fuser = Fuser()
+    for i in range(len(truth)):
+        observations = [
+            Observation("kinect", truth[i], np.ones(15)),
+            Observation("lift", truth[i], np.ones(15), eye),
+        ]
+        fuser.step_observations(observations, i / 30, i)
+    prediction = fuser._prediction()
+    far = 3 if prediction[3, 2] > prediction[6, 2] else 6
+    near = 9 - far
+    weights = np.ones((2, 15))
+    prior, prior_weight = fuser._visibility(observations, weights, fuser._seen(observations))
+    config = fuser.config
+    np.testing.assert_allclose(weights[:, far], config.hidden_weight)
+    np.testing.assert_allclose(weights[:, near], 1.0)
+    assert prior_weight[far] == pytest.approx(config.blind_weight)
+    assert prior_weight[near] == 0 and prior_weight[2] == 0  # the head is in view
+    np.testing.assert_allclose(prior, prediction)
