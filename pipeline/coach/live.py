@@ -7,9 +7,13 @@ in a ring buffer long enough for the longest rep. With templates enrolled the re
 the :class:`~pipeline.coach.segmentation.TemplateSegmenter` (rebuilt when the library
 changes, so a new template needs no restart), without them by the template-free
 :class:`~pipeline.coach.segmentation.RepSegmenter`; the library is asked whether it changed
-every 0.5 s, not every frame (each ask reads the index's modification time). The rep
-counter counts recognised reps only, so walking into position or fidgeting that the
-segmenter mistakes for a movement does not count unless it looks like an exercise.
+every 0.5 s, not every frame (each ask reads the index's modification time).
+
+A rep is a span the segmenter cuts that the coach recognises: an ``unknown`` result is
+returned (the worker shows its cue) but is not a rep, so walking into position, fidgeting
+or a part of a rep the segmenter mistakes for a movement does not count unless it looks
+like an exercise. ``results`` holds the reps, and ``count`` is their number — the same
+reps ``kinefit score`` lists and the UI-PRMD evaluation counts.
 """
 
 from __future__ import annotations
@@ -43,12 +47,16 @@ class LiveCoach:
         self.config = config
         self.buffer: deque[np.ndarray] = deque(maxlen=int(MAX_REP_SECONDS * fps))
         self.frame = -1
-        self.count = 0
-        self.results: list[RepResult] = []
+        self.results: list[RepResult] = []  # the reps so far: recognised results only
         self._axes: list[MotionAxis] | None = None
         self._segmenter: RepSegmenter | TemplateSegmenter | None = None
         self._origin = 0  # stream frame of the current segmenter's first frame
         self._check_every = max(1, int(CHECK_SECONDS * fps))
+
+    @property
+    def count(self) -> int:
+        """Reps so far (``unknown`` results are not reps)."""
+        return len(self.results)
 
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
         return self.push_features(compute_features(positions[None], confidence[None]).values[0])
@@ -77,8 +85,7 @@ class LiveCoach:
         if isinstance(segmenter, TemplateSegmenter):
             segmenter.feedback(None if result.exercise == UNKNOWN else result.exercise)
         if result.exercise != UNKNOWN:
-            self.count += 1
-        self.results.append(result)
+            self.results.append(result)
         return result
 
     def _rows(self, start: int, end: int) -> np.ndarray:

@@ -21,7 +21,8 @@ def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
 
 def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> list[RepResult]:
     """Score every rep of ``seq`` frame by frame as live (or ``seq`` as one rep with
-    ``whole``); every rep the segmenter cuts is reported, recognised or not."""
+    ``whole``): the reps the live coach counts, so a movement recognised as no exercise
+    (``unknown``) is not listed, as it is not counted live (:mod:`pipeline.coach.live`)."""
     if whole:
         return [coach.score_sequence(seq)]
     canonical = seq.to_kinefit15()

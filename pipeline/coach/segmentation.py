@@ -19,7 +19,13 @@ curves, the share of a template it covers): a rep that falls past ``off`` and ri
 before it is back at rest, covering less than ``whole_phase`` of its templates, is held up
 to ``hold_seconds`` and goes on if the level climbs back (once per rep); a dip below
 ``split_off`` of the rise that does not reach ``off`` ends the rep when it already covers
-``whole_phase``. A rep's end is still out within 0.5 s.
+``whole_phase``. The set's own tempo decides too (the focus's median rep length so far):
+reps of one person differ from the templates' by up to 3×, but hardly from each other. A
+rep shorter than ``short`` of the set's typical rep is a part of one: it is held like a
+part-rep even when it came back to rest (a rep that rests at the bottom half-way), a dip
+never splits it off, and when it began where the previous rep ended at a dip (not back at
+rest) and nothing follows, it is that rep's remainder, not a rep. A rep's end is still out
+within 0.5 s.
 
 - :class:`TemplateSegmenter` (used whenever templates are enrolled): each enrolled exercise,
   as recorded and mirrored, gives a :class:`MotionAxis` — its templates' resting pose and the
@@ -33,8 +39,12 @@ to ``hold_seconds`` and goes on if the level climbs back (once per rep); a dip b
   moves to another detector that keeps seeing a larger share of its own templates'
   movement (a change of exercise or side) only when recognition calls that rep the new
   detector's exercise (a shallow side lunge is seen larger by the inline lunge's axis) and
-  never to the mirrored twin of a symmetric exercise (the same movement); it is dropped
-  when two reps in a row are recognised as another exercise.
+  never to the mirrored twin of a symmetric exercise (the same movement); the rep that
+  moves it counts when the new focus's detector cut it, or when it does not overlap the
+  rep counted last (another axis's timing differs, its span of a counted rep can reach
+  into the next). The focus is dropped when two reps in a row are recognised as another
+  exercise. A one-sided exercise's rep that recognition says was done with the other limb
+  sets the focus on the other side's detector (both sides' axes see part of a lunge).
 - :class:`RepSegmenter` (no templates, e.g. while a coach records a new exercise): the mean
   of the two largest rotations (radians) of any body segments away from a resting pose
   learnt while idle, median-filtered over 9 frames: a one-arm movement moves one or two
@@ -89,6 +99,8 @@ class SegmenterConfig:
     whole_phase: float = 0.75  # a rep so far aligned with this share of its templates is
     # whole: it may end at a dip (_split); one ending short of it goes on (_resume)
     hold_seconds: float = 0.5  # how long after its end a part-rep waits for the rest of it
+    short: float = 0.5  # a rep shorter than this share of the set's typical rep is a part of
+    # one: held like a part-rep, never split off, no rep as the remainder after a dip (_short)
     history_seconds: float = 12.0  # levels kept for the phase check (the longest rep)
     focus_patience: int = 3  # another detector's reps rising above the focus's before it takes over
 
@@ -109,9 +121,11 @@ class Hysteresis:
         floor: float,
         adaptive: bool,
         phase: Callable[[int, int, float], float | None] | None = None,
+        tempo: Callable[[], float | None] | None = None,
     ):
         self.fps, self.config, self.floor, self.adaptive = fps, config, floor, adaptive
         self.phase = phase  # (start, end, start level) → share of a template, None: not asked
+        self.tempo = tempo  # → the set's typical rep length (frames), None: not known yet
         self.dip: tuple[float, int] | None = None  # the lowest level since a fall past split_off
         self.resumed = False  # the active rep has been resumed once already
         self.held: tuple[float, int, int] | None = None  # resumed: (lowest, its frame, since)
@@ -123,6 +137,8 @@ class Hysteresis:
         self.ended = False  # the active phase ended on the last frame pushed
         self.last = (0, np.inf)  # the last frame pushed and its level
         self.tail: tuple[int, float, int] | None = None  # fallen past ``off``, still falling
+        self.split = False  # the last rep ended at a dip, not back at rest
+        self.remainder = False  # the active rep began at such a dip: the rest of that rep?
 
     def typical_amplitude(self) -> float:
         return float(np.median(self.amplitudes)) if self.amplitudes and self.adaptive else 0.0
@@ -138,7 +154,7 @@ class Hysteresis:
                 self.bottom_frame = frame  # still at the bottom: the rep has not begun
             if level - self.valley > rise:
                 self.active, self.peak = True, level
-                self.start_level = self.valley
+                self.start_level, self.remainder, self.split = self.valley, self.split, False
                 # from the valley, but at most ``lead_seconds`` before leaving the bottom:
                 # a long idle is not part of the rep
                 lead = int(cfg.lead_seconds * self.fps)
@@ -161,9 +177,17 @@ class Hysteresis:
         rising = level > lowest + 0.05 * (self.peak - self.start_level)
         if not (bottom or rising or frame - since >= cfg.tail_seconds * self.fps):
             return None  # still coming down: the rep ends where the fall stops
-        if not bottom and self._resume(lowest, end):
+        if (not bottom or self._short(end)) and self._resume(lowest, end):
             return None
-        return self._finish(lowest, end)
+        span = self._finish(lowest, end)
+        self.split = not bottom  # rising again before back at rest
+        return span
+
+    def _short(self, end: int) -> bool:
+        """The active rep, ended at ``end``, is much shorter than the set's reps: a part of
+        one (a rep that comes back to rest half-way, the remainder of a rep split too early)."""
+        typical = self.tempo() if self.tempo is not None else None
+        return typical is not None and end - self.start + 1 < self.config.short * typical
 
     def _split(self, frame: int, level: float) -> RepSpan | None:
         """A dip below ``split_off`` of the rise that rises again without reaching ``off``:
@@ -180,19 +204,24 @@ class Hysteresis:
             return None
         lowest, end = self.dip
         self.dip = None
+        if self._short(end):
+            return None
         share = self.phase(self.start, end, self.start_level)
         if share is None or share < self.config.whole_phase:
             return None
-        return self._finish(lowest, end)
+        span = self._finish(lowest, end)
+        self.split = True
+        return span
 
     def _resume(self, lowest: float, end: int) -> bool:
         """When the templates say the rep so far is only part of one (a movement done twice
         per rep, e.g. a hurdle step lifted twice), hold its end: see :meth:`_hold`."""
         if self.phase is None or self.resumed:
             return False
-        share = self.phase(self.start, end, self.start_level)
-        if share is None or share >= self.config.whole_phase:
-            return False
+        if not self._short(end):
+            share = self.phase(self.start, end, self.start_level)
+            if share is None or share >= self.config.whole_phase:
+                return False
         self.resumed, self.tail, self.held = True, None, (lowest, end, end)
         return True
 
@@ -207,27 +236,31 @@ class Hysteresis:
             self.held = None  # the second half of the rep
             return None
         if frame - since >= self.config.hold_seconds * self.fps:
-            return self._finish(lowest, end)
+            return self._finish(lowest, end, short=self._short(since))
         return None
 
     def flush(self) -> RepSpan | None:
         """The stream ended: a rep on its way down ends here (recorded files: the file is
         cut as the last rep comes down, maybe before it has fallen past ``off``)."""
         if self.held is not None:
-            return self._finish(self.held[0], self.held[1])
+            return self._finish(self.held[0], self.held[1], short=self._short(self.held[2]))
         if self.tail is not None:
             return self._finish(self.tail[1], self.tail[2])
         frame, level = self.last
         fallen = level - self.start_level <= self.config.split_off * (self.peak - self.start_level)
         return self._finish(level, frame) if self.active and fallen else None
 
-    def _finish(self, level: float, end: int) -> RepSpan | None:
+    def _finish(self, level: float, end: int, short: bool | None = None) -> RepSpan | None:
+        """End the active rep at ``end``; a span unless it is too short, too small, or
+        :meth:`_short` (``short``: judged at the end it was held at) and the remainder of a
+        rep that ended at a dip: then that end was taken too early, inside one rep."""
         cfg = self.config
+        part = self.remainder and (self._short(end) if short is None else short)
         self.active, self.ended, self.tail, self.resumed = False, True, None, False
         self.held = self.dip = None
         self.valley, self.valley_frame = level, end
         amplitude = self.peak - self.start_level
-        long_enough = (end - self.start + 1) >= cfg.min_seconds * self.fps
+        long_enough = (end - self.start + 1) >= cfg.min_seconds * self.fps and not part
         big_enough = not self.adaptive or amplitude >= cfg.min_peak_ratio * self.typical_amplitude()
         if long_enough and big_enough:
             self.amplitudes.append(amplitude)
@@ -365,7 +398,14 @@ class TemplateSegmenter:
         self.gain = np.array([a.gain for a in axes])
         self.asymmetric = self._asymmetric(axes)
         self.detectors = [
-            Hysteresis(fps, cfg, cfg.axis_floor, adaptive=False, phase=partial(self._phase, d))
+            Hysteresis(
+                fps,
+                cfg,
+                cfg.axis_floor,
+                adaptive=False,
+                phase=partial(self._phase, d),
+                tempo=partial(self._tempo, d),
+            )
             for d in range(len(axes))
         ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
@@ -378,6 +418,7 @@ class TemplateSegmenter:
         self.emitted: RepSpan | None = None
         self.peaks = [deque(maxlen=3) for _ in axes]  # each detector's last rises
         self.checked: list[tuple[RepSpan, tuple[str | None, bool]]] = []
+        self.lengths: deque[int] = deque(maxlen=5)  # the focus's last reps' lengths (frames)
 
     @staticmethod
     def _asymmetric(axes: list[MotionAxis]) -> set[str]:
@@ -436,12 +477,15 @@ class TemplateSegmenter:
             best = self._best_fit()
             if not self._confirmed(best, span):
                 return None  # a similar exercise's axis, not a change of exercise
-            self._set_focus(best)
-            return self._emit(d, span) if d == self.focus else None
-        if span.peak < self.config.discover_rise or not self._confirmed(d, span):
+            self._set_focus(best)  # recognition called this rep the new focus's exercise
+            if d == best or self.emitted is None or _overlap(span, self.emitted) == 0:
+                return self._emit(best, span)
+            return None  # another axis's timing: it may reach into the rep counted last
+        named = self._named(d, span) if span.peak >= self.config.discover_rise else None
+        if named is None:
             return None
-        self._set_focus(d)
-        return self._emit(d, span)
+        self._set_focus(named)
+        return self._emit(named, span)
 
     def _twin(self, d: int) -> bool:
         """Detector ``d`` is the focus exercise mirrored, and the exercise is symmetric:
@@ -451,11 +495,21 @@ class TemplateSegmenter:
 
     def _confirmed(self, d: int, span: RepSpan) -> bool:
         """Recognition calls ``span`` detector ``d``'s exercise (and side, if one-sided)."""
+        return self._named(d, span) == d
+
+    def _named(self, d: int, span: RepSpan) -> int | None:
+        """The detector of the exercise and side recognition calls detector ``d``'s
+        ``span``: ``d`` itself, its mirrored twin when recognition says a one-sided exercise
+        was done with the other limb (both sides' axes see part of a lunge; the templates
+        tell the side better than which axis rose first), or None (another exercise)."""
         exercise, mirrored = self._recognised(span)
         axis = self.axes[d]
         if exercise != axis.exercise:
-            return False
-        return axis.exercise not in self.asymmetric or mirrored == axis.mirrored
+            return None
+        if axis.exercise not in self.asymmetric or mirrored == axis.mirrored:
+            return d
+        twins = [k for k, a in enumerate(self.axes) if a.exercise == exercise and k != d]
+        return twins[0] if twins else None
 
     def _phase(self, d: int, start: int, end: int, start_level: float) -> float | None:
         """The share of its templates detector ``d``'s rep start..end covers
@@ -468,6 +522,13 @@ class TemplateSegmenter:
         candidate = np.array([row[d] for row in rows]) - start_level
         return phase(candidate, list(self.axes[d].curves))
 
+    def _tempo(self, d: int) -> float | None:
+        """The focus's typical rep length (median of its last reps); None for other
+        detectors and until the focus has emitted one."""
+        if d != self.focus or not self.lengths:
+            return None
+        return float(np.median(self.lengths))
+
     def _best_fit(self) -> int:
         """Of the detectors that keep seeing more than the focus, the one whose rises come
         closest to its templates' own (1: log-distance, so 0.5 and 2 are equally far)."""
@@ -475,6 +536,8 @@ class TemplateSegmenter:
         return min(contenders, key=lambda d: abs(np.log(max(np.median(self.peaks[d]), 1e-6))))
 
     def _set_focus(self, d: int) -> None:
+        if d != self.focus:
+            self.lengths.clear()  # another exercise or side: its own tempo
         self.focus, self.misses, self.better = d, 0, {}
 
     def _recognised(self, span: RepSpan) -> tuple[str | None, bool]:
@@ -489,6 +552,7 @@ class TemplateSegmenter:
 
     def _emit(self, d: int, span: RepSpan) -> RepSpan:
         self.emitted = RepSpan(span.start, span.end, span.peak, self.axes[d].exercise)
+        self.lengths.append(span.end - span.start + 1)
         return self.emitted
 
 

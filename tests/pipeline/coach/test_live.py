@@ -1,8 +1,11 @@
+from dataclasses import replace
+
 import numpy as np
 
-from pipeline.coach.coach import Coach
+from pipeline.coach.coach import UNKNOWN, Coach, RepResult
 from pipeline.coach.features import CHANNELS
 from pipeline.coach.live import LiveCoach
+from pipeline.coach.reps import score_file
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -54,3 +57,33 @@ def test_the_library_is_asked_twice_a_second_and_a_new_template_counts_from_then
     for row in rows[:15]:
         live.push_features(row)
     assert live._segmenter is not first  # rebuilt within 0.5 s of the library's change
+
+
+def test_an_unknown_result_is_returned_but_is_not_a_rep_live_or_in_score_file(tmp_path):
+    """One definition of a rep for the live counter, ``kinefit score`` and the evaluation."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    for seed in (1, 2):
+        session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=seed))
+        seq = SkeletonSequence(30.0, "kinefit15", session.truth)
+        for a, b in session.motion.reps:
+            lib.add(seq.slice(a, b + 1), "deep_squat", group=f"p{seed}")
+
+    class SecondRepUnknown(Coach):
+        calls = 0
+
+        def score_features(self, *args, **kwargs) -> RepResult:
+            result = super().score_features(*args, **kwargs)
+            SecondRepUnknown.calls += 1
+            return replace(result, exercise=UNKNOWN) if self.calls == 2 else result
+
+    coach = SecondRepUnknown(lib)
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=4, seed=7))
+    seq = SkeletonSequence(30.0, "kinefit15", session.truth)
+    live = LiveCoach(coach)
+    returned = [live.push(p, c) for p, c in zip(seq.positions, seq.confidence, strict=True)]
+    names = [r.exercise for r in returned if r is not None]
+    assert names == ["deep_squat", UNKNOWN, "deep_squat", "deep_squat"]
+    assert live.count == len(live.results) == 3
+    assert UNKNOWN not in {r.exercise for r in live.results}
+    SecondRepUnknown.calls = 0
+    assert [r.exercise for r in score_file(coach, seq)] == ["deep_squat"] * 3

@@ -111,6 +111,49 @@ def test_reps_that_do_not_come_back_to_rest_are_split_when_the_templates_say_who
         assert dip - 5 <= span.end <= dip  # at the dip between reps, not later
 
 
+def _cut_in_a_set(level: np.ndarray, typical: float | None) -> list:
+    """Hysteresis whose templates call every rep whole, in a set whose reps are ``typical``
+    frames long (None: not known yet)."""
+    detector = Hysteresis(
+        FPS, SegmenterConfig(), 0.15, adaptive=False, phase=lambda *_: 1.0, tempo=lambda: typical
+    )
+    return [s for s in (detector.push(i, v) for i, v in enumerate(level)) if s is not None]
+
+
+def _set_of_two(*rest_of_it: np.ndarray) -> np.ndarray:
+    """Two 60-frame reps (cut 69 frames long: a rep starts up to 0.5 s before it leaves the
+    bottom), then what follows."""
+    rest = np.zeros(20)
+    return np.concatenate([rest, _lift(60), rest, _lift(60), rest, *rest_of_it, rest, rest])
+
+
+def test_the_remainder_of_a_rep_ended_at_a_dip_is_not_a_rep_when_much_shorter_than_the_sets():
+    up, down = _lift(60)[:30], _lift(60)[30:]
+    third = np.concatenate([up, down[:22], 0.2 + 0.4 * _lift(20), np.linspace(0.2, 0.0, 5)])
+    level = _set_of_two(third)  # falls to a dip, rises a little and comes down: one rep
+    assert len(_cut_in_a_set(level, None)) == 4  # the level alone: the remainder is a rep
+    spans = _cut_in_a_set(level, 69.0)
+    assert len(spans) == 3 and spans[-1].end < 240  # ended at the dip, the remainder dropped
+
+
+def test_a_short_rep_that_comes_back_to_rest_and_goes_on_at_once_is_one_rep():
+    level = _set_of_two(_lift(18), np.zeros(3), _lift(18))  # a rep resting at the bottom
+    assert len(_cut_in_a_set(level, None)) == 4
+    spans = _cut_in_a_set(level, 69.0)
+    assert len(spans) == 3 and spans[-1].start < 180 < 210 < spans[-1].end
+
+
+def test_a_short_rep_on_its_own_is_still_a_rep_out_within_half_a_second():
+    level = _set_of_two(_lift(20))
+    detector = Hysteresis(
+        FPS, SegmenterConfig(), 0.15, adaptive=False, phase=lambda *_: 1.0, tempo=lambda: 69.0
+    )
+    events = [(i, s) for i, s in ((i, detector.push(i, v)) for i, v in enumerate(level)) if s]
+    assert len(events) == 3
+    frame, span = events[-1]
+    assert span.end <= 180 + 20 and frame <= span.end + 15
+
+
 def _truth_reps(exercise: str, seed: int, reps: int = 2, **spec) -> list[np.ndarray]:
     session = SimulatedSession(SessionSpec(exercise=exercise, reps=reps, seed=seed, **spec))
     values = compute_features(session.truth).values
@@ -205,6 +248,17 @@ def test_recognition_is_asked_only_until_a_focus_is_set(library):
     assert len(calls) <= 2
 
 
+def test_a_one_sided_rep_recognised_on_the_other_side_sets_the_focus_on_that_side(library):
+    """Both sides' axes of a lunge or hurdle step see part of it; the templates tell the side."""
+    coach = Coach(library)
+    values = np.concatenate(_truth_reps("hurdle_step", 15, reps=3, side="left"))
+    segmenter = TemplateSegmenter(coach.motion_axes(), lambda a, b: ("hurdle_step", False), FPS)
+    spans = [s for s in (segmenter.push(row) for row in values) if s is not None]
+    assert spans and spans[0].exercise == "hurdle_step"  # before: never confirmed, no rep
+    focus = segmenter.axes[segmenter.focus]
+    assert (focus.exercise, focus.mirrored) == ("hurdle_step", False)
+
+
 def test_missing_joints_and_nan_frames_do_not_break_it(library):
     values = np.concatenate(_truth_reps("lateral_raise", 14, reps=3))
     values[::7] = np.nan  # dropped frames
@@ -234,6 +288,9 @@ def uiprmd_reps(uiprmd_dir):
         ("hurdle_step", 5, True),
         ("side_lunge", 5, False),
         ("sit_to_stand", 5, False),
+        ("side_lunge", 2, False),
+        ("inline_lunge", 3, False),
+        ("inline_lunge", 4, False),
     ],
 )
 def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, subject, correct):
@@ -241,7 +298,10 @@ def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, su
     streams were miscounted by 10, 2 and 2 before the template-driven segmenter; the others
     by +5 (each rep lifted twice), -3 (shallow side lunges, the focus lost to the inline
     lunge) and -1 (a rep lost while the focus moved to the mirrored sit-to-stand) before the
-    templates' phase, recognition-confirmed focus moves and symmetric twins)."""
+    templates' phase, recognition-confirmed focus moves and symmetric twins; the last three
+    by +1 (the remainder of a rep ended at a dip), +1 (a rep resting at the bottom half-way)
+    and -1 (the first lunge recognised on the other side, a rep lost as the focus moved)
+    before the set's tempo and the side named by recognition)."""
     coach = _coach([r for r in uiprmd_reps if r.subject != subject], with_errors=False)
     test = sorted(
         (
