@@ -55,7 +55,7 @@ class LiveRecord:
     source: str
     session: int
     reps: int  # done
-    segmented: int  # reps the live coach cut
+    segmented: int  # reps the live coach listed (recognised as some exercise)
     counted: int  # of those, recognised as the exercise done
     ms_per_frame: float
 

@@ -420,7 +420,7 @@ def live_table(rec: Records) -> dict:
             _col("where", "sessions", "text"),
             _col("sessions", "n", "int"),
             _col("reps", "reps done", "int"),
-            _col("segmented", "reps cut", "int"),
+            _col("segmented", "reps listed (any exercise)", "int"),
             _col("counted", "reps counted"),
             _col("exact", "sessions counted exactly"),
             _col("off", "mean |count − reps|", "num"),
