@@ -23,24 +23,27 @@ exercises whose templates changed are refitted; features are cached per template
   the reported distance, its path gives the cues.
 - **standard or needs correction**: the rep's movement statistics against the references'
   (:mod:`pipeline.coach.form`): one-class with λ calibrated across persons when only
-  correct references exist, a class-balanced logistic regression fitted on the correct
-  references and the error examples when error examples are enrolled.
+  correct references exist (on the rep's 3-frame running median, so one glitch frame does
+  not set it), a class-balanced logistic regression fitted on the correct references and
+  the error examples when error examples are enrolled.
 - **score**: 50 at the decision: 100·2^(−z/λ) of the one-class statistic (100 for a
   textbook rep), or 100·P(correct) of the two-class model.
-- **cues**: the channels that deviate most (weight × mean signed difference along the DTW
-  path), in words with the size and direction of the change; a rep nearest to a named
+- **cues**: the channels that deviate most (mean signed difference along the DTW path),
+  among those beyond how far correct people usually differ there, in words with the size
+  and direction of the change (:mod:`pipeline.coach.cues`); a rep nearest to a named
   error example gets that error's cue first. A mirrored match names the side actually used.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pipeline.coach.cues import describe
-from pipeline.coach.dtw import nearest
+from pipeline.coach.dtw import Alignment, nearest
 from pipeline.coach.features import (
     ANGLES,
     CHANNELS,
@@ -49,7 +52,7 @@ from pipeline.coach.features import (
     fill_gaps,
     with_motion,
 )
-from pipeline.coach.form import FormModel, fit_form, summarise
+from pipeline.coach.form import FormModel, fit_form, form_summary
 from pipeline.coach.segmentation import MotionAxis, motion_axes
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
@@ -109,6 +112,7 @@ class ExerciseModel:
     values: list[np.ndarray]  # features per template
     weights: np.ndarray  # (C,) channel weights for scoring
     spread: float  # largest LOO value among all its templates, equal weights ("unknown")
+    usual: np.ndarray  # (C,) usual deviation between correct people per channel (cues)
     form: FormModel | None = None  # standard or needs correction (pipeline.coach.form)
     separation: float = math.inf  # median nearest value to another exercise's templates
 
@@ -128,10 +132,10 @@ def _movement_weights(values: list[np.ndarray], floor: float) -> np.ndarray:
     return w / w.sum()
 
 
-def _loo_values(
+def _nearest_others(
     values: list[np.ndarray], groups: list[str], weights: np.ndarray, window: float
-) -> np.ndarray:
-    """Each reference's DTW value to its nearest reference from another group (person or
+) -> list[Alignment]:
+    """Each reference's alignment to its nearest reference from another group (person or
     session): a new person is compared with other people's templates, so that is the
     spread that counts; the reps of one person are far more alike. With one group only,
     the nearest other reference."""
@@ -144,8 +148,20 @@ def _loo_values(
         if others:
             match = nearest(v, others, weights, k=1, keep=len(others), window=window)
             if match:
-                out.append(match[0].alignment.value)
-    return np.array(out)
+                out.append(match[0].alignment)
+    return out
+
+
+def _usual_deviation(alignments: list[Alignment], channels: int) -> np.ndarray:
+    """(C,) how far correct people usually differ from each other in each channel (RMS of
+    the mean signed differences between nearest references of different people): a cue
+    names only deviations well beyond it (:mod:`pipeline.coach.cues`)."""
+    if not alignments:
+        return np.zeros(channels)
+    diffs = np.array([a.mean_diff[:channels] for a in alignments])
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a channel no reference has
+        return np.nan_to_num(np.sqrt(np.nanmean(diffs**2, axis=0)))
 
 
 def build_model(
@@ -156,16 +172,21 @@ def build_model(
     chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
     correct = [values[i] for i in chosen]
     weights = _movement_weights(correct, config.weight_floor)
-    uniform = _loo_values(values, [t.group for t in templates], UNIFORM, config.window)
-    spread = float(uniform.max()) if len(uniform) else math.inf
+    groups = [t.group for t in templates]
+    uniform = [a.value for a in _nearest_others(values, groups, UNIFORM, config.window)]
+    spread = max(uniform) if uniform else math.inf
     c = len(CHANNELS)
-    summaries = [summarise(v[:, :c]) for v in values]
+    usual = _usual_deviation(
+        _nearest_others(correct, [groups[i] for i in chosen], weights, config.window), c
+    )
+    two_class = any(not t.correct for t in templates)  # fit_form fits two classes then
+    summaries = [form_summary(v[:, :c], two_class) for v in values]
     form = fit_form(
         [summaries[i] for i in chosen],
         [templates[i].group for i in chosen],
         [s for s, t in zip(summaries, templates, strict=True) if not t.correct],
     )
-    return ExerciseModel(name, templates, values, weights, max(spread, 1e-6), form)
+    return ExerciseModel(name, templates, values, weights, max(spread, 1e-6), usual, form)
 
 
 def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> None:
@@ -368,7 +389,7 @@ class Coach:
             )
             if match and match[0].alignment.value < value:
                 nearest_error = model.templates[errs[match[0].index]]
-        summary = summarise(rep.values[:, : len(CHANNELS)])
+        summary = form_summary(rep.values[:, : len(CHANNELS)], model.form.two_class)
         standard = model.form.standard(summary)
         if standard:
             nearest_error = None  # a standard rep is not "like a mistake"
@@ -376,7 +397,7 @@ class Coach:
         c = len(CHANNELS)  # cue from the absolute half of with_motion's channels
         cues = describe(
             alignment.mean_diff[:c],
-            w[:c],
+            model.usual,
             mirrored=mirrored,
             error=nearest_error,
             standard=standard,

@@ -1,9 +1,20 @@
 """Turn per-channel deviations into advice a person understands at a glance.
 
 INPUT: the signed mean difference rep − template per feature channel (C,) along the DTW
-path, the exercise's channel weights, whether the rep was matched mirrored, and the error
-example it was nearest to (if any). OUTPUT: up to ``MAX_CUES`` short sentences such as
-"left knee: bend about 15° more" or "keep the trunk more upright".
+path, how far correct people usually differ from each other in each channel (C,), whether
+the rep was matched mirrored, and the error example it was nearest to (if any). OUTPUT: up
+to ``MAX_CUES`` short sentences such as "left knee: bend about 15° more" or "keep the trunk
+more upright".
+
+Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
+``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
+squat differs from person to person; a trunk lean does not), the largest first. By size,
+not by the exercise's channel weights: the weights say how much a channel moves in the
+exercise, and the trunk hardly moves in a squat — which is why a lean there matters.
+Measured on simulated form errors (``kinefit eval sim``'s errors, severity 1, every
+recognised rep): the first cue names the error's joint for 0.58 of the reps on the
+Kinefit-fused skeleton (size × weight: 0.38), and the gate leaves 0.41 of correct reps
+with a correction instead of 0.52.
 
 Each channel family has its own words; the direction of the change comes from the sign of
 the deviation, its size in degrees (direction components are turned into the angle they
@@ -20,6 +31,7 @@ from pipeline.coach.templates import Template
 
 MAX_CUES = 2
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
+USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 
 
 def _side_and_part(name: str, mirrored: bool) -> tuple[str, str]:
@@ -68,7 +80,7 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str:
 
 def describe(
     mean_diff: np.ndarray,
-    weights: np.ndarray,
+    usual: np.ndarray,
     *,
     mirrored: bool,
     error: Template | None,
@@ -79,10 +91,12 @@ def describe(
     if error is not None and error.error:
         cues.append(f"looks like the mistake '{error.error.replace('_', ' ')}'")
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
-    importance = np.abs(diff) * weights / max(float(np.max(weights)), 1e-12)
-    for c in np.argsort(-importance):
-        if len(cues) >= MAX_CUES or abs(diff[c]) < MIN_DEVIATION:
+    floor = np.maximum(MIN_DEVIATION, USUAL_FACTOR * np.nan_to_num(usual))
+    for c in np.argsort(-np.abs(diff), kind="stable"):
+        if len(cues) >= MAX_CUES:
             break
+        if abs(diff[c]) < floor[c]:
+            continue
         sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
         if sentence not in cues:
             cues.append(sentence)

@@ -10,7 +10,11 @@ per rep — how far each channel moves, how far it goes up and down from the sta
 that leans, a hip that hikes, a squat not deep enough) — so a rep is summarised by those
 (:func:`summarise`, 3C numbers). The posture held (each channel's mean) is left out: it
 says more about the person than about the rep (UI-PRMD, LOSO: 83 % two-class with it,
-86 % without).
+86 % without). The one-class statistic reads the summary of the rep's 3-frame running median
+(:func:`form_summary`): it is made of the largest deviations, so one frame's noise or
+tracking glitch in any channel would set it (UI-PRMD, LOSO: one-class 75.9 → 76.8 %); the
+logistic regression weighs every number and learns to discount noisy ones, and reads the
+plain summary (with the smoothed one 86.1 → 85.4 %).
 - correct references only (one class): z = the mean of the three largest |x − μ| / σ over
   the summary numbers (μ, σ over the references: an error is a few channels far off, the
   rest normal); standard when z ≤ λ. λ is calibrated across persons: each person's reps
@@ -41,6 +45,21 @@ QUANTILE = 0.8
 TOP = 3  # the z-statistic averages this many of the largest deviations
 MIN_REPS = 5  # a person's own quantile of z needs this many of their reps
 RIDGE = 0.1  # the logistic regression's L2 strength, on standardised numbers
+SMOOTH_FRAMES = 3  # the one-class summary is of the running median over this many frames
+
+
+def running_median(values: np.ndarray, frames: int = SMOOTH_FRAMES) -> np.ndarray:
+    """(T, C) each channel's median over ``frames`` frames centred on each frame (edges
+    held, NaN ignored): a Kinect glitch of up to ``frames // 2`` frames (a foot jumping tens
+    of centimetres) would otherwise set a channel's extreme, and so its range, by itself;
+    5 frames would flatten a fast rep's peak by more than 1 %."""
+    half = frames // 2
+    padded = np.pad(np.asarray(values, dtype=np.float64), ((half, half), (0, 0)), mode="edge")
+    ordered = np.sort(np.lib.stride_tricks.sliding_window_view(padded, frames, axis=0), axis=-1)
+    seen = np.isfinite(ordered).sum(axis=-1, keepdims=True)  # NaN sorts last
+    low = np.take_along_axis(ordered, np.maximum(seen - 1, 0) // 2, axis=-1)
+    high = np.take_along_axis(ordered, seen // 2, axis=-1)  # == low when ``seen`` is odd
+    return ((low + high) / 2.0)[..., 0]  # NaN where the window saw nothing
 
 
 def summarise(values: np.ndarray) -> np.ndarray:
@@ -55,6 +74,12 @@ def summarise(values: np.ndarray) -> np.ndarray:
                 np.nanmin(values - start, axis=0),
             ]
         )
+
+
+def form_summary(values: np.ndarray, two_class: bool) -> np.ndarray:
+    """The summary a form model reads (see the module docstring): of the running median for
+    the one-class statistic, plain for the two-class logistic regression."""
+    return summarise(values if two_class else running_median(values))
 
 
 def _z(x: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:

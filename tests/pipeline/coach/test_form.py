@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pipeline.coach.form import fit_form, summarise
+from pipeline.coach.form import fit_form, form_summary, summarise
 from pipeline.coach.logistic import fit_logistic, probability
 
 D = 12
@@ -61,3 +61,17 @@ def test_summary_is_movement_not_posture():
     shifted = summarise(rep + 0.5)  # same movement from another standing posture
     np.testing.assert_allclose(summarise(rep), shifted)
     np.testing.assert_allclose(summarise(rep)[:2], [1.0, 1.0], atol=0.01)  # ranges of motion
+
+
+def test_a_one_frame_glitch_does_not_set_the_one_class_range_but_a_movement_does():
+    t = np.linspace(0, np.pi, 60)[:, None]
+    rep = np.hstack([np.sin(t), np.zeros_like(t)])
+    glitched = rep.copy()
+    glitched[20, 1] = 0.8  # a joint jumping for one frame (a Kinect tracking error)
+    glitched[40, 0] = np.nan  # and a frame not seen
+    one_class = form_summary(glitched, two_class=False)
+    np.testing.assert_allclose(one_class, form_summary(rep, two_class=False), atol=1e-3)
+    assert form_summary(glitched, two_class=True)[1] == pytest.approx(0.8)  # the plain one
+    moved = rep.copy()
+    moved[20:26, 1] = 0.8  # a fifth of a second held there is movement, not a glitch
+    assert form_summary(moved, two_class=False)[1] == pytest.approx(0.8)

@@ -1,0 +1,49 @@
+"""Cue wording and choice: the biggest unusual deviation first, whatever the channel moves."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.coach.cues import describe
+from pipeline.coach.features import CHANNELS
+
+NONE_USUAL = np.zeros(len(CHANNELS))
+
+
+def _diff(**values: float) -> np.ndarray:
+    diff = np.zeros(len(CHANNELS))
+    for name, value in values.items():
+        diff[CHANNELS.index(name)] = value
+    return diff
+
+
+def test_a_trunk_lean_comes_before_a_smaller_knee_deviation():
+    # in a squat the knees move and the trunk hardly does: still the lean is the fault
+    diff = _diff(trunk_z=0.35, left_knee_angle=0.2)
+    cues = describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == ["keep the chest up, lean forward less", "left knee: bend about 10° more"]
+
+
+def test_a_deviation_correct_people_also_show_is_no_cue():
+    diff = _diff(left_shoulder_angle=-0.3, left_knee_angle=0.2)
+    usual = _diff(left_shoulder_angle=0.25)  # people hold their arms differently here
+    cues = describe(diff, usual, mirrored=False, error=None, standard=False)
+    assert cues == ["left knee: bend about 10° more"]
+    quiet = describe(_diff(left_shoulder_angle=-0.3), usual, mirrored=False, error=None,
+                     standard=True)  # fmt: skip
+    assert quiet == ["good rep"]
+
+
+def test_sides_swap_back_for_a_mirrored_match():
+    diff = _diff(right_shoulder_angle=-0.5)
+    cues = describe(diff, NONE_USUAL, mirrored=True, error=None, standard=True)
+    assert cues == ["left arm: raise it about 30° higher"]
+
+
+def test_missing_channels_never_make_a_cue():
+    diff = _diff(left_knee_angle=0.3)
+    diff[CHANNELS.index("trunk_z")] = np.nan
+    usual = NONE_USUAL.copy()
+    usual[CHANNELS.index("left_knee_angle")] = np.nan  # unknown spread: the floor alone
+    cues = describe(diff, usual, mirrored=False, error=None, standard=False)
+    assert cues == ["left knee: bend about 15° more"]
