@@ -469,7 +469,8 @@ class TemplateSegmenter:
         if self.focus is not None:
             if d == self.focus:
                 return self._emit(d, span)
-            if span.peak <= float(np.median(self.peaks[self.focus])) or self._twin(d):
+            focus_peaks = self.peaks[self.focus]  # empty when recognition just chose the side
+            if (focus_peaks and span.peak <= float(np.median(focus_peaks))) or self._twin(d):
                 return None
             self.better[d] = self.better.get(d, 0) + 1  # this axis sees more of the movement
             if self.better[d] < self.config.focus_patience:
