@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.geometry import EPS, point_segment_distance, segment_distance
 from pipeline.skeleton import joint_index
 
 REFERENCE_SPINE_M = 0.5
-_EPS = 1e-12
 
 
 def _capsules() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -52,31 +52,6 @@ CAPSULE_A, CAPSULE_B, CAPSULE_RADII, TORSO = _capsules()
 SPINE_JOINTS = np.isin(np.arange(15), [joint_index("spine_base"), joint_index("spine_shoulder")])
 
 
-def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    t = np.clip(
-        np.einsum("...i,...i", p - a, d) / np.maximum(np.einsum("...i,...i", d, d), _EPS), 0, 1
-    )
-    return np.linalg.norm(p - (a + d * t[..., None]), axis=-1)
-
-
-def _segment_segment(p0, p1, q0, q1) -> np.ndarray:
-    """Shortest distance between segments p0-p1 and q0-q1 (broadcast over leading axes)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.einsum("...i,...i", d1, d1)
-    e = np.einsum("...i,...i", d2, d2)
-    f = np.einsum("...i,...i", d2, r)
-    c = np.einsum("...i,...i", d1, r)
-    b = np.einsum("...i,...i", d1, d2)
-    denom = a * e - b * b
-    s = np.where(denom > _EPS, np.clip((b * f - c * e) / np.maximum(denom, _EPS), 0, 1), 0.0)
-    t = (b * s + f) / np.maximum(e, _EPS)
-    s = np.where(t < 0, np.clip(-c / np.maximum(a, _EPS), 0, 1), s)
-    s = np.where(t > 1, np.clip((b - c) / np.maximum(a, _EPS), 0, 1), s)
-    t = np.clip(t, 0, 1)
-    return np.linalg.norm((p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None]), axis=-1)
-
-
 def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.02) -> np.ndarray:
     """How deep (m) the line of sight from each eye to each joint of ``positions`` (J, 3)
     passes inside another body part: (J,) for one eye (3,), (E, J) for eyes (E, 3); 0 for
@@ -89,12 +64,12 @@ def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.0
     radii = CAPSULE_RADII * scale
     a, b = positions[CAPSULE_A], positions[CAPSULE_B]  # (N, 3)
     p = positions[:, None]  # (J, 1, 3)
-    own = (_point_segment(p, a, b) < radii + margin) | (SPINE_JOINTS[:, None] & TORSO[None])
+    own = (point_segment_distance(p, a, b) < radii + margin) | (SPINE_JOINTS[:, None] & TORSO[None])
     eye = eyes.reshape(-1, 1, 1, 3)  # (E, 1, 1, 3)
     ray = p - eye  # (E, J, 1, 3)
     length = np.linalg.norm(ray, axis=-1, keepdims=True)
-    end = eye + ray * np.clip(1 - margin / np.maximum(length, _EPS), 0, 1)
-    inside = radii - _segment_segment(np.broadcast_to(eye, end.shape), end, a, b)  # (E, J, N)
+    end = eye + ray * np.clip(1 - margin / np.maximum(length, EPS), 0, 1)
+    inside = radii - segment_distance(np.broadcast_to(eye, end.shape), end, a, b)  # (E, J, N)
     inside = np.where(own | ~np.isfinite(inside), 0.0, np.maximum(inside, 0.0))
     out = inside.max(axis=-1)
     out[:, ~np.isfinite(positions).all(axis=1)] = np.nan
