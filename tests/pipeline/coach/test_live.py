@@ -13,13 +13,19 @@ from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import KINECT_V2_25
 
 
-def test_live_stream_counts_and_scores_reps_as_they_end(tmp_path):
+def _squat_library(tmp_path) -> TemplateLibrary:
+    """Deep squats of two simulated people, two reps each (true skeletons)."""
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     for seed in (1, 2):
         session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=seed))
         seq = SkeletonSequence(30.0, "kinefit15", session.truth)
         for a, b in session.motion.reps:
             lib.add(seq.slice(a, b + 1), "deep_squat", group=f"p{seed}")
+    return lib
+
+
+def test_live_stream_counts_and_scores_reps_as_they_end(tmp_path):
+    lib = _squat_library(tmp_path)
     live = LiveCoach(Coach(lib))
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=4, seed=7))
     positions, confidence = KINECT_V2_25.to_kinefit15(
@@ -61,12 +67,7 @@ def test_the_library_is_asked_twice_a_second_and_a_new_template_counts_from_then
 
 def test_an_unknown_result_is_returned_but_is_not_a_rep_live_or_in_score_file(tmp_path):
     """One definition of a rep for the live counter, ``kinefit score`` and the evaluation."""
-    lib = TemplateLibrary(tmp_path / "lib", create=True)
-    for seed in (1, 2):
-        session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=seed))
-        seq = SkeletonSequence(30.0, "kinefit15", session.truth)
-        for a, b in session.motion.reps:
-            lib.add(seq.slice(a, b + 1), "deep_squat", group=f"p{seed}")
+    lib = _squat_library(tmp_path)
 
     class SecondRepUnknown(Coach):
         calls = 0
