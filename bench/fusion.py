@@ -7,16 +7,17 @@ fusion (root x/y alignment, fixed ω, all joints alike, bones fitted per frame) 
 Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment +
 visibility), both as the live worker runs it (``kinefit``: the causal streaming ``Fuser``)
 and as a recording can be fused (``kinefit_batch``: :func:`pipeline.fusion_batch.fuse_batch`,
-the session's own body and forward-backward smoothing), by distance and yaw, whether issue
-#4's accuracy goals are met for each, and what makes their abnormal frames (the share of
-frames each bone is > 20 % off and each joint > 100 mm off).
+the session's own body, forward-backward fits, zero-phase smoothing and a guided refit), by
+distance and yaw, whether issue #4's accuracy goals are met for each, and what makes their
+abnormal frames (the share of frames each bone is > 20 % off and each joint > 100 mm off).
 Speed, in the same run and on the same frames: our LM's time per frame (median, one
 thread) against ``scipy.optimize.least_squares(method="lm")`` (MINPACK) started from the
 same point on the same energy, with its default tolerances (1e-8) and with 1e-12 (about
 our stopping rule), and how often our final energy is not higher.
 UI-PRMD (real Kinect, subjects 1-5, correct reps; fusion as a kinematic filter on the one
 source): bone-length std within a rep and frame-to-frame jitter (median |second difference|)
-before/after, and the MPJPE of the filtered skeleton to the raw input.
+before/after, and the MPJPE of the filtered skeleton to the raw input, for the streaming
+fuser and for the batch path (``fuse_sequence(batch=True)``, each rep as one recording).
 
     python bench/fusion.py [--quick] [--seed 1]
 
@@ -42,7 +43,14 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from pipeline.evaluation.accuracy import ABNORMAL_BONE_RATIO, ABNORMAL_JOINT_MM, skeleton_errors
-from pipeline.fusion import Fuser, FusionConfig, Observation, kinect_observation, lift_observation
+from pipeline.fusion import (
+    Fuser,
+    FusionConfig,
+    Observation,
+    fuse_sequence,
+    kinect_observation,
+    lift_observation,
+)
 from pipeline.fusion_batch import fuse_batch
 from pipeline.io import read_sequence
 from pipeline.sim.exercises import PAPER_EXERCISES
@@ -155,22 +163,27 @@ def uiprmd(files: list[str]) -> dict:
         jitter = np.nanmedian(np.linalg.norm(np.diff(seq, 2, axis=0), axis=-1)) * 1000
         return spread, jitter
 
-    before, after, to_raw = [], [], []
+    before, after, to_raw, batch_after, batch_to_raw = [], [], [], [], []
     for path in files:
         seq = read_sequence(path).to_kinefit15()
-        fuser = Fuser(FusionConfig(calibration_frames=min(30, seq.n_frames // 2)))
+        config = FusionConfig(calibration_frames=min(30, seq.n_frames // 2))
+        fuser = Fuser(config)
         fused = np.stack(
             [
                 fuser.step_observations([Observation("kinect", p, c)], i / seq.fps, i).positions
                 for i, (p, c) in enumerate(zip(seq.positions, seq.confidence, strict=True))
             ]
         )
-        held = fused[fuser.config.calibration_frames :]
-        raw = seq.positions[fuser.config.calibration_frames :]
+        # the batch path (the whole rep at once) on the same frames as the streaming one
+        batch = fuse_sequence(seq, config, batch=True).positions[config.calibration_frames :]
+        held = fused[config.calibration_frames :]
+        raw = seq.positions[config.calibration_frames :]
         before.append(stats(raw))
         after.append(stats(held))
+        batch_after.append(stats(batch))
         to_raw.append(np.nanmean(np.linalg.norm(held - raw, axis=-1)) * 1000)
-    b, a = np.median(before, axis=0), np.median(after, axis=0)
+        batch_to_raw.append(np.nanmean(np.linalg.norm(batch - raw, axis=-1)) * 1000)
+    b, a, ba = np.median(before, axis=0), np.median(after, axis=0), np.median(batch_after, axis=0)
     return {
         "files": len(files),
         "bone_std_mm_before": float(b[0]),
@@ -179,6 +192,9 @@ def uiprmd(files: list[str]) -> dict:
         "jitter_mm_before": float(b[1]),
         "jitter_mm_after": float(a[1]),
         "mpjpe_to_raw_mm": float(np.median(to_raw)),
+        "batch_bone_std_mm_after": float(ba[0]),
+        "batch_jitter_mm_after": float(ba[1]),
+        "batch_mpjpe_to_raw_mm": float(np.median(batch_to_raw)),
     }
 
 

@@ -30,7 +30,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--batch",
         action="store_true",
         help="use the whole file: the body from the whole session, fitted forward and"
-        " backward (better offline, about 3x the time); default: as the live worker fuses",
+        " backward and smoothed (better offline, about 3.6x the time); default: as the live"
+        " worker fuses",
     )
     parser.add_argument(
         "--calibrate",
