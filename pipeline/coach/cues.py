@@ -8,13 +8,14 @@ more upright".
 
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
 ``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
-squat differs from person to person; a trunk lean does not), the largest first. By size,
-not by the exercise's channel weights: the weights say how much a channel moves in the
-exercise, and the trunk hardly moves in a squat — which is why a lean there matters.
-Measured on simulated form errors (``kinefit eval sim``'s errors, severity 1, every
-recognised rep): the first cue names the error's joint for 0.58 of the reps on the
-Kinefit-fused skeleton (size × weight: 0.38), and the gate leaves 0.41 of correct reps
-with a correction instead of 0.52.
+squat differs from person to person; a trunk lean does not), the largest first; for a rep
+judged standard ``STANDARD_FACTOR`` times, so a good rep is not picked at. By size, not by
+the exercise's channel weights: the weights say how much a channel moves in the exercise,
+and the trunk hardly moves in a squat — which is why a lean there matters. Measured on
+simulated form errors (``kinefit eval sim``'s errors, severity 1, every recognised rep):
+the first cue names the error's joint for 0.55 of the reps on the Kinefit-fused skeleton
+(size × weight: 0.38), and 0.34 of correct reps get a correction instead of 0.52; on
+UI-PRMD (README, "Cues") 0.35 instead of 0.23, and 0.51 of correct reps instead of 0.63.
 
 Each channel family has its own words; the direction of the change comes from the sign of
 the deviation, its size in degrees (direction components are turned into the angle they
@@ -32,6 +33,7 @@ from pipeline.coach.templates import Template
 MAX_CUES = 2
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
+STANDARD_FACTOR = 3.0  # the same for a rep judged standard
 
 
 def _side_and_part(name: str, mirrored: bool) -> tuple[str, str]:
@@ -91,7 +93,8 @@ def describe(
     if error is not None and error.error:
         cues.append(f"looks like the mistake '{error.error.replace('_', ' ')}'")
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
-    floor = np.maximum(MIN_DEVIATION, USUAL_FACTOR * np.nan_to_num(usual))
+    factor = STANDARD_FACTOR if standard else USUAL_FACTOR
+    floor = np.maximum(MIN_DEVIATION, factor * np.nan_to_num(usual))
     for c in np.argsort(-np.abs(diff), kind="stable"):
         if len(cues) >= MAX_CUES:
             break

@@ -34,6 +34,15 @@ def test_a_deviation_correct_people_also_show_is_no_cue():
     assert quiet == ["good rep"]
 
 
+def test_a_rep_judged_standard_is_only_told_of_a_far_larger_deviation():
+    diff = _diff(left_knee_angle=0.5)
+    usual = _diff(left_knee_angle=0.2)  # 2.5× the usual: a cue when wrong, not when standard
+    assert describe(diff, usual, mirrored=False, error=None, standard=False) == [
+        "left knee: bend about 30° more"
+    ]
+    assert describe(diff, usual, mirrored=False, error=None, standard=True) == ["good rep"]
+
+
 def test_sides_swap_back_for_a_mirrored_match():
     diff = _diff(right_shoulder_angle=-0.5)
     cues = describe(diff, NONE_USUAL, mirrored=True, error=None, standard=True)
