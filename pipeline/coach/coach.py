@@ -159,7 +159,7 @@ def _usual_deviation(alignments: list[Alignment], channels: int) -> np.ndarray:
     if not alignments:
         return np.zeros(channels)
     diffs = np.array([a.mean_diff[:channels] for a in alignments])
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a channel no reference has
         return np.nan_to_num(np.sqrt(np.nanmean(diffs**2, axis=0)))
 

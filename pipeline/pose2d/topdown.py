@@ -16,6 +16,7 @@ path (keypoints lifted through the depth image), not webcam-only 3D.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -73,9 +74,7 @@ class TopDownPose:
 
     def _run(self, bgr: np.ndarray, roi: Roi, tracked: bool) -> Pose2D | None:
         pose = self.model.estimate(bgr, roi)
-        if pose.score < self.min_score:
-            return None
-        return Pose2D(pose.layout, pose.pixels, pose.confidence, pose.score, None, tracked)
+        return replace(pose, tracked=tracked) if pose.score >= self.min_score else None
 
     def estimate(self, bgr: np.ndarray, timestamp: float = 0.0) -> Pose2D | None:
         """The pose in one image (``timestamp`` is accepted for BlazePose's interface)."""
