@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from app.sources import SourceSpec as SourceSpec
+from pipeline.coach.templates import NAME_RULE
 
 
 class Health(BaseModel):
@@ -58,7 +59,7 @@ class Trim(BaseModel):
 class TemplateCreate(BaseModel):
     """A template from a recorded take (``recording``) or a sequence in the body."""
 
-    exercise: str = Field(description="lower_snake_case")
+    exercise: str = Field(description=NAME_RULE)
     correct: bool = True
     error: str | None = Field(None, description="the mistake's name, for an error example")
     recording: Trim | None = None

@@ -15,7 +15,9 @@ def register(commands: argparse._SubParsersAction) -> None:
         " wrongly (optionally a named error, e.g. --error knees_caving).",
     )
     parser.add_argument("files", nargs="+", metavar="FILE")
-    parser.add_argument("--exercise", required=True, help="lower_snake_case name")
+    parser.add_argument(
+        "--exercise", required=True, help="the exercise's name (letters, digits, spaces, _ - .)"
+    )
     parser.add_argument("--templates", required=True, metavar="DIR")
     parser.add_argument("--incorrect", action="store_true", help="examples of mistakes")
     parser.add_argument("--error", metavar="LABEL", help="the mistake's name (with --incorrect)")

@@ -26,7 +26,8 @@ from pipeline.io import read_sequence
 from pipeline.io.json_sequence import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 
-NAME = re.compile(r"^[a-z][a-z0-9_]{0,62}$")
+NAME = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9 _.-]{0,62}[A-Za-z0-9_.-])?$")
+NAME_RULE = "1-64 letters, digits, spaces, '_', '-' or '.', beginning with a letter or digit"
 INDEX = "index.json"
 FOLDER = "templates"
 
@@ -48,10 +49,16 @@ class Template:
 
 
 def check_name(kind: str, name: str) -> str:
-    """Exercise and error names are lower_snake_case: safe as file names, never paths."""
-    if not isinstance(name, str) or not NAME.match(name):
-        raise TemplateError(f"{kind} name {name!r} must be lower_snake_case (a-z, 0-9, _)")
+    """Exercise and error names are what people call them ("Deep squat", "lateral-raise",
+    "Exercise1"), but never a path or markup: no slash, dot-dot or angle bracket can pass."""
+    if not isinstance(name, str) or not NAME.match(name) or ".." in name:
+        raise TemplateError(f"{kind} name {name!r} must be {NAME_RULE}")
     return name
+
+
+def _slug(name: str) -> str:
+    """A template id's stem: the name in lower case, anything but a-z0-9 as one '_'."""
+    return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_") or "exercise"
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -141,11 +148,11 @@ class TemplateLibrary:
             raise TemplateError(f"{source or 'template'}: a template needs at least 2 frames")
         self.refresh()
         used = {t.id for t in self._templates}
-        number = len(self._templates)
-        while f"{exercise}-{number:04d}" in used:
+        number, stem = len(self._templates), _slug(exercise)
+        while f"{stem}-{number:04d}" in used:
             number += 1
         template = Template(
-            f"{exercise}-{number:04d}",
+            f"{stem}-{number:04d}",
             exercise,
             bool(correct),
             error,

@@ -48,8 +48,8 @@ def test_bad_input(tmp_path, capsys):
     good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
     assert main(["score", good, "--templates", str(tmp_path / "nowhere"), "--json"]) == 1
     assert "not a template library" in capsys.readouterr().err
-    assert main(["enroll", good, "--exercise", "Deep Squat", "--templates", lib]) == 1
-    assert "lower_snake_case" in capsys.readouterr().err
+    assert main(["enroll", good, "--exercise", "../squat", "--templates", lib]) == 1
+    assert "must be 1-64 letters" in capsys.readouterr().err
     empty = tmp_path / "empty.json"
     empty.write_text("")
     assert main(["enroll", str(empty), "--exercise", "deep_squat", "--templates", lib]) == 1

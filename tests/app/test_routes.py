@@ -70,7 +70,7 @@ def test_upload_a_file_cut_into_reps(client, tmp_path):
 @pytest.mark.parametrize(
     "body, message",
     [
-        ({"exercise": "Bad Name", "sequence": {}}, "lower_snake_case"),
+        ({"exercise": "<b>squat</b>", "sequence": {}}, "must be 1-64 letters"),
         ({"exercise": "ok"}, "exactly one"),
         ({"exercise": "ok", "sequence": {"fps": -1, "frames": []}}, "fps"),
         ({"exercise": "ok", "recording": {"recording_id": 12345}}, "no recording"),

@@ -5,7 +5,8 @@ when it changes (no restart).
 
 A request either adds everything it asks for or nothing: names and every rep's length are
 checked before the first write, and a write that still fails takes back the ones before it.
-The library refuses names that are not lower_snake_case, so a name never becomes a path."""
+The library refuses names that could be paths or markup (templates.NAME), and template
+files are named by id, never by the name as given."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from app.recorder import RecordingError
 from app.schemas import RecordCommand, RecordState, TemplateCreate, TemplatePublic
 from app.store import Store
 from pipeline.coach.reps import split_reps
-from pipeline.coach.templates import TemplateError, check_name
+from pipeline.coach.templates import NAME_RULE, TemplateError, check_name
 from pipeline.errors import SequenceFormatError
 from pipeline.io import sequence_from_dict, sequence_to_dict
 from pipeline.sequence import SkeletonSequence
@@ -122,7 +123,7 @@ async def upload_template(
     store: StoreDep,
     library: LibraryDep,
     settings: SettingsDep,
-    exercise: str = Form(description="lower_snake_case"),
+    exercise: str = Form(description=NAME_RULE),
     correct: bool = Form(True),
     error: str | None = Form(None),
     split: bool = Form(False, description="cut a file with several reps into reps"),

@@ -24,9 +24,16 @@ def test_add_list_remove_and_reload_without_restart(tmp_path):
 
 def test_names_are_checked_and_folders_must_exist(tmp_path):
     lib = TemplateLibrary(tmp_path / "lib", create=True)
-    for bad in ("../etc", "Deep Squat", "", "a/b"):
-        with pytest.raises(TemplateError, match="lower_snake_case"):
+    for bad in ("../etc", "..", "", "a/b", " squat", "squat ", "<b>", "x" * 65, "a\\b"):
+        with pytest.raises(TemplateError, match="must be 1-64 letters"):
             lib.add(_seq(), bad)
+    named = [lib.add(_seq(), name) for name in ("Deep Squat", "deep_squat", "Exercise1", "a.b-c")]
+    assert [t.exercise for t in named] == ["Deep Squat", "deep_squat", "Exercise1", "a.b-c"]
+    assert [t.id for t in named] == [
+        "deep_squat-0000", "deep_squat-0001", "exercise1-0002", "a_b_c-0003"
+    ]  # fmt: skip
+    names = TemplateLibrary(tmp_path / "lib").exercises()
+    assert names == ["Deep Squat", "Exercise1", "a.b-c", "deep_squat"]
     with pytest.raises(TemplateError, match="not a template library"):
         TemplateLibrary(tmp_path / "missing")
     with pytest.raises(TemplateError, match="no template"):
