@@ -1,21 +1,47 @@
-"""Reps of a recorded file: cut as the live coach cuts them, or the file taken whole."""
+"""Reps of a recorded file: cut as the live coach cuts them, or the file taken whole.
+
+A file taken whole that holds a set (at least ``SET_REPS`` reps cut and recognised, e.g. a
+KIMORE recording of five trunk tilts) is judged by its reps, not compared as one movement
+with one-rep templates: on UI-PRMD's 10 reps of a person joined into one file
+(leave-one-subject-out) a whole-file comparison names the exercise of 0.82 of the files,
+the set's most frequent exercise 0.99.
+"""
 
 from __future__ import annotations
+
+from collections import Counter
+from dataclasses import replace
+
+import numpy as np
 
 from pipeline.coach.coach import Coach, RepResult
 from pipeline.coach.features import compute_features
 from pipeline.coach.live import LiveCoach
+from pipeline.coach.rest_search import split_by_rest
 from pipeline.coach.segmentation import segment
 from pipeline.sequence import SkeletonSequence
 
+SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
+
 
 def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
-    """(first, last) frame of each rep, cut without templates (enrolling a new exercise);
-    the whole file when it holds fewer than two."""
+    """(first, last) frame of each rep, cut without templates (enrolling a new exercise):
+    as the live segmenter cuts it, or, when that never sees the body back at rest (no rep,
+    or one still going at the file's end: a set begun from a set-up pose it never returns
+    to), at returns to the set's own resting pose (:mod:`pipeline.coach.rest_search`); the
+    whole file when neither finds a set."""
     canonical = seq.to_kinefit15()
-    spans = segment(compute_features(canonical.positions, canonical.confidence).values, seq.fps)
+    values = compute_features(canonical.positions, canonical.confidence).values
+    return split_features(values, seq.fps)
+
+
+def split_features(values: np.ndarray, fps: float = 30.0) -> list[tuple[int, int]]:
+    """:func:`split_reps` on a feature sequence (T, C)."""
+    spans = segment(values, fps)
+    if not spans or (len(spans) == 1 and spans[0].end == len(values) - 1):
+        spans = split_by_rest(values, fps)
     if len(spans) < 2:
-        return [(0, seq.n_frames - 1)]
+        return [(0, len(values) - 1)]
     return [(s.start, s.end) for s in spans]
 
 
@@ -23,11 +49,45 @@ def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> l
     """Score every rep of ``seq`` frame by frame as live (or ``seq`` as one rep with
     ``whole``): the reps the live coach counts, so a movement recognised as no exercise
     (``unknown``) is not listed, as it is not counted live (:mod:`pipeline.coach.live`)."""
-    if whole:
-        return [coach.score_sequence(seq)]
     canonical = seq.to_kinefit15()
     live = LiveCoach(coach, seq.fps)
     for row in compute_features(canonical.positions, canonical.confidence).values:
         live.push_features(row)
     live.flush()
-    return live.results
+    if not whole:
+        return live.results
+    if len(live.results) >= SET_REPS:
+        return [judge_set(live.results, seq.n_frames)]
+    return [coach.score_sequence(seq)]
+
+
+def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
+    """One result for a set of reps spanning ``n_frames``: its most frequent exercise (ties:
+    the nearer one), that exercise's reps' median distance, tempo and range of motion and
+    mean score, standard when more than half of them are (half: by the mean score), and the
+    cues said most often, with how many reps they were said for."""
+    by_exercise = Counter(r.exercise for r in reps)
+    exercise = min(
+        by_exercise,
+        key=lambda e: (-by_exercise[e], np.median([r.distance for r in reps if r.exercise == e])),
+    )
+    mine = [r for r in reps if r.exercise == exercise]
+    score = float(np.mean([r.score for r in mine]))
+    standard_share = np.mean([r.standard for r in mine])
+    said = Counter(cue for r in mine for cue in r.cues)
+    rom: dict[str, list[float]] = {}
+    for r in mine:
+        for joint, degrees in r.rom_deg.items():
+            rom.setdefault(joint, []).append(degrees)
+    return replace(
+        min(mine, key=lambda r: r.distance),
+        start_frame=0,
+        end_frame=n_frames - 1,
+        distance=float(np.median([r.distance for r in mine])),
+        score=score,
+        standard=bool(standard_share > 0.5 or (standard_share == 0.5 and score >= 50.0)),
+        cues=[f"{cue} ({n} of {len(mine)} reps)" for cue, n in said.most_common(3)],
+        tempo_s=float(np.median([r.tempo_s for r in mine])),
+        rom_deg={joint: float(np.median(degrees)) for joint, degrees in rom.items()},
+        side=Counter(r.side for r in mine).most_common(1)[0][0],
+    )

@@ -71,6 +71,8 @@ SEGMENT_COLUMNS = np.array(
 )
 """(S, 3) feature columns of each segment's direction."""
 DIRECTION_COLUMNS = SEGMENT_COLUMNS.ravel()
+ASYMMETRIC_COSINE = 0.9  # a move whose mirror image moves less alike than this is one-sided
+SIDE_MARGIN = 0.5  # a template is the other side's when mirrored it is this much more alike
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,16 @@ class SegmenterConfig:
     # one: held like a part-rep, never split off, no rep as the remainder after a dip (_short)
     history_seconds: float = 12.0  # levels kept for the phase check (the longest rep)
     focus_patience: int = 3  # another detector's reps rising above the focus's before it takes over
+
+
+def rotation_activity(directions: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """Mean of the two largest segment rotations (radians) of ``directions`` (..., S, 3)
+    from ``rest`` (S, 3); 0 where fewer than two segments are seen."""
+    cos = np.einsum("...si,si->...s", directions, rest)
+    with np.errstate(invalid="ignore"):
+        angles = np.where(np.isfinite(cos), np.arccos(np.clip(cos, -1.0, 1.0)), -np.inf)
+    top = np.sort(angles, axis=-1)[..., -2:]
+    return np.where(np.isfinite(top).all(axis=-1), top.mean(axis=-1), 0.0)
 
 
 def _overlap(a: RepSpan, b: RepSpan) -> float:
@@ -279,15 +291,6 @@ class RepSegmenter:
         self.recent: deque[float] = deque(maxlen=self.config.smooth_frames)
         self.hysteresis = Hysteresis(fps, self.config, self.config.floor, adaptive=True)
 
-    def activity(self, directions: np.ndarray) -> float:
-        """Mean of the two largest segment rotations from rest (radians); 0 when fewer than
-        two segments are seen."""
-        cos = np.einsum("si,si->s", directions, self.rest)
-        cos = cos[np.isfinite(cos)]
-        if len(cos) < 2:
-            return 0.0
-        return float(np.sort(np.arccos(np.clip(cos, -1.0, 1.0)))[-2:].mean())
-
     def push(self, features: np.ndarray) -> RepSpan | None:
         self.frame += 1
         directions = np.asarray(features, dtype=np.float64)[SEGMENT_COLUMNS]
@@ -295,7 +298,7 @@ class RepSegmenter:
             if np.isfinite(directions).all(axis=1).sum() >= 2:
                 self.rest = directions.copy()
             return None
-        self.recent.append(self.activity(directions))
+        self.recent.append(float(rotation_activity(directions, self.rest)))
         if not self.hysteresis.active:
             self._learn_rest(directions, self.config.rest_rate)
         span = self.hysteresis.push(self.frame, float(np.median(self.recent)))
@@ -345,13 +348,53 @@ def _rest_and_peak(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return rest, x[distance >= 0.8 * distance.max()].mean(axis=0)
 
 
+def _one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
+    """The templates of a one-sided move turned to one side: a template is mirrored when its
+    mirror image clearly moves more like the template that moves most (cosines of their
+    movements at least ``SIDE_MARGIN`` apart). Enrolled with either limb (a person who steps
+    with the other leg, trunk tilts to the left and to the right cut as separate reps) the
+    median peak would lie half-way between the sides, on an axis that neither side moves
+    along. On UI-PRMD a subject's hurdle steps with the other leg differ by 0.84-0.97,
+    noisy inline lunges (arms drifting behind the back) by at most 0.35: those stay. A
+    symmetric move (its mirror image moves alike, as for
+    :meth:`TemplateSegmenter._asymmetric`) is left as recorded."""
+    steps: list[np.ndarray | None] = []
+    for values in templates:
+        rest_peak = _rest_and_peak(values)
+        steps.append(None if rest_peak is None else rest_peak[1] - rest_peak[0])
+    sized = [step for step in steps if step is not None]
+    if not sized:
+        return templates
+    largest = max(sized, key=lambda step: np.linalg.norm(step[DIRECTION_COLUMNS]))
+    reference = largest[DIRECTION_COLUMNS]
+    mirrored_reference = Features(largest[None]).mirrored().values[0, DIRECTION_COLUMNS]
+    if mirrored_reference @ reference >= ASYMMETRIC_COSINE * (reference @ reference):
+        return templates
+    turned = []
+    for values, step in zip(templates, steps, strict=True):
+        if step is not None:
+            mirrored = Features(step[None]).mirrored().values[0]
+            gain = _cosine(mirrored[DIRECTION_COLUMNS], reference) - _cosine(
+                step[DIRECTION_COLUMNS], reference
+            )
+            if gain >= SIDE_MARGIN:
+                values = Features(values).mirrored().values
+        turned.append(values)
+    return turned
+
+
+def _cosine(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+
+
 def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
     """Each exercise's axis as recorded and mirrored, from its templates' features (T, C)
     (the median resting pose and peak over templates, so one odd recording cannot steer
     it), with each template's level on it (the same on the mirrored axis, which sees the
     templates mirrored)."""
     axes = []
-    for name, templates in exercises.items():
+    for name, recorded in exercises.items():
+        templates = _one_side(recorded)
         found = [rp for rp in (_rest_and_peak(v) for v in templates) if rp is not None]
         if not found:
             continue
@@ -427,7 +470,7 @@ class TemplateSegmenter:
         by_name: dict[str, list[np.ndarray]] = {}
         for a in axes:
             by_name.setdefault(a.exercise, []).append(a.gain / np.linalg.norm(a.gain))
-        return {n for n, g in by_name.items() if len(g) == 2 and g[0] @ g[1] < 0.9}
+        return {n for n, g in by_name.items() if len(g) == 2 and g[0] @ g[1] < ASYMMETRIC_COSINE}
 
     def push(self, features: np.ndarray) -> RepSpan | None:
         self.frame += 1

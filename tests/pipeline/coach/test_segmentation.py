@@ -14,6 +14,7 @@ from pipeline.coach.segmentation import (
     Hysteresis,
     SegmenterConfig,
     TemplateSegmenter,
+    _one_side,
     motion_axes,
 )
 from pipeline.coach.templates import TemplateLibrary
@@ -177,6 +178,26 @@ def test_a_one_sided_movements_mirrored_axis_differs():
     axes = motion_axes({"hurdle_step": _truth_reps("hurdle_step", 1)})
     as_recorded, mirrored = (a.gain / np.linalg.norm(a.gain) for a in axes)
     assert as_recorded @ mirrored < 0.9
+
+
+def test_templates_of_either_limb_give_the_axis_of_one_side():
+    """Half the references stepped with the left leg: without turning them the median peak
+    lies between the sides and neither side's reps reach it."""
+    right = _truth_reps("hurdle_step", 1) + _truth_reps("hurdle_step", 2)
+    left = _truth_reps("hurdle_step", 3, side="left") + _truth_reps("hurdle_step", 4, side="left")
+    one_side = motion_axes({"hurdle_step": right + _truth_reps("hurdle_step", 5)})[0]
+    either, either_mirrored = motion_axes({"hurdle_step": right + left})
+    norms = np.linalg.norm(either.gain) * np.linalg.norm(one_side.gain)
+    assert either.gain @ one_side.gain / norms > 0.97
+    for rep in left:  # each left rep rises to the mirrored axis's peak
+        level = (rep[:, DIRECTION_COLUMNS] - either_mirrored.rest) @ either_mirrored.gain
+        assert level.max() > 0.7
+    assert min(curve.max() for curve in either.curves) > 0.7
+
+
+def test_a_symmetric_movements_templates_are_left_as_recorded():
+    squats = _truth_reps("deep_squat", 1) + _truth_reps("deep_squat", 2)
+    assert all(a is b for a, b in zip(_one_side(squats), squats, strict=True))
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,72 @@
+"""A recorded file taken whole: one rep compared as one, a set judged by its reps."""
+
+import numpy as np
+import pytest
+
+from pipeline.coach.coach import Coach, RepResult
+from pipeline.coach.reps import SET_REPS, judge_set, score_file
+from pipeline.coach.templates import TemplateLibrary
+from pipeline.sequence import SkeletonSequence
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import SimulatedSession
+
+FPS = 30.0
+
+
+def _session(exercise: str, reps: int, seed: int) -> tuple[SkeletonSequence, list]:
+    session = SimulatedSession(SessionSpec(exercise=exercise, reps=reps, seed=seed))
+    return SkeletonSequence(FPS, "kinefit15", session.truth), list(session.motion.reps)
+
+
+@pytest.fixture(scope="module")
+def coach(tmp_path_factory) -> Coach:
+    lib = TemplateLibrary(tmp_path_factory.mktemp("lib"), create=True)
+    for exercise in ("lateral_raise", "deep_squat", "shoulder_press"):
+        for seed in (1, 2, 3):
+            seq, reps = _session(exercise, 2, seed)
+            for a, b in reps:
+                lib.add(seq.slice(a, b + 1), exercise, group=f"person-{seed}")
+    return Coach(lib)
+
+
+def test_a_set_taken_whole_is_judged_by_its_reps(coach):
+    seq, _ = _session("deep_squat", 5, seed=8)
+    reps = score_file(coach, seq)
+    assert len(reps) == 5
+    (whole,) = score_file(coach, seq, whole=True)
+    assert (whole.start_frame, whole.end_frame) == (0, seq.n_frames - 1)
+    assert whole.exercise == "deep_squat"
+    assert whole.distance == pytest.approx(np.median([r.distance for r in reps]))
+    assert whole.score == pytest.approx(np.mean([r.score for r in reps]))
+    assert all(cue.endswith("of 5 reps)") for cue in whole.cues)
+    # the same file compared as one movement with one-rep templates is far from all of them
+    assert coach.score_sequence(seq).distance > 2 * whole.distance
+
+
+def test_one_rep_taken_whole_is_compared_as_one(coach):
+    seq, reps = _session("lateral_raise", 2, seed=9)
+    one = seq.slice(reps[0][0], reps[0][1] + 1)
+    assert score_file(coach, one, whole=True) == [coach.score_sequence(one)]
+    assert len(score_file(coach, seq)) < SET_REPS
+    assert score_file(coach, seq, whole=True) == [coach.score_sequence(seq)]
+
+
+def _rep(exercise: str, distance: float, score: float, standard: bool, cues: list[str]):
+    return RepResult(0, 10, exercise, f"{exercise}-t", distance, score, standard, cues, 2.0)
+
+
+def test_the_sets_exercise_is_its_most_frequent_and_cues_say_how_often():
+    reps = [
+        _rep("deep_squat", 1.0, 80.0, True, ["knee: deeper"]),
+        _rep("deep_squat", 3.0, 40.0, False, ["knee: deeper", "trunk: upright"]),
+        _rep("sit_to_stand", 0.5, 90.0, True, []),
+        _rep("deep_squat", 2.0, 45.0, False, ["knee: deeper"]),
+    ]
+    result = judge_set(reps, 400)
+    assert (result.exercise, result.template) == ("deep_squat", "deep_squat-t")
+    assert (result.start_frame, result.end_frame) == (0, 399)
+    assert result.distance == 2.0 and result.score == pytest.approx(55.0)
+    assert not result.standard  # one of three squats was standard
+    assert result.cues == ["knee: deeper (3 of 3 reps)", "trunk: upright (1 of 3 reps)"]
+    tie = judge_set([reps[0], reps[2]], 100)  # one rep each: the nearer exercise
+    assert tie.exercise == "sit_to_stand"
