@@ -44,12 +44,18 @@ within 0.5 s.
   rep counted last (another axis's timing differs, its span of a counted rep can reach
   into the next). The focus is dropped when two reps in a row are recognised as another
   exercise. A one-sided exercise's rep that recognition says was done with the other limb
-  sets the focus on the other side's detector (both sides' axes see part of a lunge).
+  sets the focus on the other side's detector (both sides' axes see part of a lunge); in a
+  set that alternates sides, the other side's rep counts at once when the levels and
+  recognition both say it was that side (:meth:`TemplateSegmenter._other_side`). Templates
+  of a one-sided move done with either limb are turned to one side before its axis is
+  taken (:func:`_one_side`).
 - :class:`RepSegmenter` (no templates, e.g. while a coach records a new exercise): the mean
   of the two largest rotations (radians) of any body segments away from a resting pose
   learnt while idle, median-filtered over 9 frames: a one-arm movement moves one or two
   segments fully, so it is not diluted by the still ones, and a glitching foot (2-8
-  frames) is filtered out; its thresholds follow the running median of past reps.
+  frames) is filtered out; its thresholds follow the running median of past reps. A whole
+  recorded set that never comes back to the pose it began in is cut by
+  :mod:`pipeline.coach.rest_search` instead.
 
 Rep counts of both on the joined UI-PRMD streams are in the README ("Coach").
 """
@@ -328,6 +334,7 @@ class MotionAxis:
     rest: np.ndarray  # (S·3,) segment directions at rest
     gain: np.ndarray  # (S·3,) peak − rest, divided by its squared norm
     curves: tuple[np.ndarray, ...] = ()  # each template's level, frame by frame
+    either_side: bool = False  # its templates were done with both limbs (turned: _one_side)
 
 
 def _filled(values: np.ndarray) -> np.ndarray:
@@ -395,6 +402,7 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
     axes = []
     for name, recorded in exercises.items():
         templates = _one_side(recorded)
+        either_side = any(a is not b for a, b in zip(templates, recorded, strict=True))
         found = [rp for rp in (_rest_and_peak(v) for v in templates) if rp is not None]
         if not found:
             continue
@@ -414,7 +422,8 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
         for mirrored, pose in ((False, Features(rows)), (True, Features(rows).mirrored())):
             rest, peak = pose.values[:, DIRECTION_COLUMNS]
             step = peak - rest
-            axes.append(MotionAxis(name, mirrored, rest, step / np.dot(step, step), curves))
+            gain = step / np.dot(step, step)
+            axes.append(MotionAxis(name, mirrored, rest, gain, curves, either_side))
     return axes
 
 
@@ -512,6 +521,9 @@ class TemplateSegmenter:
         if self.focus is not None:
             if d == self.focus:
                 return self._emit(d, span)
+            if self._other_side(d, span):
+                self._set_focus(d)  # alternating sides: this rep was done with the other limb
+                return self._emit(d, span)
             focus_peaks = self.peaks[self.focus]  # empty when recognition just chose the side
             if (focus_peaks and span.peak <= float(np.median(focus_peaks))) or self._twin(d):
                 return None
@@ -530,6 +542,21 @@ class TemplateSegmenter:
             return None
         self._set_focus(named)
         return self._emit(named, span)
+
+    def _other_side(self, d: int, span: RepSpan) -> bool:
+        """Detector ``d`` is the focus exercise's other side (a one-sided exercise), its rep
+        is not the rep counted last (at most half of it shared, as :meth:`_consider` asks;
+        reps done back to back share their edges), the body got further along its axis
+        than along the focus's, and recognition calls it that exercise done with that
+        side: a set that alternates sides (left lunge, right lunge) counts every rep, not
+        only the focus side's. Both must agree: on a lunge both legs move, and recognition
+        alone calls the side of some of one person's same-side lunges either way."""
+        focus = self.axes[self.focus]
+        if self.axes[d].exercise != focus.exercise or focus.exercise not in self.asymmetric:
+            return False
+        if span.peak < self.config.discover_rise:
+            return False
+        return self._reach(d, span) > self._reach(self.focus, span) and self._named(d, span) == d
 
     def _twin(self, d: int) -> bool:
         """Detector ``d`` is the focus exercise mirrored, and the exercise is symmetric:
@@ -550,10 +577,21 @@ class TemplateSegmenter:
         axis = self.axes[d]
         if exercise != axis.exercise:
             return None
-        if axis.exercise not in self.asymmetric or mirrored == axis.mirrored:
+        if axis.exercise not in self.asymmetric:
             return d
         twins = [k for k, a in enumerate(self.axes) if a.exercise == exercise and k != d]
+        if axis.either_side and twins:  # recognition matched a template of the rep's side
+            return max((d, twins[0]), key=lambda k: self._reach(k, span))
+        if mirrored == axis.mirrored:
+            return d
         return twins[0] if twins else None
+
+    def _reach(self, d: int, span: RepSpan) -> float:
+        """How far along detector ``d``'s axis the body got during ``span`` (its highest
+        level: 0 at its templates' rest, 1 at their peak)."""
+        first = self.frame - len(self.levels) + 1
+        kept = list(self.levels)[max(span.start - first, 0) : span.end - first + 1]
+        return max(row[d] for row in kept) if kept else 0.0
 
     def _phase(self, d: int, start: int, end: int, start_level: float) -> float | None:
         """The share of its templates detector ``d``'s rep start..end covers
@@ -580,8 +618,8 @@ class TemplateSegmenter:
         return min(contenders, key=lambda d: abs(np.log(max(np.median(self.peaks[d]), 1e-6))))
 
     def _set_focus(self, d: int) -> None:
-        if d != self.focus:
-            self.lengths.clear()  # another exercise or side: its own tempo
+        if self.focus is None or self.axes[d].exercise != self.axes[self.focus].exercise:
+            self.lengths.clear()  # another exercise: its own tempo (the other side: the same)
         self.focus, self.misses, self.better = d, 0, {}
 
     def _recognised(self, span: RepSpan) -> tuple[str | None, bool]:

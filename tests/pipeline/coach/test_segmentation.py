@@ -6,7 +6,7 @@ import pytest
 
 from pipeline.coach.coach import Coach
 from pipeline.coach.evaluation import _coach, load_uiprmd
-from pipeline.coach.features import compute_features
+from pipeline.coach.features import Features, compute_features
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
 from pipeline.coach.segmentation import (
@@ -337,3 +337,36 @@ def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, su
         live.push_features(row)
     live.flush()  # the file ends as the last rep comes down, as `kinefit score` does
     assert len(live.results) == len(test) == 10
+
+
+def test_a_set_alternating_sides_counts_every_rep(library):
+    """Right, left, right...: before, the other side's reps waited for the focus to move
+    (three of them) and only the focus side's counted."""
+    right = _truth_reps("hurdle_step", 16, reps=3)
+    left = _truth_reps("hurdle_step", 17, reps=3, side="left")
+    live = LiveCoach(Coach(library))
+    for rep in [r for pair in zip(right, left, strict=True) for r in pair]:
+        for row in rep:
+            live.push_features(row)
+    live.flush()
+    assert [r.side for r in live.results] == ["as_template", "mirrored"] * 3
+
+
+@pytest.mark.parametrize(
+    ("exercise", "subject", "correct"),
+    [("standing_shoulder_scaption", 1, True), ("hurdle_step", 3, False)],
+)
+def test_real_reps_alternating_sides_are_all_counted(uiprmd_reps, exercise, subject, correct):
+    """Ten real reps of a new subject, every other one mirrored (the other arm or leg)."""
+    coach = _coach([r for r in uiprmd_reps if r.subject != subject], with_errors=False)
+    key = (exercise, subject, correct)
+    test = sorted(
+        (r for r in uiprmd_reps if (r.exercise, r.subject, r.correct) == key), key=lambda r: r.path
+    )
+    live = LiveCoach(coach)
+    for i, rep in enumerate(test):
+        for row in Features(rep.values).mirrored().values if i % 2 else rep.values:
+            live.push_features(row)
+    live.flush()
+    assert len(live.results) == len(test) == 10
+    assert [r.exercise for r in live.results] == [exercise] * 10
