@@ -3,8 +3,9 @@
 A file taken whole that holds a set (at least ``SET_REPS`` reps cut and recognised, e.g. a
 KIMORE recording of five trunk tilts) is judged by its reps, not compared as one movement
 with one-rep templates: on UI-PRMD's 10 reps of a person joined into one file
-(leave-one-subject-out) a whole-file comparison names the exercise of 0.82 of the files,
-the set's most frequent exercise 0.99.
+(leave-one-subject-out, 100 files) a whole-file comparison names the exercise of 0.80 of
+the files and judges 0.67 right as standard or not; judged by the set's reps, 0.98 and
+0.80.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from pipeline.coach.coach import Coach, RepResult
 from pipeline.coach.features import compute_features
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.rest_search import split_by_rest
-from pipeline.coach.segmentation import segment
+from pipeline.coach.segmentation import SegmenterConfig, segment
+from pipeline.coach.templates import Template
 from pipeline.sequence import SkeletonSequence
 
 SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
@@ -36,13 +38,36 @@ def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
 
 
 def split_features(values: np.ndarray, fps: float = 30.0) -> list[tuple[int, int]]:
-    """:func:`split_reps` on a feature sequence (T, C)."""
+    """:func:`split_reps` on a feature sequence (T, C): a first cut without templates, then
+    the set cut again as the live coach cuts it, with the first cut's reps as its templates
+    (the template-driven segmenter counts far better than the template-free one), and any
+    rep shorter than ``short`` of the set's median rep dropped: a part of one (the set's
+    tempo, as the live segmenter reads it), not a template."""
     spans = segment(values, fps)
     if not spans or (len(spans) == 1 and spans[0].end == len(values) - 1):
         spans = split_by_rest(values, fps)
     if len(spans) < 2:
         return [(0, len(values) - 1)]
-    return [(s.start, s.end) for s in spans]
+    first = [(s.start, s.end) for s in spans]
+    cut = _recut(values, first, fps) or first
+    typical = np.median([b - a + 1 for a, b in cut])
+    whole = [(a, b) for a, b in cut if b - a + 1 >= SegmenterConfig().short * typical]
+    return whole if len(whole) >= 2 else [(0, len(values) - 1)]
+
+
+def _recut(values: np.ndarray, spans: list[tuple[int, int]], fps: float) -> list[tuple[int, int]]:
+    """The set cut by a live coach whose templates are its own reps ``spans`` (one person:
+    no rep is too far to count); [] when that finds fewer than two."""
+    items = [
+        (Template(f"rep-{i}", "set", True, None, b - a + 1, fps, "", "set"), values[a : b + 1])
+        for i, (a, b) in enumerate(spans)
+    ]
+    live = LiveCoach(Coach.from_features(items), fps)
+    for row in values:
+        live.push_features(row)
+    live.flush()
+    cut = [(r.start_frame, r.end_frame) for r in live.results]
+    return cut if len(cut) >= 2 else []
 
 
 def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> list[RepResult]:

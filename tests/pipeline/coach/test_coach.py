@@ -113,7 +113,10 @@ def test_a_session_is_cut_into_its_reps():
         assert span.end <= end + 15  # emitted within 0.5 s of the rep's end
         assert span.start <= (start + end) // 2 <= span.end  # around the rep's middle
         assert span.end - span.start >= 0.55 * (end - start)  # most of it (not the slow tails)
-    assert split_reps(seq) == [(s.start, s.end) for s in spans]
+    enrolled = split_reps(seq)  # cut again with its own reps as templates: the same reps
+    assert len(enrolled) == 5
+    for (first, last), (start, end) in zip(enrolled, session.motion.reps, strict=True):
+        assert first <= (start + end) // 2 <= last
     single = seq.slice(*session.motion.reps[0] + np.array([0, 1]))
     assert split_reps(single) == [(0, single.n_frames - 1)]
 

@@ -39,7 +39,11 @@ def test_a_set_begun_from_a_held_set_up_pose_is_cut_at_returns_to_the_sets_rest(
     for span, (start, end) in zip(spans, truth, strict=True):
         assert span.start <= (start + end) // 2 <= span.end
         assert span.end - span.start >= 0.55 * (end - start)
-    assert split_features(values) == [(s.start, s.end) for s in spans]
+    # enrolled, the set is cut again with those reps as its templates: the same reps
+    cut = split_features(values)
+    assert len(cut) == len(truth)
+    for (first, last), (start, end) in zip(cut, truth, strict=True):
+        assert first <= (start + end) // 2 <= last
 
 
 def test_a_single_rep_is_no_set():
