@@ -5,11 +5,12 @@ over several seeds, MPJPE (mm) and the abnormal-frame rate (any joint > 100 mm f
 or any bone > 20 % off its true length) of: the raw SDK skeleton, the raw lift, the paper's
 fusion (root x/y alignment, fixed ω, all joints alike, bones fitted per frame) and
 Kinefit's fusion (confidence weights + robust + calibrated bones + weighted alignment +
-visibility), both as the live worker runs it (``kinefit``: the causal streaming ``Fuser``)
-and as a recording can be fused (``kinefit_batch``: :func:`pipeline.fusion_batch.fuse_batch`,
-the session's own body, forward-backward fits, zero-phase smoothing and a guided refit), by
-distance and yaw, whether issue #4's accuracy goals are met for each, and what makes their
-abnormal frames (the share of frames each bone is > 20 % off and each joint > 100 mm off).
+visibility + view rays of keypoints without depth), both as the live worker runs it
+(``kinefit``: the causal streaming ``Fuser``) and as a recording can be fused
+(``kinefit_batch``: :func:`pipeline.fusion_batch.fuse_batch`, the session's own body,
+forward-backward fits, zero-phase smoothing and a guided refit), by distance and yaw,
+whether issue #4's accuracy goals are met for each, and what makes their abnormal frames
+(the share of frames each bone is > 20 % off and each joint > 100 mm off).
 Speed, in the same run and on the same frames: our LM's time per frame (median, one
 thread) against ``scipy.optimize.least_squares(method="lm")`` (MINPACK) started from the
 same point on the same energy, with its default tolerances (1e-8) and with 1e-12 (about

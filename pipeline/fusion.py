@@ -22,6 +22,11 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   the predicted pose hides it from the camera) nearer to its camera than the fit predicts
   was read off the body part hiding it; it keeps its keypoint's view ray and takes the
   predicted depth along it;
+- **view rays**: a joint the 2D model finds but the depth image cannot place (beyond the
+  depth camera's range, as the far side of a person at 4.5 m is, or without usable depth
+  pixels) is put on its keypoint's view ray where the ray passes nearest the SDK's joint
+  (else the prediction), with ``ray_weight`` of its 2D confidence, so it still fixes the
+  joint's direction from the camera;
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
   cannot drag the fit;
@@ -78,6 +83,8 @@ class Observation:
     positions: np.ndarray  # (15, 3) metres, NaN where missing
     confidence: np.ndarray  # (15,) in [0, 1]
     eye: np.ndarray | None = None  # the source camera's centre (3,); None: the depth camera's
+    rays: np.ndarray | None = None  # (15, 3) unit view rays of joints seen without a position
+    ray_confidence: np.ndarray | None = None  # (15,) their confidence; 0 where no ray
 
 
 @dataclass(frozen=True)
@@ -133,6 +140,7 @@ class FusionConfig:
     hidden_weight: float = 0.6  # a joint hidden from a source's camera, against a seen one
     blind_weight: float = 0.5  # tie of a joint hidden from every source to the prediction
     hidden_margin_m: float = 0.03  # occluder margin for a joint the fit hides from the camera
+    ray_weight: float = 0.5  # a joint seen in 2D without depth: its view ray, × 2D confidence
     lm: LMSettings = field(default_factory=LMSettings)
 
     @classmethod
@@ -149,6 +157,7 @@ class FusionConfig:
             hold_lengths=False,
             distance_noise=False,
             visibility=False,
+            ray_weight=0.0,
         )
         return replace(base, **changes)
 
@@ -176,7 +185,13 @@ def lift_observation(frame: Frame) -> Observation | None:
     positions, confidence = kinect_style_spine(
         frame.camera.color_to_depth(lifted.positions), lifted.confidence
     )
-    return Observation(LIFT, positions, confidence, frame.camera.color_to_depth(np.zeros(3)))
+    rays, ray_confidence = None, None
+    if lifted.rays is not None:  # directions: the extrinsic's rotation only
+        rays = lifted.rays @ frame.camera.T_color_depth[:3, :3]
+        ray_confidence = np.where(np.isin(np.arange(len(JOINTS)), SPINE), 0.0,
+                                  lifted.ray_confidence)  # fmt: skip
+    eye = frame.camera.color_to_depth(np.zeros(3))
+    return Observation(LIFT, positions, confidence, eye, rays, ray_confidence)
 
 
 def _eye(obs: Observation) -> np.ndarray:
@@ -268,6 +283,7 @@ class Fuser:
         self.last_time: float | None = None
         self.last_seen: float | None = None
         self.offsets: dict[str, np.ndarray] = {}  # per camera-side source, to the SDK's frame
+        self.shifts: dict[str, np.ndarray] = {}  # by source: the shift _align applied last
         self.outlier_streak: dict[int, np.ndarray] = {}  # by number of sources
 
         self.calibration_frames_seen = 0
@@ -301,11 +317,13 @@ class Fuser:
         self._check_person(observations)
         if self.body is None:
             self._start(observations)
+        measured = observations  # what the bone estimate may read: no ray-placed joints
+        observations = self._on_rays(observations)
         weights, outliers = self._weights(observations, dt)
         prior, prior_weight = self._visibility(observations, weights, seen)
         fit_lengths = not self.calibrated or not self.config.hold_lengths
         if fit_lengths or self.config.length_update_frames > 0:
-            self._observe_lengths(observations, weights)
+            self._observe_lengths(measured, weights)
         energy = FrameEnergy(
             self.kinematics,
             self.body,
@@ -416,10 +434,44 @@ class Fuser:
                     self.offsets[obs.source] = offset
             # without the SDK: keep the learned offset; never learned: as observed
             out.append(obs if offset is None else replace(obs, positions=obs.positions + offset))
+            self.shifts[obs.source] = np.zeros(3) if offset is None else offset
         if self.offsets and self.config.align_share < 1:
             # the common frame lies between the sources: neither is the reference
             shift = (1 - self.config.align_share) * np.mean(list(self.offsets.values()), axis=0)
             out = [replace(o, positions=o.positions - shift) for o in out]
+            self.shifts = {o.source: self.shifts.get(o.source, np.zeros(3)) - shift for o in out}
+        return out
+
+    def _on_rays(self, observations: list[Observation]) -> list[Observation]:
+        """A joint a camera-side source saw in 2D but could not place in depth (beyond the
+        depth camera's range or image) is put on its view ray, with ``ray_weight`` × its 2D
+        confidence, where the ray passes nearest the SDK's joint (else the prediction): it
+        constrains the fit across the ray and leaves the depth along it to the SDK (dev
+        seeds 11-15: 28.11 mm with the prediction's depth, 27.97 with the SDK's; a causal
+        prediction lags)."""
+        prediction = self._prediction()
+        if prediction is None or self.config.ray_weight <= 0:
+            return observations
+        kinect = next((o for o in observations if o.source == KINECT), None)
+        if kinect is not None:
+            prediction = np.where((kinect.confidence > 0)[:, None], kinect.positions, prediction)
+        out = []
+        for obs in observations:
+            if obs.rays is None or obs.ray_confidence is None:
+                out.append(obs)
+                continue
+            use = (obs.ray_confidence > 0) & (obs.confidence <= 0) & np.isfinite(obs.rays).all(1)
+            if not use.any():
+                out.append(obs)
+                continue
+            eye = _eye(obs) + self.shifts.get(obs.source, np.zeros(3))
+            with np.errstate(invalid="ignore"):
+                along = np.einsum("ij,ij->i", np.nan_to_num(prediction - eye), obs.rays)
+            use &= along > 0  # never a point behind the camera
+            positions, confidence = obs.positions.copy(), obs.confidence.copy()
+            positions[use] = eye + obs.rays[use] * along[use, None]
+            confidence[use] = self.config.ray_weight * obs.ray_confidence[use]
+            out.append(replace(obs, positions=positions, confidence=confidence))
         return out
 
     def _seen(self, observations: list[Observation]) -> np.ndarray | None:

@@ -20,7 +20,9 @@ depth under each keypoint. We register only what a keypoint needs, vectorised ov
    lies behind it by the limb's radius (:data:`SURFACE_TO_CENTRE_M`, typical adult segment
    half-depths), so the point is placed that much further along the ray.
 The confidence is the 2D confidence times the depth support (the share of the expected
-window pixels that made the cluster, saturating at 30 %).
+window pixels that made the cluster, saturating at 30 %). A keypoint that finds no depth
+(beyond the depth camera's range or image, no usable pixels) keeps its unit view ray and its
+2D confidence (``rays``, ``ray_confidence``): the fuser can still use its direction.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ class Lifted:
 
     positions: np.ndarray  # (J, 3) metres, NaN where no depth
     confidence: np.ndarray  # (J,) in [0, 1]
+    rays: np.ndarray | None = None  # (J, 3) unit view rays of joints with a keypoint but no depth
+    ray_confidence: np.ndarray | None = None  # (J,) their 2D confidence, 0 elsewhere
 
 
 def register_depth_pixels(
@@ -133,6 +137,9 @@ def lift_keypoints(
     valid = (confidence > 0) & np.isfinite(pixels).all(axis=1)
     if depth is None or not valid.any():
         return Lifted(out, out_conf)
+    all_rays = np.full((n, 3), np.nan)
+    all_rays[valid] = _color_rays(pixels[valid], rig)
+    all_rays /= np.linalg.norm(all_rays, axis=1, keepdims=True)
     depth_m = depth.astype(np.float32) / 1000.0
     idx = np.flatnonzero(valid)
     rays = _color_rays(pixels[idx], rig)
@@ -140,7 +147,8 @@ def lift_keypoints(
     hit = np.isfinite(z0)
     idx, rays, z0 = idx[hit], rays[hit], z0[hit]
     if idx.size == 0:
-        return Lifted(out, out_conf)
+        ray_conf = np.where(valid, confidence, 0.0)
+        return Lifted(out, out_conf, all_rays, ray_conf)
 
     # window around where the surface point falls in the depth image
     centre = np.rint(rig.depth.project(rig.color_to_depth(rays * z0[:, None]))).astype(int)
@@ -177,7 +185,10 @@ def lift_keypoints(
     lifted = unit * (surface + SURFACE_TO_CENTRE_M[idx])[:, None]
     out[idx[good]] = lifted[good]
     out_conf[idx[good]] = confidence[idx[good]] * support[good]
-    return Lifted(out, out_conf)
+    # a keypoint without depth (beyond the depth camera's range or image, a surface it
+    # cannot read) still fixes its joint's direction from the camera
+    ray_conf = np.where(valid & (out_conf <= 0), confidence, 0.0)
+    return Lifted(out, out_conf, np.where(ray_conf[:, None] > 0, all_rays, np.nan), ray_conf)
 
 
 # Where Kinect-style spine points sit relative to the midpoints a 2D model can see, in the

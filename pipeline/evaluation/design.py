@@ -48,6 +48,9 @@ class Plan:
     idle_before: float = 1.5  # seconds: the fuser calibrates, the segmenter learns rest
     idle_after: float = 1.0
     live_sources: tuple[str, ...] = ("kinect", "kinefit")  # streamed through LiveCoach
+    # which sessions also get the whole-recording fusion (it costs more than a session's
+    # other three fusions together, ~1.7x): every one, or only the ablation's
+    whole_recording: Literal["all", "ablation"] = "all"
 
     def in_working_range(self, distance: float, yaw: float) -> bool:
         lo, hi = self.working_range
@@ -60,6 +63,7 @@ class SessionJob:
     person: int
     spec: SessionSpec
     ablation: bool  # also fuse with the paper's LM without its temporal terms
+    whole_recording: bool = True  # also fuse the whole recording at once (fuse_batch)
 
 
 def quick_plan() -> Plan:
@@ -73,6 +77,7 @@ def quick_plan() -> Plan:
         yaws=(0.0, 60.0),
         errors_per_exercise=1,
         live_sources=("kinefit",),
+        whole_recording="ablation",
     )
 
 
@@ -131,7 +136,8 @@ def jobs(plan: Plan) -> list[SessionJob]:
             idle_after=plan.idle_after,
         )
         ablation = role == "template" or (error is None and plan.in_working_range(distance, yaw))
-        out.append(SessionJob(role, person.id, spec, ablation))
+        whole = plan.whole_recording == "all" or ablation
+        out.append(SessionJob(role, person.id, spec, ablation, whole))
 
     for person in plan.template_people:
         for exercise in plan.exercises:

@@ -2,7 +2,8 @@
 
 Two stages, each spread over worker processes (run with ``OMP_NUM_THREADS=1`` so each
 takes one core, as the figures in the README were measured): the sessions (simulate,
-lift, fuse three ways, features), then per source the coach (enrol the template people,
+lift, fuse — the paper's way, Kinefit's live fuser and Kinefit's whole-recording
+path — features), then per source the coach (enrol the template people,
 score the test people's reps, stream their sessions) and the paper's recogniser for the
 ablation. The result is one JSON-able dict (:func:`pipeline.evaluation.tables.build`).
 """
@@ -17,7 +18,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pipeline.evaluation.ablation import paper_recogniser
 from pipeline.evaluation.design import Plan, jobs
 from pipeline.evaluation.recognition import SourceSession, score_source
-from pipeline.evaluation.sessions import LM_ONLY, SOURCES, SessionResult, measure_session
+from pipeline.evaluation.sessions import BATCH, LM_ONLY, SOURCES, SessionResult, measure_session
 from pipeline.evaluation.tables import build
 
 ABLATION_VARIANTS = {  # row → (skeleton source, comparison)
@@ -26,6 +27,7 @@ ABLATION_VARIANTS = {  # row → (skeleton source, comparison)
     "dtw_only": ("kinect", "dtw"),
     "lm_euclidean": ("paper", "euclidean"),
     "kinefit": ("kinefit", "dtw"),
+    "kinefit_batch": (BATCH, "dtw"),
 }
 
 

@@ -8,8 +8,14 @@ stage. The sources are measured on the *same* frames, so they differ only in wha
 - ``kinect``: the SDK skeleton alone, mapped to kinefit15;
 - ``lift``: the 2D keypoints lifted through the depth image alone;
 - ``paper``: both fused as the paper does (:meth:`FusionConfig.paper`);
-- ``kinefit``: both fused by Kinefit's defaults;
+- ``kinefit``: both fused by Kinefit's defaults, as the live worker does (causal);
+- ``kinefit_batch`` (sessions whose job asks for it, :attr:`SessionJob.whole_recording`):
+  both fused by Kinefit's whole-recording path (:func:`pipeline.fusion_batch.fuse_batch`:
+  the session's own body, forward and backward fits, zero-phase smoothing), what
+  ``kinefit fuse --batch`` does with a recording;
 - ``paper_lm_only`` (ablation sessions only): the paper's LM without its temporal terms.
+The coach scores only :data:`SOURCES`; the whole-recording skeleton is measured (errors,
+features for the ablation's recogniser) beside them.
 """
 
 from __future__ import annotations
@@ -23,10 +29,12 @@ from pipeline.coach.features import compute_features
 from pipeline.evaluation.accuracy import skeleton_errors
 from pipeline.evaluation.design import SessionJob
 from pipeline.fusion import Fuser, FusionConfig, kinect_observation, lift_observation
+from pipeline.fusion_batch import fuse_batch
 from pipeline.sim.session import SimulatedSession
 
 SOURCES = ("truth", "kinect", "lift", "paper", "kinefit")
 LM_ONLY = "paper_lm_only"
+BATCH = "kinefit_batch"
 FUSIONS = {
     "paper": FusionConfig.paper(),
     "kinefit": FusionConfig(),
@@ -80,6 +88,20 @@ def measure_session(job: SessionJob) -> SessionResult:
         skeletons[name] = (
             np.stack([s.positions for s in fused]),
             np.stack([s.confidence for s in fused]),
+        )
+    if job.whole_recording:
+        batch = timed(
+            BATCH,
+            lambda: fuse_batch(
+                [[o for o in pair if o is not None] for pair in zip(kinect, lift, strict=True)],
+                np.array([f.timestamp for f in frames]),
+                np.array([f.index for f in frames]),
+                FUSIONS["kinefit"],
+            ),
+        )
+        skeletons[BATCH] = (
+            np.stack([s.positions for s in batch]),
+            np.stack([s.confidence for s in batch]),
         )
     features = {
         name: timed(f"features_{name}", lambda p=p, c=c: compute_features(p, c).values)

@@ -29,8 +29,12 @@ LABELS = {
     "lift": "2D + depth only",
     "paper": "paper fusion",
     "kinefit": "Kinefit fusion",
+    "kinefit_batch": "Kinefit fusion, whole recording",
 }
-MEASURED = ("kinect", "lift", "paper", "kinefit")
+MEASURED = ("kinect", "lift", "paper", "kinefit")  # the sources the coach scores
+# the skeleton-accuracy sources: also Kinefit's whole-recording path (fusion_batch), which
+# only a recording allows (the live coach runs on the causal fuser)
+SKELETONS = (*MEASURED, "kinefit_batch")
 CAVEAT = (
     "Every number here is measured on the simulator, whose sensor models (SDK skeleton "
     "errors, 2D detector errors, depth noise; README, 'Simulator') decide the absolute "
@@ -183,10 +187,17 @@ def _mean_errors(results: list[SessionResult], source: str, keep=lambda job: Tru
     }
 
 
+def _has(rec: Records, job, source: str) -> bool:
+    return any(r.job is job and source in r.errors for r in rec.results)
+
+
 def skeleton_accuracy(rec: Records) -> dict:
     rows = []
-    kinect = _mean_errors(rec.results, "kinect")["mpjpe_mm"]
-    for source in MEASURED:
+    for source in SKELETONS:
+        # against the Kinect on the same sessions (the whole-recording path may run on a
+        # subset of them, Plan.whole_recording)
+        kinect = _mean_errors(rec.results, "kinect", lambda j, s=source: _has(rec, j, s))
+        kinect = kinect["mpjpe_mm"]
         all_ = _mean_errors(rec.results, source)
         working = _mean_errors(
             rec.results, source, lambda j: rec.plan.in_working_range(j.spec.distance, j.spec.yaw)
@@ -206,7 +217,15 @@ def skeleton_accuracy(rec: Records) -> dict:
     return _table(
         "Skeleton accuracy against the simulator's truth",
         "MPJPE (mm) and abnormal frames (any joint > 100 mm off, a bone > 20 % off its "
-        "length, or a joint missing; bench/fusion.py's definitions) over every test session.",
+        "length, or a joint missing; bench/fusion.py's definitions) over every test session. "
+        "Kinefit fusion is the live (causal) fuser the coach runs on; 'whole recording' is "
+        "the same fusion given the whole session at once (kinefit fuse --batch)"
+        + (
+            ", measured on the ablation's sessions only (its sessions column; MPJPE / Kinect "
+            "against the Kinect on those sessions)."
+            if rec.plan.whole_recording == "ablation"
+            else "."
+        ),
         [
             _col("source", "skeleton", "text"),
             _col("mpjpe_mm", "MPJPE, all", "mm"),
@@ -225,7 +244,13 @@ ABLATION_ROWS = {
     "lm_only": ("LM only", "paper LM, ωS = ωD = 0", "paper DTW", "paper_lm_only"),
     "dtw_only": ("DTW only", "SDK skeleton, no LM", "paper DTW", "kinect"),
     "lm_euclidean": ("LM + Euclidean", "paper fusion (ES, ED on)", "lock-step", "paper"),
-    "kinefit": ("Kinefit", "Kinefit fusion", "paper DTW", "kinefit"),
+    "kinefit": ("Kinefit", "Kinefit fusion (live, causal)", "paper DTW", "kinefit"),
+    "kinefit_batch": (
+        "Kinefit, whole recording",
+        "Kinefit fusion of the whole recording (fuse_batch)",
+        "paper DTW",
+        "kinefit_batch",
+    ),
 }
 
 
@@ -450,7 +475,7 @@ def goals_table(tables: dict) -> dict:
     yaw60 = next(
         (r["kinefit"] for r in tables["recognition_by_yaw"]["rows"] if r["yaw"] == 60), None
     )
-    fused = next(r for r in tables["skeleton_accuracy"]["rows"] if r["source"] == LABELS["kinefit"])
+    accuracy = {r["source"]: r for r in tables["skeleton_accuracy"]["rows"]}
     speed = next(r for r in tables["speed"]["rows"] if r["source"] == LABELS["kinefit"])
     g = paper.GOALS
     rows = [
@@ -476,9 +501,16 @@ def goals_table(tables: dict) -> dict:
             "pct",
         ),
         _goal(
-            "Kinefit fusion MPJPE / raw Kinect",
+            "Kinefit fusion MPJPE / raw Kinect (live, causal)",
             g["kinefit_mpjpe_over_kinect"],
-            fused["over_kinect"],
+            accuracy[LABELS["kinefit"]]["over_kinect"],
+            False,
+            "ratio",
+        ),
+        _goal(
+            "Kinefit fusion MPJPE / raw Kinect (whole recording)",
+            g["kinefit_mpjpe_over_kinect"],
+            accuracy[LABELS["kinefit_batch"]]["over_kinect"],
             False,
             "ratio",
         ),
@@ -497,7 +529,11 @@ def goals_table(tables: dict) -> dict:
         _col("measured", "measured", "row"),
         _col("met", "met", "bool"),
     ]
-    return _table("Goals (issue 9)", "Kinefit fusion throughout.", cols, rows)
+    note = (
+        "Kinefit's live (causal) fusion throughout; the MPJPE goal also for the same fusion "
+        "of whole recordings (kinefit fuse --batch), which the live coach cannot use."
+    )
+    return _table("Goals (issue 9)", note, cols, rows)
 
 
 def sweeps(tables: dict, results: list[SessionResult], plan: Plan) -> dict:
@@ -516,7 +552,7 @@ def sweeps(tables: dict, results: list[SessionResult], plan: Plan) -> dict:
     }
     for key, grid in cells.items():
         series = {}
-        for source in MEASURED:
+        for source in SKELETONS:
             series[LABELS[source]] = [
                 _mean_errors(
                     results,

@@ -317,6 +317,44 @@ def test_a_joint_lifted_onto_its_occluder_is_put_back_behind_it(session):
     assert error[0.1] < 0.5 * error[np.inf]
 
 
+def test_a_keypoint_without_depth_constrains_the_fit_across_its_ray(session):
+    """Beyond the depth camera's range a joint has a 2D keypoint but no depth, and the SDK
+    only guesses it: placed on its view ray at the predicted depth, the keypoint pulls the
+    fit to the right direction from the camera; without it the guess wins."""
+    truth = session.truth[:120]
+    eye = np.array([0.052, 0.0, 0.0])
+    kinect = truth.copy()
+    kinect[:, 8] += (0.12, 0.05, 0.0)
+    kinect_conf = np.ones(15)
+    kinect_conf[8] = 0.5
+    lift_conf = np.full(15, 0.9)
+    lift_conf[8] = 0.0
+    rays = (truth - eye) / np.linalg.norm(truth - eye, axis=-1, keepdims=True)
+    ray_conf = np.where(lift_conf > 0, 0.0, 0.9)
+    error = {}
+    for weight in (0.0, 1.0):
+        fuser = Fuser(FusionConfig(ray_weight=weight))
+        lift = truth.copy()
+        lift[:, 8] = np.nan
+        fused = np.stack(
+            [
+                fuser.step_observations(
+                    [
+                        Observation("kinect", kinect[i], kinect_conf),
+                        Observation("lift", lift[i], lift_conf, eye, rays[i], ray_conf),
+                    ],
+                    i / 30,
+                    i,
+                ).positions
+                for i in range(120)
+            ]
+        )
+        offset = fused[60:, 8] - truth[60:, 8]
+        across = offset - np.einsum("ij,ij->i", offset, rays[60:, 8])[:, None] * rays[60:, 8]
+        error[weight] = np.linalg.norm(across, axis=-1).mean()
+    assert error[1.0] < 0.5 * error[0.0]
+
+
 def test_joints_hidden_behind_the_body_weigh_less_and_lean_on_the_prediction(session):
     """Turned side on, the far shoulder is behind the torso for both cameras (judged on the
     fit's own predicted pose): both sources' weights there drop to ``hidden_weight`` and

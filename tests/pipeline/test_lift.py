@@ -55,6 +55,25 @@ def test_missing_depth_and_missing_keypoints_give_nan_and_zero_confidence():
     assert (everything_missing.confidence == 0).all()
 
 
+def test_keypoints_without_depth_keep_their_view_ray():
+    pixels = _pixels_on_plane(2.0)
+    depth = _plane(2.0)
+    depth[:, : RIG.depth.width // 2] = 0  # beyond range on the left half
+    conf = np.full(15, 0.8)
+    conf[3] = 0.0
+    lifted = lift_keypoints(pixels, conf, depth, RIG)
+    ray_only = (lifted.confidence == 0) & (conf > 0)
+    assert ray_only.any() and (lifted.confidence > 0).any()
+    np.testing.assert_allclose(lifted.ray_confidence[ray_only], 0.8)
+    assert (lifted.ray_confidence[~ray_only] == 0).all()
+    # the ray points at the keypoint's pixel, from the colour camera
+    np.testing.assert_allclose(
+        RIG.color.project(lifted.rays[ray_only]), pixels[ray_only], atol=1e-6
+    )
+    np.testing.assert_allclose(np.linalg.norm(lifted.rays[ray_only], axis=1), 1.0)
+    assert np.isnan(lifted.rays[~ray_only]).all()
+
+
 def test_registration_of_a_plane_keeps_its_depth():
     reg = registered_depth(_plane(2.0), RIG)
     assert reg.shape == (RIG.color.height, RIG.color.width)
