@@ -71,9 +71,10 @@ def _recut(values: np.ndarray, spans: list[tuple[int, int]], fps: float) -> list
 
 
 def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> list[RepResult]:
-    """Score every rep of ``seq`` frame by frame as live (or ``seq`` as one rep with
-    ``whole``): the reps the live coach counts, so a movement recognised as no exercise
-    (``unknown``) is not listed, as it is not counted live (:mod:`pipeline.coach.live`)."""
+    """Score every rep of ``seq`` frame by frame as live: the reps the live coach counts, so
+    a movement recognised as no exercise (``unknown``) is not listed, as it is not counted
+    live (:mod:`pipeline.coach.live`). With ``whole``, one result: ``seq`` as one rep, or,
+    when it holds a set, the set judged by its reps (:func:`judge_set`)."""
     canonical = seq.to_kinefit15()
     live = LiveCoach(coach, seq.fps)
     for row in compute_features(canonical.positions, canonical.confidence).values:
