@@ -91,7 +91,9 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
     """One result for a set of reps spanning ``n_frames``: its most frequent exercise (ties:
     the nearer one), that exercise's reps' median distance, tempo and range of motion and
     mean score, standard when more than half of them are (half: by the mean score), and the
-    cues said most often, with how many reps they were said for."""
+    cues said most often to the reps that share the set's verdict (a set that needs
+    correction is told what its faulty reps were told, not "good rep"), with how many reps
+    they were said for."""
     by_exercise = Counter(r.exercise for r in reps)
     exercise = min(
         by_exercise,
@@ -100,7 +102,8 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
     mine = [r for r in reps if r.exercise == exercise]
     score = float(np.mean([r.score for r in mine]))
     standard_share = np.mean([r.standard for r in mine])
-    said = Counter(cue for r in mine for cue in r.cues)
+    standard = bool(standard_share > 0.5 or (standard_share == 0.5 and score >= 50.0))
+    said = Counter(cue for r in mine if r.standard == standard for cue in r.cues)
     rom: dict[str, list[float]] = {}
     for r in mine:
         for joint, degrees in r.rom_deg.items():
@@ -111,7 +114,7 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
         end_frame=n_frames - 1,
         distance=float(np.median([r.distance for r in mine])),
         score=score,
-        standard=bool(standard_share > 0.5 or (standard_share == 0.5 and score >= 50.0)),
+        standard=standard,
         cues=[f"{cue} ({n} of {len(mine)} reps)" for cue, n in said.most_common(3)],
         tempo_s=float(np.median([r.tempo_s for r in mine])),
         rom_deg={joint: float(np.median(degrees)) for joint, degrees in rom.items()},

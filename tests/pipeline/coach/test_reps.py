@@ -67,6 +67,7 @@ def test_the_sets_exercise_is_its_most_frequent_and_cues_say_how_often():
     assert (result.start_frame, result.end_frame) == (0, 399)
     assert result.distance == 2.0 and result.score == pytest.approx(55.0)
     assert not result.standard  # one of three squats was standard
-    assert result.cues == ["knee: deeper (3 of 3 reps)", "trunk: upright (1 of 3 reps)"]
+    # what the faulty reps were told, counted out of the set's squats
+    assert result.cues == ["knee: deeper (2 of 3 reps)", "trunk: upright (1 of 3 reps)"]
     tie = judge_set([reps[0], reps[2]], 100)  # one rep each: the nearer exercise
     assert tie.exercise == "sit_to_stand"
