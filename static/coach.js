@@ -11,9 +11,11 @@ async function loadTemplates() {
   for (const t of templates) {
     const tr = document.createElement("tr");
     tr.dataset.id = t.id;
-    const kind = t.correct ? '<span style="color:var(--accent)">reference</span>' : `<span style="color:var(--warn)">${t.error || "mistake"}</span>`;
-    tr.innerHTML = `<td>${t.id}</td><td>${prettyName(t.exercise)}</td><td>${kind}</td><td>${t.n_frames}</td><td class="muted">${t.source}</td>`;
-    const cell = document.createElement("td");
+    const kind = t.correct ? cell("reference", "color:var(--accent)") : cell(t.error || "mistake", "color:var(--warn)");
+    const source = cell(t.source);
+    source.className = "muted";
+    tr.append(cell(t.id), cell(prettyName(t.exercise)), kind, cell(t.n_frames), source);
+    const actions = document.createElement("td");
     const button = document.createElement("button");
     button.className = "danger"; button.textContent = "Delete";
     button.onclick = async () => {
@@ -23,7 +25,7 @@ async function loadTemplates() {
       } catch (e) { $("upload-error").textContent = `delete ${t.id}: ${e.message}`; }
       loadTemplates();
     };
-    cell.appendChild(button); tr.appendChild(cell); body.appendChild(tr);
+    actions.appendChild(button); tr.appendChild(actions); body.appendChild(tr);
   }
 }
 

@@ -74,6 +74,14 @@ function describeState(status) {
 
 function prettyName(name) { return (name || "").replaceAll("_", " "); }
 
+// A table cell holding text, never markup: names, file labels and cues come from users.
+function cell(text, style = "") {
+  const td = document.createElement("td");
+  td.textContent = text;
+  td.style.cssText = style;
+  return td;
+}
+
 function scoreColour(score, standard) {
   if (score == null) return "var(--muted)";
   if (standard && score >= 60) return "var(--accent)";

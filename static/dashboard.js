@@ -115,8 +115,8 @@ async function loadReps(sessionId) {
   body.innerHTML = "";
   for (const r of [...session.reps].reverse()) {
     const tr = document.createElement("tr");
-    tr.innerHTML = `<td>${r.number}</td><td>${prettyName(r.exercise)}</td>` +
-      `<td style="color:${scoreColour(r.score, r.standard)}">${Math.round(r.score)}</td><td>${r.cues[0] || ""}</td>`;
+    tr.append(cell(r.number), cell(prettyName(r.exercise)),
+      cell(Math.round(r.score), `color:${scoreColour(r.score, r.standard)}`), cell(r.cues[0] || ""));
     body.appendChild(tr);
   }
 }

@@ -113,6 +113,26 @@ def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 
+def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
+    """An upload's file name is only a label: on the coach page it must not become HTML."""
+    name = "<img src=x onerror=\"document.title='owned'\">squat.json"
+    seq = httpx.get(f"{server}/api/templates").json()[0]
+    body = httpx.get(f"{server}/api/templates/{seq['id']}").json()["sequence"]
+    added = httpx.post(
+        f"{server}/api/templates/upload",
+        files={"file": (name, json.dumps(body), "application/json")},
+        data={"exercise": "Label check"},
+    )
+    assert added.status_code == 201, added.text
+    page.goto(f"{server}/coach")
+    row = page.locator("#templates tr", has_text="Label check").first
+    row.wait_for(timeout=TIMEOUT_MS)
+    assert row.locator("img").count() == 0 and page.title() != "owned"
+    assert "<img" in row.locator("td").nth(4).text_content()
+    for template in added.json():
+        httpx.delete(f"{server}/api/templates/{template['id']}")
+
+
 def test_api_docs_and_the_viser_client_load_offline(server, page):
     page.goto(f"{server}/docs")
     page.locator(".opblock").first.wait_for(timeout=TIMEOUT_MS)
