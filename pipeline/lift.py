@@ -137,12 +137,11 @@ def lift_keypoints(
     valid = (confidence > 0) & np.isfinite(pixels).all(axis=1)
     if depth is None or not valid.any():
         return Lifted(out, out_conf)
-    all_rays = np.full((n, 3), np.nan)
-    all_rays[valid] = _color_rays(pixels[valid], rig)
-    all_rays /= np.linalg.norm(all_rays, axis=1, keepdims=True)
-    depth_m = depth.astype(np.float32) / 1000.0
     idx = np.flatnonzero(valid)
     rays = _color_rays(pixels[idx], rig)
+    all_rays = np.full((n, 3), np.nan)
+    all_rays[idx] = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    depth_m = depth.astype(np.float32) / 1000.0
     z0 = _surface_along_rays(depth_m, rays, rig)
     hit = np.isfinite(z0)
     idx, rays, z0 = idx[hit], rays[hit], z0[hit]

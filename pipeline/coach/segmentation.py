@@ -589,19 +589,26 @@ class TemplateSegmenter:
     def _reach(self, d: int, span: RepSpan) -> float:
         """How far along detector ``d``'s axis the body got during ``span`` (its highest
         level: 0 at its templates' rest, 1 at their peak)."""
-        first = self.frame - len(self.levels) + 1
-        kept = list(self.levels)[max(span.start - first, 0) : span.end - first + 1]
+        kept = self._levels_between(max(span.start, self._first_kept), span.end)
         return max(row[d] for row in kept) if kept else 0.0
+
+    @property
+    def _first_kept(self) -> int:
+        """The first frame whose levels are still kept (``history_seconds``)."""
+        return self.frame - len(self.levels) + 1
+
+    def _levels_between(self, start: int, end: int) -> list[np.ndarray]:
+        """The detectors' levels kept for frames ``start``..``end`` (inclusive)."""
+        first = self._first_kept
+        return list(self.levels)[start - first : end - first + 1]
 
     def _phase(self, d: int, start: int, end: int, start_level: float) -> float | None:
         """The share of its templates detector ``d``'s rep start..end covers
         (:mod:`pipeline.coach.phase`); None (not asked) for detectors other than the focus
         once one is set, or when the rep began before the levels kept."""
-        first = self.frame - len(self.levels) + 1
-        if (self.focus is not None and d != self.focus) or start < first:
+        if (self.focus is not None and d != self.focus) or start < self._first_kept:
             return None
-        rows = list(self.levels)[start - first : end - first + 1]
-        candidate = np.array([row[d] for row in rows]) - start_level
+        candidate = np.array([row[d] for row in self._levels_between(start, end)]) - start_level
         return phase(candidate, list(self.axes[d].curves))
 
     def _tempo(self, d: int) -> float | None:
