@@ -73,6 +73,11 @@ SPINE = (joint_index("spine_base"), joint_index("spine_shoulder"))
 MIN_LENGTH_FRAMES = 5  # a source's bone needs this many confident frames to count
 INFERRED_CONFIDENCE = 0.5  # the SDK's "inferred" tracking state (pipeline.io.kinect_export)
 LENGTH_MIN_CONFIDENCE = 0.6  # above the SDK's "inferred" (0.5): a guessed joint's bone lies
+# bone lengths: each source misplaces a joint along its bone by a steady few centimetres
+# (the SDK by 50-100 mm against motion capture, ../shared/SENSORS.md; what differs between
+# the two ends is smaller), and people's proportions differ by about 6 % of a bone
+SOURCE_BIAS_M = 0.02
+PROPORTION_SPREAD = 0.06
 
 
 @dataclass(frozen=True)
@@ -241,6 +246,20 @@ def view_weight(positions: np.ndarray) -> np.ndarray:
         cos = np.einsum("ij,ij->i", bone, middle) / norm
     out[children] = np.nan_to_num(1 - cos**2, nan=0.0) ** 2
     return out
+
+
+def proportional_lengths(lengths: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """(15,) the average body's lengths scaled to the person by the weighted median ratio
+    of the ``lengths`` known (finite, weight > 0) to the average's; the average body if
+    none is known."""
+    average = BodyModel.average().lengths
+    known = np.isfinite(lengths) & (average > 0)
+    if weights is not None:
+        known &= weights > 0
+    if not known.any():
+        return average
+    w = np.ones(known.sum()) if weights is None else weights[known]
+    return average * _weighted_median(lengths[known] / average[known], w)
 
 
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
@@ -637,8 +656,15 @@ class Fuser:
         and that bias is what the weights must judge, not the noise: each estimate counts by
         its exposure, the share of frames it was seen times how squarely (for a camera-side
         source) or its inverse noise scale (for the SDK). Left and right (independent biases
-        of one symmetric body) are averaged by exposure, then the sources by theirs. A bone
-        nobody saw keeps its current length.
+        of one symmetric body) are averaged by exposure, then the sources by theirs.
+
+        That estimate is then combined with the average body's proportions scaled to the
+        person (:func:`proportional_lengths`), each by its precision: the seen length's is
+        its exposure over the sources' steady bias as a share of the bone
+        (``SOURCE_BIAS_M``), the proportions' the spread of people's proportions
+        (``PROPORTION_SPREAD``). Without it, a bone the sources saw badly took their bias
+        whole (a side-on girdle bone along the view ray, the SDK's hips 20 % off) and a bone
+        nobody saw kept whatever the first frame's guesses made of it.
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
@@ -654,7 +680,15 @@ class Fuser:
             symmetric = (median * share + median[MIRROR] * share[MIRROR]) / np.maximum(sides, 1e-12)
             total += symmetric * sides
             exposure += sides
-        return np.where(exposure > 0, total / np.maximum(exposure, 1e-12), self.body.lengths)
+        if not (exposure > 0).any():
+            return self.body.lengths
+        estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
+        prior = proportional_lengths(estimate, exposure * BodyModel.average().lengths ** 2)
+        # precisions: a source's steady bias is a large share of a short bone, so a pelvis
+        # or girdle bone leans on the body's proportions, a thigh on what was seen
+        measured = exposure * (prior / SOURCE_BIAS_M) ** 2
+        proportional = 1.0 / PROPORTION_SPREAD**2
+        return (estimate * measured + prior * proportional) / (measured + proportional)
 
     def session_body(self) -> BodyModel:
         """The body as estimated from every sample kept so far (lengths over the whole
@@ -669,9 +703,8 @@ class Fuser:
         if self.given_body is not None:
             self.body, self.calibrated = self.given_body, True
             return
-        lengths = observed_lengths(observations, min_confidence=0.0)
-        average = BodyModel.average()
-        lengths = np.where(np.isfinite(lengths), lengths, average.lengths)
+        lengths = observed_lengths(observations, LENGTH_MIN_CONFIDENCE)
+        lengths = np.where(np.isfinite(lengths), lengths, proportional_lengths(lengths))
         rest = DEFAULT_REST.copy()
         pelvis = self._pelvis_directions(observations)
         if pelvis is not None:

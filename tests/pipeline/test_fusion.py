@@ -13,6 +13,7 @@ from pipeline.fusion import (
     fuse_sequence,
     kinect_observation,
     lift_observation,
+    proportional_lengths,
     view_weight,
 )
 from pipeline.fusion_batch import fuse_batch
@@ -81,7 +82,8 @@ def test_held_bones_change_only_at_re_estimates_and_little(observations):
 
 def test_lengths_are_re_estimated_from_the_longer_window(session):
     """A forearm seen 30 % long during the calibration second, right afterwards: the held
-    length follows the longer window; without re-estimates it keeps the first second's."""
+    length follows the longer window; without re-estimates it keeps the first second's
+    (halved by the other, true forearm and pulled a little toward the body's proportions)."""
     truth = session.truth[:150]
     seen = truth.copy()
     forearm = seen[:30, 5] - seen[:30, 4]
@@ -94,7 +96,56 @@ def test_lengths_are_re_estimated_from_the_longer_window(session):
             fuser.step_observations([Observation("kinect", seen[i], np.ones(15))], i / 30, i)
         final[every] = fuser.body.lengths[5] / true_forearm
     assert abs(final[15] - 1) < 0.05
-    assert final[0] > 1.1
+    assert final[0] > 1.08 and final[0] - 1 > 2 * abs(final[15] - 1)
+
+
+def test_proportional_lengths_scale_the_average_body_to_the_bones_known():
+    average = BodyModel.average().lengths
+    known = np.full(15, np.nan)
+    known[[4, 5]] = 1.1 * average[[4, 5]]  # an upper arm and forearm 10 % longer
+    np.testing.assert_allclose(proportional_lengths(known), 1.1 * average)
+    np.testing.assert_allclose(proportional_lengths(np.full(15, np.nan)), average)
+
+
+def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
+    """The SDK guesses the spine shoulder 15 cm off for a whole session (side on, it is
+    "inferred"): the girdle bones are never seen confidently, so they come from the body's
+    proportions, not from the first frame's guess (before: 2× their length, for good)."""
+    truth = session.truth[:120]
+    seen = truth.copy()
+    seen[:, 1] += np.array([0.15, 0.0, 0.0])
+    confidence = np.ones(15)
+    confidence[1] = 0.5  # inferred
+    fuser = Fuser()
+    for i in range(len(seen)):
+        fuser.step_observations([Observation("kinect", seen[i], confidence)], i / 30, i)
+    true_lengths = np.median(bone_lengths(truth), axis=0)
+    guessed = np.median(bone_lengths(seen), axis=0)
+    girdle = [2, 5]  # spine_shoulder-left_shoulder, spine_shoulder-right_shoulder
+    held = fuser.body.lengths[[3, 6]]  # by child joint: the shoulders
+    assert np.all(np.abs(held / true_lengths[girdle] - 1) < 0.1)
+    assert np.all(np.abs(guessed[girdle] / true_lengths[girdle] - 1) > 0.3)
+
+
+def test_a_short_bone_leans_on_the_proportions_a_long_one_on_what_is_seen(session):
+    """Both hips and both thighs seen 25 % long all session: a steady bias of a few
+    centimetres is most of a pelvis bone but little of a thigh, so the held hips move
+    most of the way back to the body's proportions and the thighs mostly keep what was
+    seen."""
+    truth = session.truth[:120]
+    seen = truth.copy()
+    for hip, knee in ((9, 10), (12, 13)):
+        hip_offset = seen[:, hip] - seen[:, 0]
+        seen[:, hip] = seen[:, 0] + 1.25 * hip_offset
+        seen[:, knee] = seen[:, hip] + 1.25 * (truth[:, knee] - truth[:, hip])
+        seen[:, knee + 1] = seen[:, knee] + truth[:, knee + 1] - truth[:, knee]
+    fuser = Fuser()
+    for i in range(len(seen)):
+        fuser.step_observations([Observation("kinect", seen[i], np.ones(15))], i / 30, i)
+    true_lengths = np.median(bone_lengths(truth), axis=0)
+    hips = fuser.body.lengths[[9, 12]] / true_lengths[[8, 11]]
+    thighs = fuser.body.lengths[[10, 13]] / true_lengths[[9, 12]]
+    assert np.all(hips < 1.12) and np.all(thighs > 1.15)
 
 
 def test_view_weight_favours_bones_square_to_the_camera():
