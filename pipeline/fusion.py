@@ -75,9 +75,14 @@ INFERRED_CONFIDENCE = 0.5  # the SDK's "inferred" tracking state (pipeline.io.ki
 LENGTH_MIN_CONFIDENCE = 0.6  # above the SDK's "inferred" (0.5): a guessed joint's bone lies
 # bone lengths: each source misplaces a joint along its bone by a steady few centimetres
 # (the SDK by 50-100 mm against motion capture, ../shared/SENSORS.md; what differs between
-# the two ends is smaller), and people's proportions differ by about 6 % of a bone
+# the two ends is smaller); the bones hung on the trunk (head, girdle, pelvis) keep their
+# proportion to the trunk within about 7 % across people and datasets (UI-PRMD subjects
+# 1-5, the KIMORE sample), while the Kinect's limbs against its trunk differ by 10-25 %
 SOURCE_BIAS_M = 0.02
-PROPORTION_SPREAD = 0.06
+PROPORTION_SPREAD = 0.07
+TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
+TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
+"""By child joint: the trunk and the bones hung on it, whose proportions set the scale."""
 
 
 @dataclass(frozen=True)
@@ -250,10 +255,10 @@ def view_weight(positions: np.ndarray) -> np.ndarray:
 
 def proportional_lengths(lengths: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """(15,) the average body's lengths scaled to the person by the weighted median ratio
-    of the ``lengths`` known (finite, weight > 0) to the average's; the average body if
+    of the trunk's bones known (finite, weight > 0) to the average's; the average body if
     none is known."""
     average = BodyModel.average().lengths
-    known = np.isfinite(lengths) & (average > 0)
+    known = np.isfinite(lengths) & TRUNK_BONES
     if weights is not None:
         known &= weights > 0
     if not known.any():
@@ -658,13 +663,15 @@ class Fuser:
         source) or its inverse noise scale (for the SDK). Left and right (independent biases
         of one symmetric body) are averaged by exposure, then the sources by theirs.
 
-        That estimate is then combined with the average body's proportions scaled to the
-        person (:func:`proportional_lengths`), each by its precision: the seen length's is
-        its exposure over the sources' steady bias as a share of the bone
-        (``SOURCE_BIAS_M``), the proportions' the spread of people's proportions
-        (``PROPORTION_SPREAD``). Without it, a bone the sources saw badly took their bias
-        whole (a side-on girdle bone along the view ray, the SDK's hips 20 % off) and a bone
-        nobody saw kept whatever the first frame's guesses made of it.
+        For the trunk's bones that estimate is then combined with the average body's
+        proportions scaled by the trunk (:func:`proportional_lengths`), each by its
+        precision: the seen length's is its exposure over the sources' steady bias as a
+        share of the bone (``SOURCE_BIAS_M``: a few centimetres are most of a pelvis bone),
+        the proportions' how much people and datasets differ (``PROPORTION_SPREAD``). The
+        limbs keep what was seen (their proportion to the trunk differs too much between
+        people and between the SDK and anatomy); a bone nobody saw takes the proportions
+        (before, it kept whatever the first frame's guesses made of it: a side-on girdle,
+        seen only as the SDK's "inferred" spine shoulder, held at twice its length).
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
@@ -683,11 +690,10 @@ class Fuser:
         if not (exposure > 0).any():
             return self.body.lengths
         estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
-        prior = proportional_lengths(estimate, exposure * BodyModel.average().lengths ** 2)
-        # precisions: a source's steady bias is a large share of a short bone, so a pelvis
-        # or girdle bone leans on the body's proportions, a thigh on what was seen
-        measured = exposure * (prior / SOURCE_BIAS_M) ** 2
-        proportional = 1.0 / PROPORTION_SPREAD**2
+        average = BodyModel.average().lengths
+        measured = exposure * (average / SOURCE_BIAS_M) ** 2
+        prior = proportional_lengths(estimate, measured)
+        proportional = np.where(TRUNK_BONES, 1.0 / PROPORTION_SPREAD**2, 1e-9)
         return (estimate * measured + prior * proportional) / (measured + proportional)
 
     def session_body(self) -> BodyModel:
