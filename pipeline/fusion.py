@@ -80,9 +80,10 @@ LENGTH_MIN_CONFIDENCE = 0.6  # above the SDK's "inferred" (0.5): a guessed joint
 # 1-5, the KIMORE sample), while the Kinect's limbs against its trunk differ by 10-25 %
 SOURCE_BIAS_M = 0.02
 PROPORTION_SPREAD = 0.07
+LIMB_PROPORTION_SPREAD = 0.2  # a limb's, for the scale only: the limbs keep what was seen
 TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
 TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
-"""By child joint: the trunk and the bones hung on it, whose proportions set the scale."""
+"""By child joint: the trunk and the bones hung on it, which lean on the proportions."""
 
 
 @dataclass(frozen=True)
@@ -255,10 +256,10 @@ def view_weight(positions: np.ndarray) -> np.ndarray:
 
 def proportional_lengths(lengths: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """(15,) the average body's lengths scaled to the person by the weighted median ratio
-    of the trunk's bones known (finite, weight > 0) to the average's; the average body if
-    none is known."""
+    of the bones known (finite, weight > 0) to the average's; the average body if none is
+    known."""
     average = BodyModel.average().lengths
-    known = np.isfinite(lengths) & TRUNK_BONES
+    known = np.isfinite(lengths) & (average > 0)
     if weights is not None:
         known &= weights > 0
     if not known.any():
@@ -664,14 +665,17 @@ class Fuser:
         of one symmetric body) are averaged by exposure, then the sources by theirs.
 
         For the trunk's bones that estimate is then combined with the average body's
-        proportions scaled by the trunk (:func:`proportional_lengths`), each by its
+        proportions scaled to the person (:func:`proportional_lengths`), each by its
         precision: the seen length's is its exposure over the sources' steady bias as a
         share of the bone (``SOURCE_BIAS_M``: a few centimetres are most of a pelvis bone),
         the proportions' how much people and datasets differ (``PROPORTION_SPREAD``). The
-        limbs keep what was seen (their proportion to the trunk differs too much between
-        people and between the SDK and anatomy); a bone nobody saw takes the proportions
-        (before, it kept whatever the first frame's guesses made of it: a side-on girdle,
-        seen only as the SDK's "inferred" spine shoulder, held at twice its length).
+        scale is read off every seen bone, each weighted by how precisely its ratio to the
+        average tells it: the trunk's bones when they are seen, the limbs (whose proportion
+        to the trunk differs by 10-25 % between people, datasets and the SDK's placement,
+        ``LIMB_PROPORTION_SPREAD``) when they are not, as side on. The limbs themselves keep
+        what was seen; a bone nobody saw takes the proportions (before, it kept whatever the
+        first frame's guesses made of it: a side-on girdle, seen only as the SDK's
+        "inferred" spine shoulder, held at twice its length).
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
@@ -692,7 +696,11 @@ class Fuser:
         estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
         average = BodyModel.average().lengths
         measured = exposure * (average / SOURCE_BIAS_M) ** 2
-        prior = proportional_lengths(estimate, measured)
+        # each bone's ratio to the average tells the scale within its proportions' spread
+        # and its measurement's: the trunk's bones when seen, else the limbs
+        spread = np.where(TRUNK_BONES, PROPORTION_SPREAD, LIMB_PROPORTION_SPREAD)
+        scale_weight = 1.0 / (spread**2 + 1.0 / np.maximum(measured, 1e-12))
+        prior = proportional_lengths(estimate, np.where(measured > 0, scale_weight, 0.0))
         proportional = np.where(TRUNK_BONES, 1.0 / PROPORTION_SPREAD**2, 1e-9)
         return (estimate * measured + prior * proportional) / (measured + proportional)
 

@@ -99,16 +99,16 @@ def test_lengths_are_re_estimated_from_the_longer_window(session):
     assert final[0] > 1.08 and final[0] - 1 > 2 * abs(final[15] - 1)
 
 
-def test_proportional_lengths_scale_the_average_body_by_its_trunk():
-    """The trunk and the bones hung on it set the scale; a limb's length does not (the
-    Kinect's limbs against its trunk differ by 10-25 % between people and datasets)."""
+def test_proportional_lengths_scale_the_average_body_by_the_weighted_ratio():
     average = BodyModel.average().lengths
     known = np.full(15, np.nan)
     known[[1, 2]] = 1.1 * average[[1, 2]]  # trunk and neck-head 10 % longer
     known[[4, 5]] = 0.8 * average[[4, 5]]  # a short upper arm and forearm
-    np.testing.assert_allclose(proportional_lengths(known), 1.1 * average)
-    limbs_only = np.where(np.isin(np.arange(15), [4, 5]), known, np.nan)
-    np.testing.assert_allclose(proportional_lengths(limbs_only), average)
+    trunk_trusted = np.where(np.isin(np.arange(15), [1, 2]), 10.0, 1.0)
+    np.testing.assert_allclose(proportional_lengths(known, trunk_trusted), 1.1 * average)
+    trunk_unseen = np.where(np.isin(np.arange(15), [1, 2]), 0.0, 1.0)
+    np.testing.assert_allclose(proportional_lengths(known, trunk_unseen), 0.8 * average)
+    np.testing.assert_allclose(proportional_lengths(np.full(15, np.nan)), average)
 
 
 def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
