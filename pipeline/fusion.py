@@ -84,6 +84,7 @@ LIMB_PROPORTION_SPREAD = 0.2  # a limb's, for the scale only: the limbs keep wha
 TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
 TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
 """By child joint: the trunk and the bones hung on it, which lean on the proportions."""
+AVERAGE_LENGTHS = BodyModel.average().lengths  # the proportions, at the average's height
 
 
 @dataclass(frozen=True)
@@ -258,7 +259,7 @@ def proportional_lengths(lengths: np.ndarray, weights: np.ndarray | None = None)
     """(15,) the average body's lengths scaled to the person by the weighted median ratio
     of the bones known (finite, weight > 0) to the average's; the average body if none is
     known."""
-    average = BodyModel.average().lengths
+    average = AVERAGE_LENGTHS
     known = np.isfinite(lengths) & (average > 0)
     if weights is not None:
         known &= weights > 0
@@ -694,8 +695,7 @@ class Fuser:
         if not (exposure > 0).any():
             return self.body.lengths
         estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
-        average = BodyModel.average().lengths
-        measured = exposure * (average / SOURCE_BIAS_M) ** 2
+        measured = exposure * (AVERAGE_LENGTHS / SOURCE_BIAS_M) ** 2
         # each bone's ratio to the average tells the scale within its proportions' spread
         # and its measurement's: the trunk's bones when seen, else the limbs
         spread = np.where(TRUNK_BONES, PROPORTION_SPREAD, LIMB_PROPORTION_SPREAD)

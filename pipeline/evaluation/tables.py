@@ -187,16 +187,13 @@ def _mean_errors(results: list[SessionResult], source: str, keep=lambda job: Tru
     }
 
 
-def _has(rec: Records, job, source: str) -> bool:
-    return any(r.job is job and source in r.errors for r in rec.results)
-
-
 def skeleton_accuracy(rec: Records) -> dict:
     rows = []
     for source in SKELETONS:
         # against the Kinect on the same sessions (the whole-recording path may run on a
         # subset of them, Plan.whole_recording)
-        kinect = _mean_errors(rec.results, "kinect", lambda j, s=source: _has(rec, j, s))
+        measured = {id(r.job) for r in rec.results if source in r.errors}
+        kinect = _mean_errors(rec.results, "kinect", lambda j, m=measured: id(j) in m)
         kinect = kinect["mpjpe_mm"]
         all_ = _mean_errors(rec.results, source)
         working = _mean_errors(
