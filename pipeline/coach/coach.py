@@ -47,6 +47,7 @@ from pipeline.coach.dtw import Alignment, nearest
 from pipeline.coach.features import (
     ANGLES,
     CHANNELS,
+    LIMB_CHANNELS,
     Features,
     compute_features,
     fill_gaps,
@@ -180,7 +181,7 @@ def build_model(
         _nearest_others(correct, [groups[i] for i in chosen], weights, config.window), c
     )
     two_class = any(not t.correct for t in templates)  # fit_form fits two classes then
-    summaries = [form_summary(v[:, :c], two_class) for v in values]
+    summaries = [form_summary(v[:, LIMB_CHANNELS], two_class) for v in values]
     form = fit_form(
         [summaries[i] for i in chosen],
         [templates[i].group for i in chosen],
@@ -389,7 +390,7 @@ class Coach:
             )
             if match and match[0].alignment.value < value:
                 nearest_error = model.templates[errs[match[0].index]]
-        summary = form_summary(rep.values[:, : len(CHANNELS)], model.form.two_class)
+        summary = form_summary(rep.values[:, LIMB_CHANNELS], model.form.two_class)
         standard = model.form.standard(summary)
         if standard:
             nearest_error = None  # a standard rep is not "like a mistake"

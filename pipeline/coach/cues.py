@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.coach.features import CHANNELS
+from pipeline.coach.features import CHANNELS, STANCE
 from pipeline.coach.templates import Template
 
 MAX_CUES = 2
@@ -49,7 +49,14 @@ def _degrees(value: float, is_angle: bool) -> int:
     return int(round(np.degrees(radians) / 5.0) * 5) or 5
 
 
-def _sentence(name: str, diff: float, mirrored: bool) -> str:
+def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
+    """The cue for one channel's deviation; None for the stance's forward part (left
+    ankle − right ankle: whether the left foot is too far forward or the right one not far
+    enough cannot be told apart, so naming a foot would be a guess)."""
+    if name.startswith(f"{STANCE}_"):
+        if not name.endswith("_x"):
+            return None
+        return "feet: closer together" if diff > 0 else "feet: further apart"
     side, part = _side_and_part(name, mirrored)
     who = f"{side} " if side else ""
     is_angle = part.endswith("_angle")
@@ -101,7 +108,7 @@ def describe(
         if abs(diff[c]) < floor[c]:
             continue
         sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
-        if sentence not in cues:
+        if sentence is not None and sentence not in cues:
             cues.append(sentence)
     if not cues:
         cues.append("good rep" if standard else "close to the template, but not quite: slow down")

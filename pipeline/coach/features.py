@@ -2,9 +2,9 @@
 
 INPUT: positions (T, 15, 3) metres (camera space, +Y up) and confidence (T, 15).
 OUTPUT: :class:`Features`: values (T, C), NaN where a joint was not seen, with channel
-names, per-channel weights and the joint each channel belongs to (for cues).
+names (``CHANNELS``).
 
-Two families:
+Three families:
 - the paper's joint angles (Li et al. §4.2): C = arccos((a−b)·(c−b) / ‖a−b‖‖c−b‖) at the
   elbows, shoulders (spine, shoulder, elbow), hips (spine, hip, knee) and knees; body-size
   independent but blind to the plane a limb moves in (a raise to the front and one to the
@@ -13,8 +13,20 @@ Two families:
   thighs and shanks, expressed in a frame with y = up, x = the hips' left-right axis made
   horizontal, z = forward. Invariant to where the person stands and which way they face,
   yet they tell a front raise from a side raise and a lean from an upright trunk.
+- the *stance*: where the feet are on the floor, the horizontal part of the vector from the
+  right ankle to the left in the heading frame, in trunk lengths (not metres, so it reads
+  the same for a tall and a short person). Segment directions see a lunge's legs, not
+  where the feet are, and an inline lunge (feet one behind the other) and a side lunge
+  (feet apart) bend the same joints alike. It lifts UI-PRMD recognition (leave-one-subject-
+  out) of all reps from 94.7 % to 95.5 %, and with error examples from 95.9 % to 97.6 %.
+  Not kept: the feet's height difference as well (95.3 / 97.7 %: a leg raised forward then
+  looks like an inline lunge's split stance, and two more joined streams are miscounted),
+  the stance with the heights at half or three quarters of its weight (95.0 / 96.4 %,
+  94.9 / 96.9 %), the
+  pelvis over the feet (with the stance 95.3 / 97.5 %, alone 94.5 / 95.8 %), the stance in
+  metres or leg lengths (95.0 / 96.4-96.6 %, with the pelvis).
 Channels of the right and left side are paired (``MIRROR_CHANNELS``), so a left-limb rep
-can be compared with a right-limb template by swapping pairs (and x signs).
+can be compared with a right-limb template by swapping pairs (and signs, ``MIRROR_SIGNS``).
 """
 
 from __future__ import annotations
@@ -55,25 +67,20 @@ SEGMENTS: tuple[tuple[str, str, str], ...] = (
 """Segments whose direction is a feature (x, y, z in the heading frame)."""
 
 AXES = ("x", "y", "z")
+STANCE = "stance"
+STANCE_AXES = ("x", "z")  # where the feet are on the floor; their heights are the legs'
 
-
-def _channel_table() -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
-    names, joints, weights = [], [], []
-    for name, _, vertex, _ in ANGLES:
-        names.append(name)
-        joints.append(vertex)
-        weights.append(1.0)
-    for name, _, end in SEGMENTS:
-        for axis in AXES:
-            names.append(f"{name}_{axis}")
-            joints.append(end if name != "trunk" else "spine_shoulder")
-            weights.append(1.0)
-    return tuple(names), tuple(joints), np.array(weights)
-
-
-CHANNELS, CHANNEL_JOINTS, DEFAULT_WEIGHTS = _channel_table()
-"""Channel names, the joint a cue about each channel names, default weights (all 1: the
-coach learns per-exercise weights from the templates' own variation)."""
+CHANNELS: tuple[str, ...] = (
+    *(name for name, *_ in ANGLES),
+    *(f"{name}_{axis}" for name, *_ in SEGMENTS for axis in AXES),
+    *(f"{STANCE}_{axis}" for axis in STANCE_AXES),
+)
+"""Channel names: joint angles, segment directions, the stance."""
+LIMB_CHANNELS = slice(0, len(ANGLES) + len(AXES) * len(SEGMENTS))
+"""The joint angles and segment directions: what a rep moves. The form model reads only
+these; the stance is mostly held, says more about the person than about the rep, and
+adding it lowers UI-PRMD correct-vs-incorrect (LOSO, one-class / two-class) from 76.3 /
+85.9 % to 75.8 / 85.5 %."""
 
 
 def _mirror_name(name: str) -> str:
@@ -86,8 +93,15 @@ def _mirror_name(name: str) -> str:
 
 MIRROR_CHANNELS = np.array([CHANNELS.index(_mirror_name(n)) for n in CHANNELS])
 """Channel permutation that swaps left and right."""
-MIRROR_SIGNS = np.array([-1.0 if n.endswith("_x") else 1.0 for n in CHANNELS])
-"""Sign flip that goes with the swap: the left-right axis component of a direction."""
+MIRROR_SIGNS = np.array(
+    [
+        (1.0 if n.endswith("_x") else -1.0) if n.startswith(STANCE) else
+        (-1.0 if n.endswith("_x") else 1.0)
+        for n in CHANNELS
+    ]
+)  # fmt: skip
+"""Sign flip that goes with the swap: the left-right axis component of a direction; for
+the stance (left ankle − right ankle, which the swap also reverses) the forward one."""
 
 
 @dataclass(frozen=True)
@@ -181,4 +195,10 @@ def compute_features(positions: np.ndarray, confidence: np.ndarray | None = None
         direction = _unit(positions[:, J(end)] - positions[:, J(start)])
         local = np.einsum("tij,ti->tj", frames, direction)  # frameᵀ · direction
         columns.extend(local.T)
+    trunk = positions[:, J("spine_shoulder")] - positions[:, J("spine_base")]
+    feet = positions[:, J("left_foot")] - positions[:, J("right_foot")]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        stance = feet / np.linalg.norm(trunk, axis=1, keepdims=True)
+    local = np.einsum("tij,ti->tj", frames, stance)
+    columns.extend(local[:, AXES.index(axis)] for axis in STANCE_AXES)
     return Features(np.stack(columns, axis=1))

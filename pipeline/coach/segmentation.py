@@ -470,7 +470,7 @@ class TemplateSegmenter:
         self.emitted: RepSpan | None = None
         self.peaks = [deque(maxlen=3) for _ in axes]  # each detector's last rises
         self.checked: list[tuple[RepSpan, tuple[str | None, bool]]] = []
-        self.lengths: deque[int] = deque(maxlen=5)  # the focus's last reps' lengths (frames)
+        self.lengths: dict[str, deque[int]] = {}  # per exercise, its last reps' lengths
 
     @staticmethod
     def _asymmetric(axes: list[MotionAxis]) -> set[str]:
@@ -612,11 +612,15 @@ class TemplateSegmenter:
         return phase(candidate, list(self.axes[d].curves))
 
     def _tempo(self, d: int) -> float | None:
-        """The focus's typical rep length (median of its last reps); None for other
-        detectors and until the focus has emitted one."""
-        if d != self.focus or not self.lengths:
+        """The focus exercise's typical rep length (median of its last reps, either side:
+        a part-rep cut by the other side's detector is a part too); None for other
+        exercises' detectors and until the exercise has emitted one. Kept while the focus
+        is on another exercise and back (two reps of an incorrect set recognised as
+        another exercise drop the focus; the set's tempo is still the set's)."""
+        if self.focus is None or self.axes[d].exercise != self.axes[self.focus].exercise:
             return None
-        return float(np.median(self.lengths))
+        lengths = self.lengths.get(self.axes[d].exercise)
+        return float(np.median(lengths)) if lengths else None
 
     def _best_fit(self) -> int:
         """Of the detectors that keep seeing more than the focus, the one whose rises come
@@ -625,8 +629,6 @@ class TemplateSegmenter:
         return min(contenders, key=lambda d: abs(np.log(max(np.median(self.peaks[d]), 1e-6))))
 
     def _set_focus(self, d: int) -> None:
-        if self.focus is None or self.axes[d].exercise != self.axes[self.focus].exercise:
-            self.lengths.clear()  # another exercise: its own tempo (the other side: the same)
         self.focus, self.misses, self.better = d, 0, {}
 
     def _recognised(self, span: RepSpan) -> tuple[str | None, bool]:
@@ -641,7 +643,8 @@ class TemplateSegmenter:
 
     def _emit(self, d: int, span: RepSpan) -> RepSpan:
         self.emitted = RepSpan(span.start, span.end, span.peak, self.axes[d].exercise)
-        self.lengths.append(span.end - span.start + 1)
+        lengths = self.lengths.setdefault(self.axes[d].exercise, deque(maxlen=5))
+        lengths.append(span.end - span.start + 1)
         return self.emitted
 
 

@@ -56,3 +56,11 @@ def test_missing_channels_never_make_a_cue():
     usual[CHANNELS.index("left_knee_angle")] = np.nan  # unknown spread: the floor alone
     cues = describe(diff, usual, mirrored=False, error=None, standard=False)
     assert cues == ["left knee: bend about 15° more"]
+
+
+def test_a_stance_too_narrow_is_told_but_no_foot_is_guessed():
+    narrow = describe(_diff(stance_x=-0.4), NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert narrow == ["feet: further apart"]
+    # left ankle − right ankle forward: the left foot too far forward or the right not enough
+    step = describe(_diff(stance_z=0.5), NONE_USUAL, mirrored=True, error=None, standard=False)
+    assert step == ["close to the template, but not quite: slow down"]

@@ -4,7 +4,7 @@ import pytest
 from pipeline.coach.features import CHANNELS, compute_features, fill_gaps
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
-from pipeline.skeleton import mirror_positions
+from pipeline.skeleton import joint_index, mirror_positions
 
 
 @pytest.fixture(scope="module")
@@ -61,3 +61,24 @@ def test_short_gaps_are_filled_and_long_ones_kept():
     np.testing.assert_allclose(filled[:2, 1], [2.0, 2.0])
     assert np.isnan(filled[10:30, 2]).all() and np.isfinite(filled[:10, 2]).all()
     assert np.isnan(fill_gaps(np.full((5, 1), np.nan))).all()
+
+
+def _stance(positions):
+    f = compute_features(positions).values
+    return f[:, [CHANNELS.index(f"stance_{axis}") for axis in "xz"]]
+
+
+def test_the_stance_is_in_trunk_lengths_and_tells_feet_apart_from_feet_in_line(raise_truth):
+    pivot = raise_truth[:, :1].mean(axis=0)  # any fixed point: scaling about it keeps shape
+    np.testing.assert_allclose(
+        _stance(pivot + 1.2 * (raise_truth - pivot)), _stance(raise_truth), atol=1e-9
+    )  # a person 20 % taller standing the same way
+    in_line = raise_truth.copy()
+    lf, rf, lh, rh = (joint_index(j) for j in ("left_foot", "right_foot", "left_hip", "right_hip"))
+    middle = (in_line[:, lf] + in_line[:, rf]) / 2
+    forward = np.cross(in_line[:, lh] - in_line[:, rh], [0.0, 1.0, 0.0])  # hips' left × up
+    forward /= np.linalg.norm(forward, axis=1, keepdims=True)
+    in_line[:, lf], in_line[:, rf] = middle + 0.3 * forward, middle - 0.3 * forward
+    apart, ahead = _stance(raise_truth), _stance(in_line)
+    assert np.all(apart[:, 0] > 0.2) and np.all(np.abs(apart[:, 1]) < 0.1)
+    assert np.all(np.abs(ahead[:, 0]) < 0.01) and np.all(ahead[:, 1] > 0.5)
