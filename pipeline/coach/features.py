@@ -19,12 +19,12 @@ Three families:
   where the feet are, and an inline lunge (feet one behind the other) and a side lunge
   (feet apart) bend the same joints alike. It lifts UI-PRMD recognition (leave-one-subject-
   out) of all reps from 94.7 % to 95.5 %, and with error examples from 95.9 % to 97.6 %.
-  Not kept: the feet's height difference as well (95.3 / 97.7 %: a leg raised forward then
-  looks like an inline lunge's split stance, and two more joined streams are miscounted),
-  the stance with the heights at half or three quarters of its weight (95.0 / 96.4 %,
-  94.9 / 96.9 %), the
-  pelvis over the feet (with the stance 95.3 / 97.5 %, alone 94.5 / 95.8 %), the stance in
-  metres or leg lengths (95.0 / 96.4-96.6 %, with the pelvis).
+  Not kept: the feet's height difference as well (95.3 / 97.7 %, but a leg raised forward
+  then looks like an inline lunge's split stance: 0.95 of the joined 10-rep streams counted
+  exactly against 0.96), the stance with the heights at half or three quarters of its
+  weight (95.0 / 96.4 %, 94.9 / 96.9 %), the pelvis over the feet (with the stance 95.3 /
+  97.5 %, alone 94.5 / 95.8 %), the stance in metres or leg lengths (95.0 / 96.4-96.6 %,
+  with the pelvis).
 Channels of the right and left side are paired (``MIRROR_CHANNELS``), so a left-limb rep
 can be compared with a right-limb template by swapping pairs (and signs, ``MIRROR_SIGNS``).
 """

@@ -322,7 +322,9 @@ def test_joined_real_reps_of_a_new_subject_are_counted(uiprmd_reps, exercise, su
     templates' phase, recognition-confirmed focus moves and symmetric twins; the last three
     by +1 (the remainder of a rep ended at a dip), +1 (a rep resting at the bottom half-way)
     and -1 (the first lunge recognised on the other side, a rep lost as the focus moved)
-    before the set's tempo and the side named by recognition)."""
+    before the set's tempo and the side named by recognition; subject 3's lunges were +1
+    again with the stance feature until the other side's detector knew the set's tempo: a
+    34-frame part of a rep that detector cut counted as a rep)."""
     coach = _coach([r for r in uiprmd_reps if r.subject != subject], with_errors=False)
     test = sorted(
         (
