@@ -269,6 +269,29 @@ def test_recognition_is_asked_only_until_a_focus_is_set(library):
     assert len(calls) <= 2
 
 
+def test_the_sets_tempo_survives_the_focus_being_dropped_and_found_again(library):
+    """Two reps of an incorrect set recognised as another exercise drop the focus; the set
+    is still the set, and its tempo (what tells a part of a rep from a rep) stays known.
+    Before, it restarted from the next rep alone."""
+    coach = Coach(library)
+    values = np.concatenate(_truth_reps("deep_squat", 13, reps=5))
+    segmenter = TemplateSegmenter(
+        coach.motion_axes(), lambda a, b: coach.recognise(values[a : b + 1], strict=False), FPS
+    )
+    spans = []
+    for row in values:
+        span = segmenter.push(row)
+        if span is not None:
+            spans.append(span)
+            if len(spans) == 1:
+                segmenter.feedback("lateral_raise")
+                segmenter.feedback("lateral_raise")
+                assert segmenter.focus is None
+    assert len(spans) == 5 and segmenter.focus is not None
+    lengths = [s.end - s.start + 1 for s in spans]
+    assert segmenter.detectors[segmenter.focus].tempo() == pytest.approx(np.median(lengths))
+
+
 def test_a_one_sided_rep_recognised_on_the_other_side_sets_the_focus_on_that_side(library):
     """Both sides' axes of a lunge or hurdle step see part of it; the templates tell the side."""
     coach = Coach(library)
