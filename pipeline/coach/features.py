@@ -94,14 +94,11 @@ def _mirror_name(name: str) -> str:
 MIRROR_CHANNELS = np.array([CHANNELS.index(_mirror_name(n)) for n in CHANNELS])
 """Channel permutation that swaps left and right."""
 MIRROR_SIGNS = np.array(
-    [
-        (1.0 if n.endswith("_x") else -1.0) if n.startswith(STANCE) else
-        (-1.0 if n.endswith("_x") else 1.0)
-        for n in CHANNELS
-    ]
+    [(-1.0 if n.endswith("_x") else 1.0) * (-1.0 if n.startswith(STANCE) else 1.0)
+     for n in CHANNELS]
 )  # fmt: skip
-"""Sign flip that goes with the swap: the left-right axis component of a direction; for
-the stance (left ankle − right ankle, which the swap also reverses) the forward one."""
+"""Sign flip that goes with the swap: the left-right axis component of a direction, all
+reversed for the stance (left ankle − right ankle, which the swap itself reverses)."""
 
 
 @dataclass(frozen=True)
