@@ -37,7 +37,9 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   the weighted median of its confidently seen bones; sides and then sources averaged by
   their exposure (share of frames seen, times, for a camera-side source, how squarely
   the bone faced the camera, and, for the SDK, its inverse noise scale), so a bone the
-  lift sees end-on or the SDK sees from far counts less. The pelvis shape (hip
+  lift sees end-on or the SDK sees from far counts less; the trunk's bones lean on the
+  body's proportions, scaled by the trunk where it is seen and by the spine base to head
+  distance where it is not (side on). The pelvis shape (hip
   directions) comes only from observations that see both hips confidently. The body is
   re-calibrated when the person changes (the observed bones a quarter off for two
   seconds, or nobody seen for two seconds);
@@ -85,6 +87,12 @@ TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "lef
 TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
 """By child joint: the trunk and the bones hung on it, which lean on the proportions."""
 AVERAGE_LENGTHS = BodyModel.average().lengths  # the proportions, at the average's height
+CHAIN = (joint_index("spine_base"), joint_index("head"))
+AVERAGE_CHAIN = float(AVERAGE_LENGTHS[joint_index("spine_shoulder")] + AVERAGE_LENGTHS[CHAIN[1]])
+# spine base to head is the trunk plus the neck-head bone, nearly straight (its distance is
+# 1.00 of their sum in the simulator, 0.997 in UI-PRMD): of the proportions' spread only the
+# neck-head's share of it varies, so it tells the trunk's scale about 3× as precisely
+CHAIN_SPREAD = PROPORTION_SPREAD * AVERAGE_LENGTHS[CHAIN[1]] / AVERAGE_CHAIN
 
 
 @dataclass(frozen=True)
@@ -246,27 +254,40 @@ def view_weight(positions: np.ndarray) -> np.ndarray:
     """
     out = np.zeros(len(JOINTS))
     parents, children = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
-    bone = positions[children] - positions[parents]
-    middle = 0.5 * (positions[children] + positions[parents])
-    norm = np.linalg.norm(bone, axis=1) * np.linalg.norm(middle, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = np.einsum("ij,ij->i", bone, middle) / norm
-    out[children] = np.nan_to_num(1 - cos**2, nan=0.0) ** 2
+    out[children] = _squareness(positions[parents], positions[children])
     return out
 
 
-def proportional_lengths(lengths: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+def _squareness(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """(N,) (1 − cos²)² of the angle between each segment start→end (N, 3) and the view
+    ray from the origin to its middle; 0 where an end is missing."""
+    segment, middle = end - start, 0.5 * (start + end)
+    norm = np.linalg.norm(segment, axis=-1) * np.linalg.norm(middle, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("...i,...i->...", segment, middle) / norm
+    return np.nan_to_num(1 - cos**2, nan=0.0) ** 2
+
+
+def proportional_lengths(
+    lengths: np.ndarray,
+    weights: np.ndarray | None = None,
+    chain: tuple[float, float] | None = None,
+) -> np.ndarray:
     """(15,) the average body's lengths scaled to the person by the weighted median ratio
-    of the bones known (finite, weight > 0) to the average's; the average body if none is
+    of the bones known (finite, weight > 0) to the average's, and of the spine-base-to-head
+    distance ``chain`` = (length, weight) to the average's; the average body if none is
     known."""
     average = AVERAGE_LENGTHS
     known = np.isfinite(lengths) & (average > 0)
     if weights is not None:
         known &= weights > 0
-    if not known.any():
-        return average
+    ratios = lengths[known] / average[known]
     w = np.ones(known.sum()) if weights is None else weights[known]
-    return average * _weighted_median(lengths[known] / average[known], w)
+    if chain is not None and np.isfinite(chain[0]) and chain[1] > 0:
+        ratios, w = np.append(ratios, chain[0] / AVERAGE_CHAIN), np.append(w, chain[1])
+    if not len(ratios):
+        return average
+    return average * _weighted_median(ratios, w)
 
 
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
@@ -316,6 +337,7 @@ class Fuser:
         self.held_frames = 0  # frames since the lengths were last re-estimated
         # by source: per frame its bone lengths, their weights and how squarely they were seen
         self.seen_lengths: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+        self.seen_chains: dict[str, list[tuple[float, float, float]]] = {}  # the same, of CHAIN
         self.pelvis: list[np.ndarray] = []
         self.calibrated = False
         self.mismatch_frames = 0
@@ -651,6 +673,25 @@ class Fuser:
             lengths = observed_lengths([obs], LENGTH_MIN_CONFIDENCE)
             samples.append((lengths, bone_weight * view, view))
             del samples[:-window]
+            chains = self.seen_chains.setdefault(obs.source, [])
+            chains.append(self._chain_sample(obs, w, geometry))
+            del chains[:-window]
+
+    def _chain_sample(
+        self, obs: Observation, weights: np.ndarray, geometry: np.ndarray
+    ) -> tuple[float, float, float]:
+        """The spine base to head distance as a bone sample (length, weight, exposure):
+        side on the SDK only guesses the spine shoulder and the lift reads it off the far
+        shoulder, so no trunk bone is seen, while both ends of this one still are."""
+        base, head = CHAIN
+        if min(obs.confidence[base], obs.confidence[head]) < LENGTH_MIN_CONFIDENCE:
+            return np.nan, 0.0, 0.0
+        if obs.source == KINECT:
+            view = 1.0 / self._noise_scale(obs)
+        else:
+            view = float(_squareness(geometry[base], geometry[head]))
+        length = float(np.linalg.norm(obs.positions[head] - obs.positions[base]))
+        return length, min(weights[base], weights[head]) * view, view
 
     def _estimated_lengths(self) -> np.ndarray:
         """(15,) the person's bone lengths from what the sources saw so far.
@@ -671,12 +712,15 @@ class Fuser:
         share of the bone (``SOURCE_BIAS_M``: a few centimetres are most of a pelvis bone),
         the proportions' how much people and datasets differ (``PROPORTION_SPREAD``). The
         scale is read off every seen bone, each weighted by how precisely its ratio to the
-        average tells it: the trunk's bones when they are seen, the limbs (whose proportion
-        to the trunk differs by 10-25 % between people, datasets and the SDK's placement,
-        ``LIMB_PROPORTION_SPREAD``) when they are not, as side on. The limbs themselves keep
-        what was seen; a bone nobody saw takes the proportions (before, it kept whatever the
-        first frame's guesses made of it: a side-on girdle, seen only as the SDK's
-        "inferred" spine shoulder, held at twice its length).
+        average tells it: the trunk's bones when they are seen, else the spine base to head
+        distance (``CHAIN``, side on: the trunk plus the neck-head bone), the limbs (whose
+        proportion to the trunk differs by 10-25 % between people, datasets and the SDK's
+        placement, ``LIMB_PROPORTION_SPREAD``; the trunk is 0.41 of an arm plus a leg in
+        UI-PRMD, 0.37 in the average body, 0.33 in the simulator's) only when neither is
+        seen. The limbs themselves keep what was seen; a bone nobody saw takes the
+        proportions (before, it kept whatever the first frame's guesses made of it: a
+        side-on girdle, seen only as the SDK's "inferred" spine shoulder, held at twice its
+        length).
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
@@ -700,9 +744,30 @@ class Fuser:
         # and its measurement's: the trunk's bones when seen, else the limbs
         spread = np.where(TRUNK_BONES, PROPORTION_SPREAD, LIMB_PROPORTION_SPREAD)
         scale_weight = 1.0 / (spread**2 + 1.0 / np.maximum(measured, 1e-12))
-        prior = proportional_lengths(estimate, np.where(measured > 0, scale_weight, 0.0))
+        chain, chain_exposure = self._chain_estimate()
+        chain_measured = chain_exposure * (AVERAGE_CHAIN / SOURCE_BIAS_M) ** 2
+        chain_weight = 1.0 / (CHAIN_SPREAD**2 + 1.0 / max(chain_measured, 1e-12))
+        prior = proportional_lengths(
+            estimate,
+            np.where(measured > 0, scale_weight, 0.0),
+            (chain, chain_weight if chain_measured > 0 else 0.0),
+        )
         proportional = np.where(TRUNK_BONES, 1.0 / PROPORTION_SPREAD**2, 1e-9)
         return (estimate * measured + prior * proportional) / (measured + proportional)
+
+    def _chain_estimate(self) -> tuple[float, float]:
+        """The spine base to head distance and its exposure, per source as for a bone in
+        :meth:`_estimated_lengths`, the sources averaged by exposure."""
+        total = exposure = 0.0
+        for samples in self.seen_chains.values():
+            lengths, weights, views = np.array(samples, dtype=np.float64).reshape(-1, 3).T
+            seen = np.isfinite(lengths) & (weights > 0)
+            if not seen.any() or seen.sum() < min(MIN_LENGTH_FRAMES, len(lengths)):
+                continue
+            share = float((seen * views).mean())
+            total += _weighted_median(lengths[seen], weights[seen]) * share
+            exposure += share
+        return (total / exposure if exposure > 0 else np.nan), exposure
 
     def session_body(self) -> BodyModel:
         """The body as estimated from every sample kept so far (lengths over the whole
@@ -725,7 +790,7 @@ class Fuser:
             rest[list(HIPS)] = pelvis
         self.body = BodyModel(lengths, rest)
         self.calibration_frames_seen, self.pelvis = 0, []
-        self.seen_lengths = {}
+        self.seen_lengths, self.seen_chains = {}, {}
         self.calibrated = False
 
     def _initial_theta(self, observations: list[Observation]) -> np.ndarray:

@@ -109,6 +109,10 @@ def test_proportional_lengths_scale_the_average_body_by_the_weighted_ratio():
     trunk_unseen = np.where(np.isin(np.arange(15), [1, 2]), 0.0, 1.0)
     np.testing.assert_allclose(proportional_lengths(known, trunk_unseen), 0.8 * average)
     np.testing.assert_allclose(proportional_lengths(np.full(15, np.nan)), average)
+    chain = 0.95 * (average[1] + average[2])  # spine base to head, trusted above the limbs
+    np.testing.assert_allclose(
+        proportional_lengths(known, trunk_unseen, (chain, 10.0)), 0.95 * average
+    )
 
 
 def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
@@ -129,6 +133,24 @@ def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
     held = fuser.body.lengths[[3, 6]]  # by child joint: the shoulders
     assert np.all(np.abs(held / true_lengths[girdle] - 1) < 0.1)
     assert np.all(np.abs(guessed[girdle] / true_lengths[girdle] - 1) > 0.3)
+
+
+def test_side_on_the_trunk_is_scaled_by_the_spine_base_to_head_distance(session):
+    """Side on the SDK only guesses the spine shoulder, so no trunk bone is seen; the
+    simulated body's limbs are 5-10 % longer against its trunk than the average body's, so
+    scaling the trunk by them held it 9 % long (the old rule). The spine base and head,
+    still seen, give the trunk plus the neck-head bone."""
+    truth = session.truth[:120]
+    seen = truth.copy()
+    seen[:, 1] += np.array([0.15, 0.0, 0.0])
+    confidence = np.ones(15)
+    confidence[1] = 0.5  # inferred
+    fuser = Fuser()
+    for i in range(len(seen)):
+        fuser.step_observations([Observation("kinect", seen[i], confidence)], i / 30, i)
+    true_lengths = np.median(bone_lengths(truth), axis=0)
+    assert abs(fuser.body.lengths[1] / true_lengths[0] - 1) < 0.03  # the trunk
+    assert abs(fuser.body.lengths[2] / true_lengths[1] - 1) < 0.05  # the neck-head bone
 
 
 def test_a_short_bone_leans_on_the_proportions_a_long_one_on_what_is_seen(session):
