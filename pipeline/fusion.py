@@ -27,6 +27,9 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   pixels) is put on its keypoint's view ray where the ray passes nearest the SDK's joint
   (else the prediction), with ``ray_weight`` of its 2D confidence, so it still fixes the
   joint's direction from the camera;
+- **unswapped limbs**: a source's arms (or legs) that sit where the prediction has the
+  other side's are exchanged back before anything else reads them (a 2D model swaps left
+  and right in side views, the SDK its legs);
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
   cannot drag the fit;
@@ -87,6 +90,13 @@ TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "lef
 TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
 """By child joint: the trunk and the bones hung on it, which lean on the proportions."""
 AVERAGE_LENGTHS = BodyModel.average().lengths  # the proportions, at the average's height
+LIMB_PAIRS = tuple(
+    np.array([joint_index(f"{side}_{j}") for side in ("left", "right") for j in limb])
+    for limb in (("shoulder", "elbow", "hand"), ("hip", "knee", "foot"))
+)
+"""Both sides of the arms and of the legs: what a detector swaps, a whole limb pair at once."""
+SWAP_RATIO = 0.5  # swapped: the other side's prediction at most this share as far ...
+SWAP_MIN_M = 0.1  # ... and the joints' own this far on average (no swap within noise)
 CHAIN = (joint_index("spine_base"), joint_index("head"))
 AVERAGE_CHAIN = float(AVERAGE_LENGTHS[joint_index("spine_shoulder")] + AVERAGE_LENGTHS[CHAIN[1]])
 # spine base to head is the trunk plus the neck-head bone, nearly straight (its distance is
@@ -161,6 +171,7 @@ class FusionConfig:
     blind_weight: float = 0.5  # tie of a joint hidden from every source to the prediction
     hidden_margin_m: float = 0.03  # occluder margin for a joint the fit hides from the camera
     ray_weight: float = 0.5  # a joint seen in 2D without depth: its view ray, × 2D confidence
+    unswap: bool = True  # exchange a source's left and right limbs back where they are swapped
     lm: LMSettings = field(default_factory=LMSettings)
 
     @classmethod
@@ -178,6 +189,7 @@ class FusionConfig:
             distance_noise=False,
             visibility=False,
             ray_weight=0.0,
+            unswap=False,
         )
         return replace(base, **changes)
 
@@ -332,6 +344,7 @@ class Fuser:
         self.offsets: dict[str, np.ndarray] = {}  # per camera-side source, to the SDK's frame
         self.shifts: dict[str, np.ndarray] = {}  # by source: the shift _align applied last
         self.outlier_streak: dict[int, np.ndarray] = {}  # by number of sources
+        self.anchored = np.zeros(len(JOINTS), bool)  # last frame a source saw it, agreeing
 
         self.calibration_frames_seen = 0
         self.held_frames = 0  # frames since the lengths were last re-estimated
@@ -359,6 +372,7 @@ class Fuser:
         dt = self._advance_clock(timestamp)
         if not observations or sum((o.confidence > 0).sum() for o in observations) < 3:
             return self._bridge(index, timestamp)
+        observations = self._unswap(observations)
         observations = self._align(observations)
         seen = self._seen(observations)
         observations = self._behind_occluders(observations, seen)
@@ -439,6 +453,7 @@ class Fuser:
 
     def _bridge(self, index: int, timestamp: float) -> FusedSkeleton:
         """No usable observation: hold the last pose for a while, then report missing."""
+        self.anchored = np.zeros(len(JOINTS), bool)
         lengths = self.body.lengths.copy() if self.body is not None else np.zeros(len(JOINTS))
         seen = self.last_seen
         if self.history and seen is not None and timestamp - seen <= self.config.hold_s:
@@ -452,6 +467,40 @@ class Fuser:
         return FusedSkeleton(
             index, timestamp, np.full((len(JOINTS), 3), np.nan), np.zeros(len(JOINTS)), lengths
         )
+
+    def _unswap(self, observations: list[Observation]) -> list[Observation]:
+        """Exchange a source's left and right arms (legs) where they sit by the other
+        side's prediction: a 2D model swaps a limb pair in side views for up to a second,
+        with full confidence. Robust weights reject the first frames, but a joint "far" for
+        longer is taken as re-acquired, so the fit followed the swap (a lateral raise at
+        60°: the near hand 1.3 m off for 30 frames, both sources right). The test is
+        against the fit's own prediction, whole pair at once, confidence-weighted, on the
+        joints whose prediction and mirror's are both anchored (seen and agreed with last
+        frame): a limb no source saw for a while has drifted, and sent to the other side
+        by it the observation would be wrong twice."""
+        prediction = self._prediction()
+        if prediction is None or not self.config.unswap:
+            return observations
+        out = []
+        for obs in observations:
+            positions = obs.positions + self.shifts.get(obs.source, np.zeros(3))
+            order = np.arange(len(JOINTS))
+            for pair in LIMB_PAIRS:
+                seen = pair[
+                    (obs.confidence[pair] > 0) & self.anchored[pair] & self.anchored[MIRROR[pair]]
+                ]
+                if not len(seen):
+                    continue
+                weight = obs.confidence[seen]
+                own = np.linalg.norm(positions[seen] - prediction[seen], axis=1)
+                other = np.linalg.norm(positions[seen] - prediction[MIRROR[seen]], axis=1)
+                if (
+                    weight @ other < SWAP_RATIO * (weight @ own)
+                    and np.average(own, weights=weight) > SWAP_MIN_M
+                ):
+                    order[pair] = MIRROR[pair]
+            out.append(obs if (order == np.arange(len(JOINTS))).all() else _reorder(obs, order))
+        return out
 
     def _align(self, observations: list[Observation]) -> list[Observation]:
         """Move each camera-side source onto the SDK skeleton; each source keeps its own
@@ -601,6 +650,7 @@ class Fuser:
             weights = weights / np.array([self._noise_scale(o) ** 2 for o in observations])[:, None]
 
         if not self.config.robust:
+            self.anchored = (conf > 0).any(axis=0)
             return weights, 0
         prediction = self._prediction()
         positions = np.stack([o.positions for o in observations])
@@ -624,6 +674,7 @@ class Fuser:
         trusted = ((conf > 0) & ~flagged).sum(axis=0) > 0
         lost = (streak > self.config.outlier_frames) & ~trusted[None]
         robust = np.where(lost, 1.0, robust)
+        self.anchored = trusted
         return weights * robust, int(flagged.sum())
 
     def _visibility(
@@ -859,6 +910,19 @@ class Fuser:
         self.mismatch_frames = self.mismatch_frames + 1 if ratio > 0.25 else 0
         if self.mismatch_frames > 60:
             self.reset()
+
+
+def _reorder(obs: Observation, order: np.ndarray) -> Observation:
+    """The observation with its joints taken in ``order`` (positions, confidence, rays)."""
+    rays = None if obs.rays is None else obs.rays[order]
+    ray_confidence = None if obs.ray_confidence is None else obs.ray_confidence[order]
+    return replace(
+        obs,
+        positions=obs.positions[order],
+        confidence=obs.confidence[order],
+        rays=rays,
+        ray_confidence=ray_confidence,
+    )
 
 
 def _symmetric_pelvis(samples: list[np.ndarray]) -> np.ndarray:

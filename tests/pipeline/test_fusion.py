@@ -20,7 +20,7 @@ from pipeline.fusion_batch import fuse_batch
 from pipeline.kinematics import BodyModel, Kinematics
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
-from pipeline.skeleton import bone_lengths
+from pipeline.skeleton import MIRROR, bone_lengths, joint_index
 
 
 @pytest.fixture(scope="module")
@@ -133,6 +133,41 @@ def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
     held = fuser.body.lengths[[3, 6]]  # by child joint: the shoulders
     assert np.all(np.abs(held / true_lengths[girdle] - 1) < 0.1)
     assert np.all(np.abs(guessed[girdle] / true_lengths[girdle] - 1) > 0.3)
+
+
+@pytest.mark.parametrize("unswap", [True, False])
+def test_a_source_with_its_arms_swapped_does_not_take_the_fit_along(session, unswap):
+    """For a second the camera-side source has left and right arms exchanged, confidently
+    (a 2D model in a side view), while the SDK only guesses them 20 cm off. Rejected as
+    outliers at first, the swapped arms were taken as re-acquired after eight frames and
+    the fit followed them; exchanged back, they are what they should be."""
+    truth = session.truth[:100]
+    arms = [
+        joint_index(f"{s}_{j}") for s in ("left", "right") for j in ("shoulder", "elbow", "hand")
+    ]
+    swap = np.zeros(len(truth), bool)
+    swap[40:70] = True
+    lift = truth.copy()
+    lift[np.ix_(swap, arms)] = truth[:, MIRROR][np.ix_(swap, arms)]
+    sdk = truth.copy()
+    sdk_confidence = np.ones((len(truth), 15))
+    sdk[np.ix_(swap, arms)] += (0.0, 0.0, 0.2)
+    sdk_confidence[np.ix_(swap, arms)] = 0.5  # inferred
+    fuser = Fuser(FusionConfig(visibility=False, unswap=unswap))
+    hands = [joint_index("left_hand"), joint_index("right_hand")]
+    errors = []
+    for i in range(len(truth)):
+        observations = [
+            Observation("kinect", sdk[i], sdk_confidence[i]),
+            Observation("lift", lift[i], np.full(15, 0.9)),
+        ]
+        fused = fuser.step_observations(observations, i / 30, i)
+        errors.append(np.linalg.norm(fused.positions[hands] - truth[i, hands], axis=1).max())
+    worst = max(errors[40:70])
+    if unswap:
+        assert worst < 0.06
+    else:  # the old behaviour, so the test shows the rule is what holds the fit
+        assert worst > 0.2
 
 
 def test_side_on_the_trunk_is_scaled_by_the_spine_base_to_head_distance(session):
