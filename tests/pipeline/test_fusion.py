@@ -118,7 +118,10 @@ def test_proportional_lengths_scale_the_average_body_by_the_weighted_ratio():
 def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
     """The SDK guesses the spine shoulder 15 cm off for a whole session (side on, it is
     "inferred"): the girdle bones are never seen confidently, so they come from the body's
-    proportions, not from the first frame's guess (before: 2× their length, for good)."""
+    proportions, not from the first frame's guess (before: 2× their length, for good). No
+    trunk bone is seen either, and the simulated body's limbs are 5-10 % longer against its
+    trunk than the average body's: scaled by them the trunk was held 8 % long; the spine
+    base and head, still seen, give the trunk plus the neck-head bone."""
     truth = session.truth[:120]
     seen = truth.copy()
     seen[:, 1] += np.array([0.15, 0.0, 0.0])
@@ -133,6 +136,8 @@ def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
     held = fuser.body.lengths[[3, 6]]  # by child joint: the shoulders
     assert np.all(np.abs(held / true_lengths[girdle] - 1) < 0.1)
     assert np.all(np.abs(guessed[girdle] / true_lengths[girdle] - 1) > 0.3)
+    assert abs(fuser.body.lengths[1] / true_lengths[0] - 1) < 0.03  # the trunk
+    assert abs(fuser.body.lengths[2] / true_lengths[1] - 1) < 0.05  # the neck-head bone
 
 
 @pytest.mark.parametrize("unswap", [True, False])
@@ -168,24 +173,6 @@ def test_a_source_with_its_arms_swapped_does_not_take_the_fit_along(session, uns
         assert worst < 0.06
     else:  # the old behaviour, so the test shows the rule is what holds the fit
         assert worst > 0.2
-
-
-def test_side_on_the_trunk_is_scaled_by_the_spine_base_to_head_distance(session):
-    """Side on the SDK only guesses the spine shoulder, so no trunk bone is seen; the
-    simulated body's limbs are 5-10 % longer against its trunk than the average body's, so
-    scaling the trunk by them held it 9 % long (the old rule). The spine base and head,
-    still seen, give the trunk plus the neck-head bone."""
-    truth = session.truth[:120]
-    seen = truth.copy()
-    seen[:, 1] += np.array([0.15, 0.0, 0.0])
-    confidence = np.ones(15)
-    confidence[1] = 0.5  # inferred
-    fuser = Fuser()
-    for i in range(len(seen)):
-        fuser.step_observations([Observation("kinect", seen[i], confidence)], i / 30, i)
-    true_lengths = np.median(bone_lengths(truth), axis=0)
-    assert abs(fuser.body.lengths[1] / true_lengths[0] - 1) < 0.03  # the trunk
-    assert abs(fuser.body.lengths[2] / true_lengths[1] - 1) < 0.05  # the neck-head bone
 
 
 def test_a_short_bone_leans_on_the_proportions_a_long_one_on_what_is_seen(session):
