@@ -792,7 +792,8 @@ class Fuser:
         estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
         measured = exposure * (AVERAGE_LENGTHS / SOURCE_BIAS_M) ** 2
         # each bone's ratio to the average tells the scale within its proportions' spread
-        # and its measurement's: the trunk's bones when seen, else the limbs
+        # and its measurement's: the trunk's bones when seen, else spine base to head, else
+        # the limbs
         spread = np.where(TRUNK_BONES, PROPORTION_SPREAD, LIMB_PROPORTION_SPREAD)
         scale_weight = 1.0 / (spread**2 + 1.0 / np.maximum(measured, 1e-12))
         chain, chain_exposure = self._chain_estimate()
