@@ -775,14 +775,9 @@ class Fuser:
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
-            lengths = np.array([s[0] for s in samples])
-            weights = np.where(np.isfinite(lengths), np.array([s[1] for s in samples]), 0.0)
-            seen = weights > 0
-            median = np.zeros(len(JOINTS))
-            ok = seen.sum(axis=0) >= min(MIN_LENGTH_FRAMES, len(samples))
-            for j in np.flatnonzero(ok):
-                median[j] = _weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
-            share = np.where(ok, (seen * np.array([s[2] for s in samples])).mean(axis=0), 0.0)
+            median, share = _source_estimate(
+                *(np.array(column) for column in zip(*samples, strict=True))
+            )
             sides = share + share[MIRROR]
             symmetric = (median * share + median[MIRROR] * share[MIRROR]) / np.maximum(sides, 1e-12)
             total += symmetric * sides
@@ -812,13 +807,9 @@ class Fuser:
         :meth:`_estimated_lengths`, the sources averaged by exposure."""
         total = exposure = 0.0
         for samples in self.seen_chains.values():
-            lengths, weights, views = np.array(samples, dtype=np.float64).reshape(-1, 3).T
-            seen = np.isfinite(lengths) & (weights > 0)
-            if not seen.any() or seen.sum() < min(MIN_LENGTH_FRAMES, len(lengths)):
-                continue
-            share = float((seen * views).mean())
-            total += _weighted_median(lengths[seen], weights[seen]) * share
-            exposure += share
+            median, share = _source_estimate(*np.array(samples, dtype=np.float64).T[..., None])
+            total += float(median[0] * share[0])
+            exposure += float(share[0])
         return (total / exposure if exposure > 0 else np.nan), exposure
 
     def session_body(self) -> BodyModel:
@@ -911,6 +902,21 @@ class Fuser:
         self.mismatch_frames = self.mismatch_frames + 1 if ratio > 0.25 else 0
         if self.mismatch_frames > 60:
             self.reset()
+
+
+def _source_estimate(
+    lengths: np.ndarray, weights: np.ndarray, views: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One source's samples (frames, K) of K lengths, their weights and exposures → per
+    column the weighted median of the seen ones and its exposure (the mean over frames of
+    seen × exposure); both 0 for a column seen in fewer than ``MIN_LENGTH_FRAMES``."""
+    weights = np.where(np.isfinite(lengths), weights, 0.0)
+    seen = weights > 0
+    ok = (seen.sum(axis=0) >= min(MIN_LENGTH_FRAMES, len(lengths))) & seen.any(axis=0)
+    median = np.zeros(lengths.shape[1])
+    for j in np.flatnonzero(ok):
+        median[j] = _weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
+    return median, np.where(ok, (seen * views).mean(axis=0), 0.0)
 
 
 def _reorder(obs: Observation, order: np.ndarray) -> Observation:
