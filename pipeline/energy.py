@@ -9,7 +9,8 @@ OUTPUT: F(x) = ½E at a parameter vector and the normal equations A = JᵀJ, g =
 - ES = ‖(P^n − P^(n−1)) / t‖² — velocity;
 - ED = ‖[(P^n − 2P^(n−1) + P^(n−2)) / t²]_z‖² — acceleration along depth, the axis where
   RGB-D noise is worst.
-- priors: √ωθ·(θ − θ_prior) over the bone angles, √ωL·(L − L_prior) over fitted lengths.
+- priors: √ωθ·(θ − θ_prior) over the bone angles (ωθ per angle), √ωL·(L − L_prior) over
+  fitted lengths.
 All terms are weighted squared point residuals, so JᵀJ = Jpᵀ·diag(d)·Jp with Jp the
 (45 × n) point Jacobian: the stacked residual Jacobian is never built in the LM loop.
 Every method is one call into the compiled kernels (:mod:`pipeline.kernels`); ``solve``
@@ -42,7 +43,8 @@ class FrameEnergy:
     w_s: float
     w_d: float
     fit_lengths: bool = False
-    w_theta: float = 0.0  # ties the bone angles to ``theta_prior`` (rad⁻²)
+    w_theta: float | np.ndarray = 0.0  # ties the bone angles to ``theta_prior`` (rad⁻²),
+    # one for all or one per parameter (n_params,)
     theta_prior: np.ndarray | None = None
     w_length: float = 0.0  # ties fitted bone lengths to ``length_prior`` (m⁻²)
     length_prior: np.ndarray | None = None  # (15,) by child joint
@@ -56,10 +58,11 @@ class FrameEnergy:
         n = n_theta + (len(self.body.lengths) - 1 if self.fit_lengths else 0)
         diag = np.repeat(self.weights.sum(axis=0), 3)
         prior_diag, prior_center = np.zeros(n), np.zeros(n)
-        if self.theta_prior is not None and self.w_theta > 0:
+        w_theta = np.broadcast_to(np.asarray(self.w_theta, dtype=np.float64), n_theta)
+        if self.theta_prior is not None and (w_theta > 0).any():
             # ties the bone angles to where they were: keeps rotations the points cannot see
             # (a straight arm's axial turn) in place, so JᵀJ is never singular
-            prior_diag[6:n_theta] = self.w_theta
+            prior_diag[6:n_theta] = w_theta[6:]
             prior_center[6:n_theta] = self.theta_prior[6:n_theta]
         if self.fit_lengths and self.length_prior is not None and self.w_length > 0:
             # keeps fitted bone lengths near the observed ones, so a frame's fit cannot trade

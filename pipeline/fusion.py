@@ -17,7 +17,8 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   a source's camera behind another body part weighs ``hidden_weight`` of a seen one, and
   a joint hidden from every source is tied to its own constant-velocity prediction
   (weight ``blind_weight``, a pseudo observation), so it follows its motion instead of the
-  sources' two guesses;
+  sources' two guesses, and where the other side is seen, its angles are also tied to
+  that side's, mirrored (weight ``mirror_weight``: most exercises move both sides alike);
 - **occluders**: a lifted joint more than ``occluder_margin_m`` (``hidden_margin_m`` where
   the predicted pose hides it from the camera) nearer to its camera than the fit predicts
   was read off the body part hiding it; it keeps its keypoint's view ray and takes the
@@ -65,7 +66,7 @@ from pipeline.align import root_xy_offset, weighted_offset
 from pipeline.energy import FrameEnergy
 from pipeline.frame import Frame
 from pipeline.io.recording import Recording
-from pipeline.kinematics import DEFAULT_REST, PARENT_ARRAY, BodyModel, Kinematics
+from pipeline.kinematics import DEFAULT_REST, PARENT_ARRAY, BodyModel, Kinematics, mirrored_angles
 from pipeline.lift import kinect_style_spine, lift_keypoints
 from pipeline.lm import LMSettings
 from pipeline.sequence import SkeletonSequence
@@ -171,6 +172,7 @@ class FusionConfig:
     blind_weight: float = 0.5  # tie of a joint hidden from every source to the prediction
     hidden_margin_m: float = 0.03  # occluder margin for a joint the fit hides from the camera
     ray_weight: float = 0.5  # a joint seen in 2D without depth: its view ray, × 2D confidence
+    mirror_weight: float = 1e-2  # tie of a limb no source sees to the other side's angles
     unswap: bool = True  # exchange a source's left and right limbs back where they are swapped
     lm: LMSettings = field(default_factory=LMSettings)
 
@@ -189,6 +191,7 @@ class FusionConfig:
             distance_noise=False,
             visibility=False,
             ray_weight=0.0,
+            mirror_weight=0.0,
             unswap=False,
         )
         return replace(base, **changes)
@@ -329,6 +332,7 @@ class Fuser:
         :mod:`pipeline.fusion_batch`): held from the first frame, never re-estimated."""
         self.config = config or FusionConfig()
         self.kinematics = Kinematics()
+        self.mirror_partner, self.mirror_sign = mirrored_angles(self.kinematics.angle_index)
         self.given_body = body
         self.reset()
 
@@ -382,7 +386,8 @@ class Fuser:
         measured = observations  # what the bone estimate may read: no ray-placed joints
         observations = self._on_rays(observations)
         weights, outliers = self._weights(observations, dt)
-        prior, prior_weight = self._visibility(observations, weights, seen)
+        prior, prior_weight, blind = self._visibility(observations, weights, seen)
+        w_theta, theta_prior = self._angle_prior(blind)
         fit_lengths = not self.calibrated or not self.config.hold_lengths
         if fit_lengths or self.config.length_update_frames > 0:
             self._observe_lengths(measured, weights)
@@ -397,8 +402,8 @@ class Fuser:
             self.config.w_s,
             self.config.w_d,
             fit_lengths=fit_lengths,
-            w_theta=self.config.w_theta,
-            theta_prior=self.theta,
+            w_theta=w_theta,
+            theta_prior=theta_prior,
             w_length=self.config.w_length,
             length_prior=self._estimated_lengths() if fit_lengths else None,
         )
@@ -679,19 +684,45 @@ class Fuser:
 
     def _visibility(
         self, observations: list[Observation], weights: np.ndarray, seen: np.ndarray | None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Scale each source's joint weights by how plainly its camera sees the joint on
         the predicted pose (``seen``, :meth:`_seen`; in place), and return a pseudo
         observation: the prediction, weighted where every source is blind, so such a joint
-        follows its own motion instead of the sources' guesses."""
+        follows its own motion instead of the sources' guesses; and that blindness (15,)
+        in [0, 1]."""
         prediction = self._prediction()  # None if _check_person just forgot the person
         if seen is None or prediction is None:
-            return np.zeros((len(JOINTS), 3)), np.zeros(len(JOINTS))
+            return np.zeros((len(JOINTS), 3)), np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         weights *= self.config.hidden_weight + (1 - self.config.hidden_weight) * seen
         blind = 1 - np.max(
             np.where(np.stack([o.confidence for o in observations]) > 0, seen, 0.0), axis=0
         )
-        return prediction, self.config.w_ik * self.config.blind_weight * blind
+        return prediction, self.config.w_ik * self.config.blind_weight * blind, blind
+
+    def _angle_prior(self, blind: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Per angle, the tie's weight and centre: every angle to its last value
+        (``w_theta``), and the angles that place a joint every source is blind to also to
+        the other side's predicted angles, mirrored (``mirror_weight`` × its blindness ×
+        how plainly the other side is seen). Most exercises move both sides alike, and
+        behind the body the sources only guess (side on, the SDK's far leg is 16-19 cm
+        off, the lift's 24-32 cm: dev seeds 11-15, 0-60°, 25.6 → 24.5 mm, abnormal frames
+        15.1 → 12.2 %; one-sided moves (a shoulder abduction, a hurdle step, 0-90°) 43.2 →
+        40.8 mm, the working limb is seen when the other one is hidden)."""
+        weight = np.full(self.kinematics.n_params, self.config.w_theta)
+        if self.theta is None or self.config.mirror_weight <= 0 or not blind.any():
+            return weight, self.theta
+        bone = self.kinematics.angle_index[:, 0]
+        mirror = self.config.mirror_weight * blind[bone] * (1 - blind[MIRROR[bone]])
+        paired = self.mirror_partner >= 0
+        mirror[~paired] = 0.0
+        partner = np.where(paired, self.mirror_partner, np.arange(len(bone)))
+        mirrored = self.mirror_sign * self._predicted_theta()[6:][partner]
+        centre = self.theta.copy()
+        centre[6:] = (self.config.w_theta * self.theta[6:] + mirror * mirrored) / (
+            self.config.w_theta + mirror
+        )
+        weight[6:] += mirror
+        return weight, centre
 
     def _confidence(self, observations: list[Observation], weights: np.ndarray) -> np.ndarray:
         per_source = np.clip(weights / max(self.config.w_ik, 1e-12), 0, 1)

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pipeline import kernels
-from pipeline.skeleton import JOINTS, PARENTS
+from pipeline.skeleton import JOINTS, MIRROR, PARENTS
 
 N_JOINTS = len(JOINTS)
 
@@ -97,6 +97,19 @@ def _subtrees() -> np.ndarray:
 SUBTREE = _subtrees()
 PARENT_ARRAY = np.array(PARENTS)
 assert (PARENT_ARRAY[1:] < np.arange(1, N_JOINTS)).all()  # the kernels walk joints in order
+
+
+def mirrored_angles(angle_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per free angle of ``angle_index`` ((K, 2): bone, axis), the other side's same angle
+    (−1 on the trunk's midline) and the sign that mirrors it. The rest directions are
+    mirror images across the pelvis's x = 0 plane and S·Rz(γ)·Ry(β)·Rx(α)·S =
+    Rz(−γ)·Ry(−β)·Rx(α) for S = diag(−1, 1, 1), so the other side's bone takes α as it is
+    and β, γ negated."""
+    index = {(b, a): k for k, (b, a) in enumerate(angle_index.tolist())}
+    partner = np.array(
+        [-1 if MIRROR[b] == b else index[(int(MIRROR[b]), a)] for b, a in angle_index.tolist()]
+    )
+    return partner, np.where(angle_index[:, 1] == 0, 1.0, -1.0)
 
 
 @dataclass(frozen=True)

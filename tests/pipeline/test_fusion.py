@@ -473,10 +473,41 @@ def test_joints_hidden_behind_the_body_weigh_less_and_lean_on_the_prediction(ses
     far = 3 if prediction[3, 2] > prediction[6, 2] else 6
     near = 9 - far
     weights = np.ones((2, 15))
-    prior, prior_weight = fuser._visibility(observations, weights, fuser._seen(observations))
+    prior, prior_weight, blind = fuser._visibility(
+        observations, weights, fuser._seen(observations)
+    )
     config = fuser.config
     np.testing.assert_allclose(weights[:, far], config.hidden_weight)
     np.testing.assert_allclose(weights[:, near], 1.0)
     assert prior_weight[far] == pytest.approx(config.blind_weight)
     assert prior_weight[near] == 0 and prior_weight[2] == 0  # the head is in view
     np.testing.assert_allclose(prior, prediction)
+    assert blind[far] == pytest.approx(1.0) and blind[near] == 0
+
+
+@pytest.mark.parametrize("mirror_weight", [1e-2, 0.0])
+def test_an_arm_no_source_reports_follows_the_other_one_mirrored(mirror_weight):
+    """Side on in a lateral raise, neither source reports the far elbow and hand: with the
+    mirror tie they follow the near arm (both arms raise alike), without it they stay
+    about where they were."""
+    session = SimulatedSession(SessionSpec(exercise="lateral_raise", reps=2, seed=4))
+    turn = Rotation.from_euler("y", 85, degrees=True).as_matrix()
+    truth = (session.truth - session.truth[:, :1]) @ turn.T + session.truth[:, :1]
+    side = "left" if truth[0, 3, 2] > truth[0, 6, 2] else "right"
+    far = [joint_index(f"{side}_elbow"), joint_index(f"{side}_hand")]
+    seen = np.ones(15)
+    seen[far] = 0.0
+    fuser = Fuser(FusionConfig(mirror_weight=mirror_weight))
+    errors = []
+    for i, pose in enumerate(truth):
+        observed = np.where(seen[:, None] > 0, pose, np.nan)
+        observations = [
+            Observation("kinect", observed, seen),
+            Observation("lift", observed, seen, np.array([0.052, 0.0, 0.0])),
+        ]
+        fused = fuser.step_observations(observations, i / 30, i)
+        errors.append(np.linalg.norm(fused.positions[far[1]] - pose[far[1]]))
+    if mirror_weight:
+        assert np.mean(errors) < 0.12  # measured 0.095 m
+    else:
+        assert np.mean(errors) > 0.2  # measured 0.28 m

@@ -1,11 +1,12 @@
 """Forward kinematics and its analytic Jacobian."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.kinematics import DOF, BodyModel, Kinematics
-from pipeline.skeleton import BONES, JOINTS, bone_lengths
+from pipeline.kinematics import DOF, BodyModel, Kinematics, mirrored_angles
+from pipeline.skeleton import BONES, JOINTS, MIRROR, bone_lengths
 
 
 def _theta(kin: Kinematics, seed: int, scale: float = 0.8) -> np.ndarray:
@@ -71,3 +72,22 @@ def test_dof_masks_fix_the_angles_a_joint_cannot_turn():
     theta = _theta(kin, 1)
     angles = kin.angles(theta)
     assert angles[JOINTS.index("left_hand"), 1] == 0.0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_mirrored_angles_give_the_mirror_image_pose(seed):
+    """The left limbs' angles, mirrored onto the right ones, put the right joints where
+    the left ones are reflected across the pelvis's x = 0 plane (trunk upright, no twist)."""
+    kin, body = Kinematics(), BodyModel.average()
+    partner, sign = mirrored_angles(kin.angle_index)
+    theta = _theta(kin, seed)
+    theta[:6] = 0.0
+    bone, axis = kin.angle_index[:, 0], kin.angle_index[:, 1]
+    midline = partner < 0
+    theta[6:][midline & (axis != 0)] = 0.0  # a side bend of the trunk is not symmetric
+    right = np.array([JOINTS[b].startswith("right_") for b in bone])
+    theta[6:][right] = sign[right] * theta[6:][partner[right]]
+    positions = kin.forward(theta, body).positions
+    np.testing.assert_allclose(positions[MIRROR] * (-1, 1, 1), positions, atol=1e-12)
+    paired = np.flatnonzero(partner >= 0)
+    assert (partner[partner[paired]] == paired).all()  # each side's partner's is its own
