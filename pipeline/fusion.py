@@ -387,7 +387,7 @@ class Fuser:
         observations = self._on_rays(observations)
         weights, outliers = self._weights(observations, dt)
         prior, prior_weight, blind = self._visibility(observations, weights, seen)
-        w_theta, theta_prior = self._angle_prior(blind)
+        w_theta, theta_prior = self._angle_prior(observations, blind)
         fit_lengths = not self.calibrated or not self.config.hold_lengths
         if fit_lengths or self.config.length_update_frames > 0:
             self._observe_lengths(measured, weights)
@@ -699,16 +699,21 @@ class Fuser:
         )
         return prediction, self.config.w_ik * self.config.blind_weight * blind, blind
 
-    def _angle_prior(self, blind: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    def _angle_prior(
+        self, observations: list[Observation], blind: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Per angle, the tie's weight and centre: every angle to its last value
-        (``w_theta``), and the angles that place a joint every source is blind to also to
-        the other side's predicted angles, mirrored (``mirror_weight`` × its blindness ×
-        how plainly the other side is seen). Most exercises move both sides alike, and
-        behind the body the sources only guess (side on, the SDK's far leg is 16-19 cm
-        off, the lift's 24-32 cm: dev seeds 11-15, 0-60°, 25.6 → 24.5 mm, abnormal frames
-        15.1 → 12.2 %; one-sided moves (a shoulder abduction, a hurdle step, 0-90°) 43.2 →
-        40.8 mm, the working limb is seen when the other one is hidden)."""
+        (``w_theta``), and the angles that place a joint no source sees also to the other
+        side's predicted angles, mirrored (``mirror_weight`` × its blindness × how plainly
+        the other side is seen). Most exercises move both sides alike, and behind the body
+        the sources only guess (side on, the SDK's far leg 16-19 cm off, the lift's 24-32
+        cm). "Sees": the fit's visibility (``blind``), except where the SDK says it tracks
+        the joint (on real Kinect data it tracks many a joint the geometry calls hidden;
+        mirrored there, UI-PRMD's one-sided moves left the raw skeleton 17.5 → 19.6 mm)."""
         weight = np.full(self.kinematics.n_params, self.config.w_theta)
+        sdk = next((o for o in observations if o.source == KINECT), None)
+        if sdk is not None:
+            blind = blind * (sdk.confidence <= INFERRED_CONFIDENCE)
         if self.theta is None or self.config.mirror_weight <= 0 or not blind.any():
             return weight, self.theta
         bone = self.kinematics.angle_index[:, 0]

@@ -473,9 +473,7 @@ def test_joints_hidden_behind_the_body_weigh_less_and_lean_on_the_prediction(ses
     far = 3 if prediction[3, 2] > prediction[6, 2] else 6
     near = 9 - far
     weights = np.ones((2, 15))
-    prior, prior_weight, blind = fuser._visibility(
-        observations, weights, fuser._seen(observations)
-    )
+    prior, prior_weight, blind = fuser._visibility(observations, weights, fuser._seen(observations))
     config = fuser.config
     np.testing.assert_allclose(weights[:, far], config.hidden_weight)
     np.testing.assert_allclose(weights[:, near], 1.0)
@@ -511,3 +509,9 @@ def test_an_arm_no_source_reports_follows_the_other_one_mirrored(mirror_weight):
         assert np.mean(errors) < 0.12  # measured 0.095 m
     else:
         assert np.mean(errors) > 0.2  # measured 0.28 m
+    # where the SDK says it tracks the joint, the geometry's "hidden" does not mirror it
+    blind = fuser._visibility(observations, np.ones((2, 15)), fuser._seen(observations))[2]
+    tracked = [Observation("kinect", pose, np.ones(15)), observations[1]]
+    for sources, mirrored in ((observations, mirror_weight > 0), (tracked, False)):
+        weight, _ = fuser._angle_prior(sources, blind)
+        assert (weight > fuser.config.w_theta).any() == mirrored
