@@ -66,9 +66,17 @@ from pipeline.align import root_xy_offset, weighted_offset
 from pipeline.energy import FrameEnergy
 from pipeline.frame import Frame
 from pipeline.io.recording import Recording
-from pipeline.kinematics import DEFAULT_REST, PARENT_ARRAY, BodyModel, Kinematics, mirrored_angles
+from pipeline.kinematics import (
+    DEFAULT_REST,
+    PARENT_ARRAY,
+    BodyModel,
+    Kinematics,
+    ball_joint_angles,
+    mirrored_angles,
+)
 from pipeline.lift import kinect_style_spine, lift_keypoints
 from pipeline.lm import LMSettings
+from pipeline.rotations import nearest_equivalent_angles, wrapped_to
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import BONES, JOINTS, KINEFIT15, MIRROR, get_layout, joint_index
 from pipeline.visibility import visibility
@@ -333,6 +341,7 @@ class Fuser:
         self.config = config or FusionConfig()
         self.kinematics = Kinematics()
         self.mirror_partner, self.mirror_sign = mirrored_angles(self.kinematics.angle_index)
+        self.ball_angles = ball_joint_angles(self.kinematics.angle_index)
         self.given_body = body
         self.reset()
 
@@ -721,7 +730,10 @@ class Fuser:
         paired = self.mirror_partner >= 0
         mirror[~paired] = 0.0
         partner = np.where(paired, self.mirror_partner, np.arange(len(bone)))
-        mirrored = self.mirror_sign * self._predicted_theta()[6:][partner]
+        mirrored = wrapped_to(self.mirror_sign * self._predicted_theta()[6:][partner],
+                               self.theta[6:])  # fmt: skip
+        balls = self.ball_angles  # a ball joint's three angles: either triplet, the nearer
+        mirrored[balls] = nearest_equivalent_angles(mirrored[balls], self.theta[6:][balls])
         centre = self.theta.copy()
         centre[6:] = (self.config.w_theta * self.theta[6:] + mirror * mirrored) / (
             self.config.w_theta + mirror

@@ -112,6 +112,14 @@ def mirrored_angles(angle_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return partner, np.where(angle_index[:, 1] == 0, 1.0, -1.0)
 
 
+def ball_joint_angles(angle_index: np.ndarray) -> np.ndarray:
+    """(B, 3) indices into the free angles of ``angle_index``: (α, β, γ) of each bone whose
+    three angles are all free (the shoulders' and hips' ball joints)."""
+    index = {(b, a): k for k, (b, a) in enumerate(angle_index.tolist())}
+    bones = sorted({b for b, _ in index if all((b, a) in index for a in range(3))})
+    return np.array([[index[(b, a)] for a in range(3)] for b in bones], dtype=np.int64)
+
+
 @dataclass(frozen=True)
 class Pose:
     """Forward-kinematics result, kept for the Jacobian at the same θ."""

@@ -40,3 +40,24 @@ def axis_rotation(angle: np.ndarray, axis: int) -> np.ndarray:
     out[..., i, j] = -s
     out[..., j, i] = s
     return out
+
+
+def nearest_equivalent_angles(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The Euler angles (..., 3) = (x, y, z) of the same rotations that lie nearest to
+    ``reference`` (..., 3): every angle moved by whole turns, and the other of the two
+    triplets of each rotation, Rz(z)·Ry(y)·Rx(x) = Rz(z + π)·Ry(π − y)·Rx(x + π), taken
+    where it is nearer. Ties between two fits' angles (one limb's against its mirror's)
+    must not pull across a turn the fits never made."""
+    angles, reference = np.asarray(angles, np.float64), np.asarray(reference, np.float64)
+    other = angles + np.array([np.pi, 0.0, np.pi])
+    other[..., 1] = np.pi - angles[..., 1]
+    candidates = [wrapped_to(a, reference) for a in (angles, other)]
+    nearer = np.sum((candidates[1] - reference) ** 2, axis=-1) < np.sum(
+        (candidates[0] - reference) ** 2, axis=-1
+    )
+    return np.where(nearer[..., None], candidates[1], candidates[0])
+
+
+def wrapped_to(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``angles`` moved by whole turns to within π of ``reference`` (same shapes)."""
+    return reference + (angles - reference + np.pi) % (2 * np.pi) - np.pi

@@ -515,3 +515,20 @@ def test_an_arm_no_source_reports_follows_the_other_one_mirrored(mirror_weight):
     for sources, mirrored in ((observations, mirror_weight > 0), (tracked, False)):
         weight, _ = fuser._angle_prior(sources, blind)
         assert (weight > fuser.config.w_theta).any() == mirrored
+
+
+def test_the_mirror_tie_never_pulls_across_a_turn(session):
+    """A thigh turned by β = 3.24 and its mirror's by −3.03 (the same pose a turn apart,
+    as a deep squat's fit had them): the tie's centre stays by 3.24, not halfway at 0.1."""
+    fuser = Fuser()
+    for i, pose in enumerate(session.truth[:5]):
+        lift = Observation("lift", pose, np.ones(15), np.array([0.052, 0.0, 0.0]))
+        fuser.step_observations([lift], i / 30, i)
+    index = {tuple(row): k + 6 for k, row in enumerate(fuser.kinematics.angle_index.tolist())}
+    left, right = index[(joint_index("left_knee"), 1)], index[(joint_index("right_knee"), 1)]
+    fuser.theta[left], fuser.theta[right], fuser.theta_step = 3.24, 3.03, None
+    blind = np.zeros(15)
+    blind[joint_index("left_knee")] = 1.0
+    weight, centre = fuser._angle_prior([lift], blind)
+    assert weight[left] > fuser.config.w_theta
+    assert centre[left] == pytest.approx(3.24, abs=0.3)
