@@ -718,7 +718,9 @@ class Fuser:
         the sources only guess (side on, the SDK's far leg 16-19 cm off, the lift's 24-32
         cm). "Sees": the fit's visibility (``blind``), except where the SDK says it tracks
         the joint (on real Kinect data it tracks many a joint the geometry calls hidden;
-        mirrored there, UI-PRMD's one-sided moves left the raw skeleton 17.5 → 19.6 mm)."""
+        mirrored there, UI-PRMD's one-sided moves left the raw skeleton 17.5 → 19.6 mm).
+        The mirrored angles are taken nearest the limb's own (by whole turns, and either
+        Euler triplet of a ball joint): two fits of one pose may lie a turn apart."""
         weight = np.full(self.kinematics.n_params, self.config.w_theta)
         sdk = next((o for o in observations if o.source == KINECT), None)
         if sdk is not None:
