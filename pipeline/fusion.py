@@ -732,8 +732,8 @@ class Fuser:
         paired = self.mirror_partner >= 0
         mirror[~paired] = 0.0
         partner = np.where(paired, self.mirror_partner, np.arange(len(bone)))
-        mirrored = wrapped_to(self.mirror_sign * self._predicted_theta()[6:][partner],
-                               self.theta[6:])  # fmt: skip
+        mirrored = self.mirror_sign * self._predicted_theta()[6:][partner]
+        mirrored = wrapped_to(mirrored, self.theta[6:])
         balls = self.ball_angles  # a ball joint's three angles: either triplet, the nearer
         mirrored[balls] = nearest_equivalent_angles(mirrored[balls], self.theta[6:][balls])
         centre = self.theta.copy()

@@ -99,13 +99,18 @@ PARENT_ARRAY = np.array(PARENTS)
 assert (PARENT_ARRAY[1:] < np.arange(1, N_JOINTS)).all()  # the kernels walk joints in order
 
 
+def _angle_positions(angle_index: np.ndarray) -> dict[tuple[int, int], int]:
+    """(bone, axis) → its position among the free angles."""
+    return {(b, a): k for k, (b, a) in enumerate(angle_index.tolist())}
+
+
 def mirrored_angles(angle_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per free angle of ``angle_index`` ((K, 2): bone, axis), the other side's same angle
     (−1 on the trunk's midline) and the sign that mirrors it. The rest directions are
     mirror images across the pelvis's x = 0 plane and S·Rz(γ)·Ry(β)·Rx(α)·S =
     Rz(−γ)·Ry(−β)·Rx(α) for S = diag(−1, 1, 1), so the other side's bone takes α as it is
     and β, γ negated."""
-    index = {(b, a): k for k, (b, a) in enumerate(angle_index.tolist())}
+    index = _angle_positions(angle_index)
     partner = np.array(
         [-1 if MIRROR[b] == b else index[(int(MIRROR[b]), a)] for b, a in angle_index.tolist()]
     )
@@ -115,7 +120,7 @@ def mirrored_angles(angle_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def ball_joint_angles(angle_index: np.ndarray) -> np.ndarray:
     """(B, 3) indices into the free angles of ``angle_index``: (α, β, γ) of each bone whose
     three angles are all free (the shoulders' and hips' ball joints)."""
-    index = {(b, a): k for k, (b, a) in enumerate(angle_index.tolist())}
+    index = _angle_positions(angle_index)
     bones = sorted({b for b, _ in index if all((b, a) in index for a in range(3))})
     return np.array([[index[(b, a)] for a in range(3)] for b in bones], dtype=np.int64)
 
