@@ -19,8 +19,10 @@ depth under each keypoint. We register only what a keypoint needs, vectorised ov
 3. the median of the cluster's distance along the ray is the body surface; the joint centre
    lies behind it by the limb's radius (:data:`SURFACE_TO_CENTRE_M`, typical adult segment
    half-depths), so the point is placed that much further along the ray.
-The confidence is the 2D confidence times the depth support (the share of the expected
-window pixels that made the cluster, saturating at 30 %). A keypoint that finds no depth
+An ankle's depth is read a few pixels up its 2D shank (:func:`_depth_sample_pixels`) and
+the point put on the ankle's own ray at that depth. The confidence is the 2D confidence
+times the depth support (the share of the expected window pixels that made the cluster,
+saturating at 30 %). A keypoint that finds no depth
 (beyond the depth camera's range or image, no usable pixels) keeps its unit view ray and its
 2D confidence (``rays``, ``ray_confidence``): the fuser can still use its direction.
 """
@@ -55,6 +57,8 @@ RADIUS_M = 0.03
 EDGE_STEP_M = 0.05
 CLUSTER_M = 0.08
 FULL_SUPPORT = 0.3
+ANKLE_SAMPLE_UP_PX = 6.0  # colour pixels, about a 2D ankle's downward error at 4.5 m
+_ANKLE_KNEE = ((11, 10), (14, 13))
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,21 @@ def _surface_along_rays(depth_m: np.ndarray, rays: np.ndarray, rig: CameraRig) -
     return np.where(found, zs[first] * scale, np.nan)
 
 
+def _depth_sample_pixels(pixels: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Where each keypoint's depth is read: its own pixel, but an ankle's a few pixels up
+    its shank. Below the ankle the top of the foot slopes toward the camera, so an ankle
+    keypoint that lands low reads the foot (13 cm too near at 4.5 m, where a 2D ankle sits
+    ~8 px low) while one that lands high reads the shin, about as deep as the ankle."""
+    sample = pixels.copy()
+    for ankle, knee in _ANKLE_KNEE:
+        if valid[ankle] and valid[knee]:
+            up = pixels[knee] - pixels[ankle]
+            length = np.linalg.norm(up)
+            if length > 0:
+                sample[ankle] += up * min(ANKLE_SAMPLE_UP_PX / length, 0.5)
+    return sample
+
+
 def lift_keypoints(
     pixels: np.ndarray, confidence: np.ndarray, depth: np.ndarray, rig: CameraRig
 ) -> Lifted:
@@ -138,13 +157,15 @@ def lift_keypoints(
     if depth is None or not valid.any():
         return Lifted(out, out_conf)
     idx = np.flatnonzero(valid)
-    rays = _color_rays(pixels[idx], rig)
+    own_rays = _color_rays(pixels[idx], rig)
     all_rays = np.full((n, 3), np.nan)
-    all_rays[idx] = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    all_rays[idx] = own_rays / np.linalg.norm(own_rays, axis=1, keepdims=True)
+    sample = _depth_sample_pixels(pixels, valid)[idx]
+    rays = _color_rays(sample, rig)
     depth_m = depth.astype(np.float32) / 1000.0
     z0 = _surface_along_rays(depth_m, rays, rig)
     hit = np.isfinite(z0)
-    idx, rays, z0 = idx[hit], rays[hit], z0[hit]
+    idx, rays, own_rays, z0, sample = idx[hit], rays[hit], own_rays[hit], z0[hit], sample[hit]
     if idx.size == 0:
         ray_conf = np.where(valid, confidence, 0.0)
         return Lifted(out, out_conf, all_rays, ray_conf)
@@ -171,7 +192,7 @@ def lift_keypoints(
     win_px = np.stack([uu[:, 1:-1, 1:-1], vv[:, 1:-1, 1:-1]], axis=-1)
     color_px, points = register_depth_pixels(core, win_px, rig)
     radius_px = rig.color.fx * RADIUS_M / z0
-    near = np.linalg.norm(color_px - pixels[idx, None, None, :], axis=-1) < radius_px[:, None, None]
+    near = np.linalg.norm(color_px - sample[:, None, None, :], axis=-1) < radius_px[:, None, None]
     usable &= near
     ranges = np.where(usable, np.linalg.norm(points, axis=-1), np.nan)
     count = usable.sum(axis=(1, 2))
@@ -180,8 +201,9 @@ def lift_keypoints(
     good = count > 0
     surface = np.full(len(idx), np.nan)
     surface[good] = np.nanmedian(ranges[good].reshape(good.sum(), -1), axis=1)
-    unit = rays / np.linalg.norm(rays, axis=1, keepdims=True)
-    lifted = unit * (surface + SURFACE_TO_CENTRE_M[idx])[:, None]
+    # on the keypoint's own ray at the depth (colour Z) read where it was sampled
+    surface *= np.linalg.norm(own_rays, axis=1) / np.linalg.norm(rays, axis=1)
+    lifted = all_rays[idx] * (surface + SURFACE_TO_CENTRE_M[idx])[:, None]
     out[idx[good]] = lifted[good]
     out_conf[idx[good]] = confidence[idx[good]] * support[good]
     # a keypoint without depth (beyond the depth camera's range or image, a surface it

@@ -95,3 +95,26 @@ def test_lift_on_simulator_frames_is_close_to_the_truth():
     errors = np.array(errors)
     assert np.isfinite(errors).mean() > 0.9
     assert np.nanmedian(errors) < 0.045
+
+
+def test_an_ankle_keypoint_that_lands_on_the_foot_reads_the_shin_depth():
+    """Below the ankle the top of the foot comes toward the camera: a keypoint a centimetre
+    low must not lift the ankle onto it (the 2D ankle sits low at small image scale)."""
+    ankle = np.array([0.1, -0.3, 3.0])  # depth-camera frame, y up
+    knee = ankle + np.array([0.0, 0.4, 0.0])
+    depth = _plane(3.0)
+    row = int(np.ceil(RIG.depth.project(ankle[None])[0, 1]))
+    depth[row + 1 :] = 2870  # the foot, 13 cm nearer, from just below the ankle down
+    pixels = np.full((15, 2), np.nan)
+    conf = np.zeros(15)
+    low = ankle - np.array([0.0, 0.012, 0.0])  # the keypoint lands 1.2 cm low, on the foot
+    pixels[[10, 11]] = RIG.color.project(RIG.depth_to_color(np.stack([knee, low])))
+    conf[[10, 11]] = 1.0
+    lifted = lift_keypoints(pixels, conf, depth, RIG)
+    lifted_ankle = RIG.color_to_depth(lifted.positions[11])
+    surface_z = lifted_ankle[2] - SURFACE_TO_CENTRE_M[11] * (
+        lifted_ankle[2] / np.linalg.norm(lifted_ankle)
+    )
+    assert abs(surface_z - 3.0) < 0.02  # the shin's depth, not the foot's 2.87 m
+    # and the ankle stays on its own keypoint's ray
+    np.testing.assert_allclose(RIG.color.project(lifted.positions[11]), pixels[11], atol=1e-6)
