@@ -33,7 +33,10 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   and right in side views, the SDK its legs);
 - **robust** weights: a joint far from both its constant-velocity prediction and the other
   source (a glitch, a swap, a wrong guess) is down-weighted by a Cauchy weight, so it
-  cannot drag the fit;
+  cannot drag the fit; but a joint that got "far" without leaving its own
+  track (a glitch jumps; this is the fit running off, e.g. a fast hand extrapolated while
+  the other source drops out) is followed again at once when no source agrees with the
+  fit, not after ``outlier_frames``;
 - **calibrated bones**: lengths are fitted with the angles during a calibration window
   (paper: in every frame), tied to and then held at the sources' own estimate; the held
   lengths are re-estimated every ``length_update_frames`` from a longer window
@@ -165,7 +168,7 @@ class FusionConfig:
     inferred_weight: float = 0.25  # an SDK joint it only guessed, against a tracked one (1)
     robust: bool = True
     occluder_margin_m: float = 0.1  # a lifted joint this much nearer than the fit: on the occluder
-    robust_scale_m: float = 0.06
+    robust_scale_m: float = 0.06  # Cauchy scale; also: a joint further off its own track jumped
     outlier_frames: int = 8  # longer than a glitch: a joint this long "far" is re-acquired
     alignment: Literal["paper", "weighted"] = "weighted"
     align_smoothing: float = 0.05  # EWMA factor per frame for the weighted offset
@@ -357,6 +360,8 @@ class Fuser:
         self.offsets: dict[str, np.ndarray] = {}  # per camera-side source, to the SDK's frame
         self.shifts: dict[str, np.ndarray] = {}  # by source: the shift _align applied last
         self.outlier_streak: dict[int, np.ndarray] = {}  # by number of sources
+        self.outlier_jumped: dict[int, np.ndarray] = {}  # ... and off its own track since
+        self.tracks: dict[str, list[np.ndarray]] = {}  # by source: its last two observations
         self.anchored = np.zeros(len(JOINTS), bool)  # last frame a source saw it, agreeing
 
         self.calibration_frames_seen = 0
@@ -601,10 +606,14 @@ class Fuser:
         (the view ray) is still right, its depth is not. Such a joint is moved along its
         ray to the fit's predicted depth, so it constrains the fit across the ray only.
         "Far nearer" is ``occluder_margin_m``, or ``hidden_margin_m`` for a joint the
-        predicted pose hides from that camera (:mod:`pipeline.visibility`)."""
+        predicted pose hides from that camera (:mod:`pipeline.visibility`). Not a joint the
+        SDK tracks within ``robust_scale_m`` of it: two sources that agree outvote the fit
+        (else a fit gone 13 cm deep at the far hip moved the lift's hip, right but nearer,
+        there, where it then "agreed" with the fit, which held it for the rest of a session)."""
         prediction = self._prediction()
         if prediction is None or not np.isfinite(self.config.occluder_margin_m):
             return observations
+        sdk = next((o for o in observations if o.source == KINECT), None)
         out = []
         for s, obs in enumerate(observations):
             if obs.source == KINECT:
@@ -620,6 +629,10 @@ class Fuser:
                 ray = (obs.positions - eye) / distance[:, None]
                 predicted = np.einsum("ij,ij->i", prediction - eye, ray)
                 behind = predicted - distance > margin
+                if sdk is not None:
+                    gap = np.linalg.norm(obs.positions - sdk.positions, axis=1)
+                    tracked = sdk.confidence > INFERRED_CONFIDENCE
+                    behind &= ~(tracked & (gap < self.config.robust_scale_m))
             if not behind.any():
                 out.append(obs)
                 continue
@@ -685,11 +698,33 @@ class Fuser:
         # is the one that is wrong there (an occluded joint lifted onto the occluder)
         streak = self.outlier_streak.setdefault(len(observations), np.zeros(conf.shape, int))
         streak[:] = np.where(flagged, streak + 1, 0)
+        # ... and a joint flagged without ever leaving its own track was not a glitch
+        # either: the fit ran off (a fast hand extrapolated while the other source
+        # dropped out ran 30 cm away from a lone, steady lift within 8 frames)
+        jumped = self.outlier_jumped.setdefault(len(observations), np.zeros(conf.shape, bool))
+        jumped[:] = flagged & (self._left_track(observations) | ((streak > 1) & jumped))
+        steady = flagged & ~jumped
         trusted = ((conf > 0) & ~flagged).sum(axis=0) > 0
-        lost = (streak > self.config.outlier_frames) & ~trusted[None]
+        lost = ((streak > self.config.outlier_frames) | steady) & ~trusted[None]
         robust = np.where(lost, 1.0, robust)
         self.anchored = trusted
         return weights * robust, int(flagged.sum())
+
+    def _left_track(self, observations: list[Observation]) -> np.ndarray:
+        """(S, 15) whether each source's joint is further than ``robust_scale_m`` from its
+        own constant-velocity track (its last two observations; the last one when the one
+        before is missing); True where the source has no track of it (a joint back from a
+        gap is judged as before). Records this frame's observations."""
+        left = np.ones((len(observations), len(JOINTS)), bool)
+        for s, obs in enumerate(observations):
+            past = self.tracks.get(obs.source, [])
+            if past:
+                own = 2 * past[-1] - past[0] if len(past) == 2 else past[-1]
+                own = np.where(np.isfinite(own), own, past[-1])
+                step = np.linalg.norm(obs.positions - own, axis=-1)
+                left[s] = ~(step <= self.config.robust_scale_m)  # NaN: no track
+            self.tracks[obs.source] = [*past[-1:], obs.positions.copy()]
+        return left
 
     def _visibility(
         self, observations: list[Observation], weights: np.ndarray, seen: np.ndarray | None

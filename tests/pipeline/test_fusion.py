@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.energy import FrameEnergy
 from pipeline.fusion import (
+    INFERRED_CONFIDENCE,
     Fuser,
     FusionConfig,
     Observation,
@@ -376,6 +377,29 @@ def test_a_joint_only_one_source_gets_wrong_stays_down_weighted(session):
     assert np.linalg.norm(fused[-20:, 6] - truth[100:120, 6], axis=-1).max() < 0.05
 
 
+def test_a_steady_lone_source_is_followed_when_the_fit_runs_off_a_jump_is_not():
+    """At 4.5 m (observations weigh little against the motion terms) the SDK drops out and
+    the lift alone sees a fast shoulder press, exactly: the extrapolated hand ran 31 cm off
+    it, and the lift, "far" from the fit, was down-weighted for ``outlier_frames``. It
+    never left its own track, so it is followed at once; a jump off it (a 25 cm glitch of
+    4 frames) still is not."""
+    truth = SimulatedSession(
+        SessionSpec(exercise="shoulder_press", reps=2, seed=4, distance=4.5)
+    ).truth[:100]
+    lift = truth.copy()
+    lift[95:99, 8] += (0.25, 0.0, 0.0)
+    fuser = Fuser()
+    fused = []
+    for i in range(len(truth)):
+        sources = [Observation("lift", lift[i], np.ones(15))]
+        if i < 60:
+            sources.insert(0, Observation("kinect", truth[i], np.ones(15)))
+        fused.append(fuser.step_observations(sources, i / 30, i).positions)
+    error = np.linalg.norm(np.array(fused) - truth, axis=-1)
+    assert error[60:95].max() < 0.1
+    assert error[95:99, 8].max() < 0.12  # under half the glitch
+
+
 def test_the_common_frame_lies_between_the_sources(session):
     truth = session.truth[:90]
     kinect_offset, lift_offset = np.array([0.02, 0.0, 0.0]), np.array([0.0, 0.0, -0.03])
@@ -414,6 +438,29 @@ def test_a_joint_lifted_onto_its_occluder_is_put_back_behind_it(session):
         error[margin] = np.linalg.norm(fused[60:, 6] - truth[60:, 6], axis=-1).mean()
     assert error[0.1] < 0.04
     assert error[0.1] < 0.5 * error[np.inf]
+
+
+@pytest.mark.parametrize("sdk_confidence", [1.0, 0.5])
+def test_a_lifted_joint_the_sdk_tracks_alike_is_not_moved_behind_a_fit_gone_deep(
+    session, sdk_confidence
+):
+    """The fit's left hip 13 cm too deep, both sources where the hip is: the lifted hip is
+    not taken for one read off an occluder while the SDK tracks it there too (two agreeing
+    sources outvote the fit); against an SDK that only guesses it, it is."""
+    truth = session.truth[0]
+    deep = truth.copy()
+    deep[9] += 0.13 * truth[9] / np.linalg.norm(truth[9])
+    fuser = Fuser()
+    fuser.history = [deep, deep]
+    confidence = np.ones(15)
+    confidence[9] = sdk_confidence
+    kinect = Observation("kinect", truth, confidence)
+    lift = Observation("lift", truth + 0.01, np.ones(15))
+    moved = fuser._behind_occluders([kinect, lift], None)[1].positions[9]
+    if sdk_confidence > INFERRED_CONFIDENCE:
+        np.testing.assert_allclose(moved, lift.positions[9])
+    else:
+        assert np.linalg.norm(moved - deep[9]) < 0.02
 
 
 def test_a_keypoint_without_depth_constrains_the_fit_across_its_ray(session):
