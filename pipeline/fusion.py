@@ -712,9 +712,10 @@ class Fuser:
 
     def _left_track(self, observations: list[Observation]) -> np.ndarray:
         """(S, 15) whether each source's joint is further than ``robust_scale_m`` from its
-        own constant-velocity track (its last two observations; the last one when the one
-        before is missing); True where the source has no track of it (a joint back from a
-        gap is judged as before). Records this frame's observations."""
+        own constant-velocity track (the source's last two observations, from whenever it
+        was last there; the last one alone where the joint was missing the frame before);
+        True where the source has no track of the joint (missing last time, or a new
+        source). Records this frame's observations."""
         left = np.ones((len(observations), len(JOINTS)), bool)
         for s, obs in enumerate(observations):
             past = self.tracks.get(obs.source, [])

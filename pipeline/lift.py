@@ -22,9 +22,9 @@ depth under each keypoint. We register only what a keypoint needs, vectorised ov
 An ankle's depth is read a few pixels up its 2D shank (:func:`_depth_sample_pixels`) and
 the point put on the ankle's own ray at that depth. The confidence is the 2D confidence
 times the depth support (the share of the expected window pixels that made the cluster,
-saturating at 30 %). A keypoint that finds no depth
-(beyond the depth camera's range or image, no usable pixels) keeps its unit view ray and its
-2D confidence (``rays``, ``ray_confidence``): the fuser can still use its direction.
+saturating at 30 %). A keypoint that finds no depth (beyond the depth camera's range or
+image, no usable pixels) keeps its unit view ray and its 2D confidence (``rays``,
+``ray_confidence``): the fuser can still use its direction.
 """
 
 from __future__ import annotations
