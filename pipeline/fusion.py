@@ -240,6 +240,19 @@ def lift_observation(frame: Frame) -> Observation | None:
     return Observation(LIFT, positions, confidence, eye, rays, ray_confidence)
 
 
+def _sdk_observation(observations: list[Observation]) -> Observation | None:
+    """The SDK skeleton among a frame's observations, if there is one."""
+    return next((o for o in observations if o.source == KINECT), None)
+
+
+def _extrapolated(track: list[np.ndarray]) -> np.ndarray | None:
+    """The next positions of a track at constant velocity (from its last two), its last
+    positions when it has one, None when it is empty."""
+    if len(track) >= 2:
+        return 2 * track[-1] - track[-2]
+    return track[-1] if track else None
+
+
 def _eye(obs: Observation) -> np.ndarray:
     return np.zeros(3) if obs.eye is None else np.asarray(obs.eye, dtype=np.float64)
 
@@ -529,7 +542,7 @@ class Fuser:
         surface-to-centre depths), so a frame between them halves their independent
         offsets instead of inheriting the SDK's whole (dev seeds 11-15, 60 sessions:
         MPJPE 35.7 mm at share 1, 33.4 at 0.5, 33.7-33.9 at 0.3 and 0.7)."""
-        kinect = next((o for o in observations if o.source == KINECT), None)
+        kinect = _sdk_observation(observations)
         out = []
         for obs in observations:
             if obs.source == KINECT:
@@ -568,7 +581,7 @@ class Fuser:
         prediction = self._prediction()
         if prediction is None or self.config.ray_weight <= 0:
             return observations
-        kinect = next((o for o in observations if o.source == KINECT), None)
+        kinect = _sdk_observation(observations)
         if kinect is not None:
             prediction = np.where((kinect.confidence > 0)[:, None], kinect.positions, prediction)
         out = []
@@ -613,7 +626,7 @@ class Fuser:
         prediction = self._prediction()
         if prediction is None or not np.isfinite(self.config.occluder_margin_m):
             return observations
-        sdk = next((o for o in observations if o.source == KINECT), None)
+        sdk = _sdk_observation(observations)
         out = []
         for s, obs in enumerate(observations):
             if obs.source == KINECT:
@@ -649,9 +662,7 @@ class Fuser:
         return self.theta + self.theta_step
 
     def _prediction(self) -> np.ndarray | None:
-        if len(self.history) >= 2:
-            return 2 * self.history[-1] - self.history[-2]
-        return self.history[-1] if self.history else None
+        return _extrapolated(self.history)
 
     def _noise_scale(self, obs: Observation) -> float:
         """How much noisier than at the reference distance a source is now (σ ratio).
@@ -720,7 +731,7 @@ class Fuser:
         for s, obs in enumerate(observations):
             past = self.tracks.get(obs.source, [])
             if past:
-                own = 2 * past[-1] - past[0] if len(past) == 2 else past[-1]
+                own = _extrapolated(past)
                 own = np.where(np.isfinite(own), own, past[-1])
                 step = np.linalg.norm(obs.positions - own, axis=-1)
                 left[s] = ~(step <= self.config.robust_scale_m)  # NaN: no track
@@ -758,7 +769,7 @@ class Fuser:
         The mirrored angles are taken nearest the limb's own (by whole turns, and either
         Euler triplet of a ball joint): two fits of one pose may lie a turn apart."""
         weight = np.full(self.kinematics.n_params, self.config.w_theta)
-        sdk = next((o for o in observations if o.source == KINECT), None)
+        sdk = _sdk_observation(observations)
         if sdk is not None:
             blind = blind * (sdk.confidence <= INFERRED_CONFIDENCE)
         if self.theta is None or self.config.mirror_weight <= 0 or not blind.any():
@@ -795,7 +806,7 @@ class Fuser:
         window = self.config.calibration_frames
         if self.config.hold_lengths and self.config.length_update_frames > 0:
             window = max(window, self.config.length_window)
-        kinect = next((o for o in observations if o.source == KINECT), None)
+        kinect = _sdk_observation(observations)
         geometry = kinect.positions if kinect is not None else None
         if geometry is None:
             geometry = self.history[-1] if self.history else observations[0].positions
