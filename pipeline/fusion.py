@@ -12,7 +12,9 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
 - **confidence-weighted** EIK: each joint of each source weighs by its confidence (tracking
   state for the SDK, 2D confidence × depth support for the lift; a joint the SDK only
   "inferred" weighs ``inferred_weight`` of a tracked one), and by how its noise grows with
-  distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``);
+  distance (the SDK's ∝ z², the lift's ∝ z; see ``_noise_scale``); the motion terms ωS,
+  ωD fall with the least noisy source's weight (``_motion_scale``), so far away they do
+  not outweigh the observations and a fast hand does not lag;
 - **visibility** (:mod:`pipeline.visibility`): on the predicted pose, a joint hidden from
   a source's camera behind another body part weighs ``hidden_weight`` of a seen one, and
   a joint hidden from every source is tied to its own constant-velocity prediction
@@ -163,6 +165,7 @@ class FusionConfig:
     w_theta: float = 1e-2  # angle tie to the last frame, keeps unseen rotations still
     w_length: float = 200.0  # while bones are fitted: tie to the lengths seen so far
     distance_noise: bool = True  # weigh sources by how their noise grows with distance
+    distance_motion: bool = True  # ωS, ωD follow the least noisy source's distance weight
     reference_distance_m: float = 2.5
     confidence_weighting: bool = True
     inferred_weight: float = 0.25  # an SDK joint it only guessed, against a tracked one (1)
@@ -200,6 +203,7 @@ class FusionConfig:
             align_share=1.0,
             hold_lengths=False,
             distance_noise=False,
+            distance_motion=False,
             visibility=False,
             ray_weight=0.0,
             mirror_weight=0.0,
@@ -426,8 +430,8 @@ class Fuser:
             self.history[-1] if self.history else None,
             self.history[-2] if len(self.history) > 1 else None,
             dt,
-            self.config.w_s,
-            self.config.w_d,
+            self.config.w_s * self._motion_scale(observations),
+            self.config.w_d * self._motion_scale(observations),
             fit_lengths=fit_lengths,
             w_theta=w_theta,
             theta_prior=theta_prior,
@@ -674,6 +678,18 @@ class Fuser:
         z = np.nanmedian(obs.positions[:, 2]) if np.isfinite(obs.positions[:, 2]).any() else 0
         ratio = max(float(z) / self.config.reference_distance_m, 1.0)
         return ratio**2 if obs.source == KINECT else ratio
+
+    def _motion_scale(self, observations: list[Observation]) -> float:
+        """The distance weight of the least noisy source, for the motion terms ωS, ωD.
+
+        The observations' weights fall with distance (``_noise_scale``); motion terms that
+        did not would outweigh them far away, and a fast hand at 4.5 m would lag its
+        sources by centimetres. Scaled alike, the balance stays what it is at the reference
+        distance, where ω were chosen.
+        """
+        if not (self.config.distance_noise and self.config.distance_motion):
+            return 1.0
+        return 1.0 / min(self._noise_scale(o) ** 2 for o in observations)
 
     def _weights(self, observations: list[Observation], dt: float) -> tuple[np.ndarray, int]:
         conf = np.stack([o.confidence for o in observations])

@@ -400,6 +400,29 @@ def test_a_steady_lone_source_is_followed_when_the_fit_runs_off_a_jump_is_not():
     assert error[95:99, 8].max() < 0.12  # under half the glitch
 
 
+def test_motion_terms_keep_their_balance_with_the_observations_far_away():
+    """The observations weigh less far away (their noise grows); the motion terms follow
+    the least noisy source's weight, so a fast press seen exactly from 4.5 m lags less than
+    with fixed ωS, ωD, and the energy's ωS to observation-weight ratio is the 2.5 m one."""
+    ratios, lag = {}, {}
+    for distance, scaled in ((2.5, True), (4.5, True), (4.5, False)):
+        truth = SimulatedSession(
+            SessionSpec(exercise="shoulder_press", reps=2, seed=4, distance=distance)
+        ).truth
+        fuser = Fuser(FusionConfig(distance_motion=scaled))
+        fused = []
+        for i in range(len(truth)):
+            sources = [Observation(s, truth[i], np.ones(15)) for s in ("kinect", "lift")]
+            fused.append(fuser.step_observations(sources, i / 30, i).positions)
+        energy = fuser.last_problem[0]
+        ratios[distance, scaled] = energy.w_s / energy.weights[:2].max()
+        hands = np.linalg.norm(np.array(fused)[40:] - truth[40:], axis=-1)[:, [8, 11]]
+        lag[distance, scaled] = hands.max()
+    np.testing.assert_allclose(ratios[4.5, True], ratios[2.5, True], rtol=1e-9)
+    assert ratios[4.5, False] > 3 * ratios[4.5, True]
+    assert lag[4.5, True] < 0.85 * lag[4.5, False]
+
+
 def test_the_common_frame_lies_between_the_sources(session):
     truth = session.truth[:90]
     kinect_offset, lift_offset = np.array([0.02, 0.0, 0.0]), np.array([0.0, 0.0, -0.03])
