@@ -55,6 +55,7 @@ from pipeline.coach.features import (
 )
 from pipeline.coach.form import FormModel, fit_form, form_summary
 from pipeline.coach.segmentation import MotionAxis, motion_axes
+from pipeline.coach.sides import movement, moving_like, one_side
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 
@@ -115,6 +116,7 @@ class ExerciseModel:
     spread: float  # largest LOO value among all its templates, equal weights ("unknown")
     usual: np.ndarray  # (C,) usual deviation between correct people per channel (cues)
     form: FormModel | None = None  # standard or needs correction (pipeline.coach.form)
+    form_movement: np.ndarray | None = None  # how the form references move (sides.movement)
     separation: float = math.inf  # median nearest value to another exercise's templates
 
     @property
@@ -181,13 +183,18 @@ def build_model(
         _nearest_others(correct, [groups[i] for i in chosen], weights, config.window), c
     )
     two_class = any(not t.correct for t in templates)  # fit_form fits two classes then
-    summaries = [form_summary(v[:, LIMB_CHANNELS], two_class) for v in values]
+    references = one_side(values)  # a rep is judged against references of one side
+    moves = [m for m in (movement(v) for v in references) if m is not None]
+    summaries = [form_summary(v[:, LIMB_CHANNELS], two_class) for v in references]
     form = fit_form(
         [summaries[i] for i in chosen],
         [templates[i].group for i in chosen],
         [s for s, t in zip(summaries, templates, strict=True) if not t.correct],
     )
-    return ExerciseModel(name, templates, values, weights, max(spread, 1e-6), usual, form)
+    return ExerciseModel(
+        name, templates, values, weights, max(spread, 1e-6), usual, form,
+        np.median(moves, axis=0) if moves else None,
+    )  # fmt: skip
 
 
 def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> None:
@@ -390,7 +397,8 @@ class Coach:
             )
             if match and match[0].alignment.value < value:
                 nearest_error = model.templates[errs[match[0].index]]
-        summary = form_summary(rep.values[:, LIMB_CHANNELS], model.form.two_class)
+        turned = moving_like(rep.values, model.form_movement)
+        summary = form_summary(turned[:, LIMB_CHANNELS], model.form.two_class)
         standard = model.form.standard(summary)
         if standard:
             nearest_error = None  # a standard rep is not "like a mistake"

@@ -76,6 +76,11 @@ CHANNELS: tuple[str, ...] = (
     *(f"{STANCE}_{axis}" for axis in STANCE_AXES),
 )
 """Channel names: joint angles, segment directions, the stance."""
+SEGMENT_COLUMNS = np.array(
+    [[CHANNELS.index(f"{name}_{axis}") for axis in AXES] for name, *_ in SEGMENTS]
+)
+"""(S, 3) feature columns of each segment's direction."""
+DIRECTION_COLUMNS = SEGMENT_COLUMNS.ravel()
 LIMB_CHANNELS = slice(0, len(ANGLES) + len(AXES) * len(SEGMENTS))
 """The joint angles and segment directions: what a rep moves. The form model reads only
 these; the stance is mostly held, says more about the person than about the rep, and

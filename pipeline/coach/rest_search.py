@@ -18,8 +18,8 @@ import warnings
 import numpy as np
 from scipy.ndimage import median_filter
 
+from pipeline.coach.features import SEGMENT_COLUMNS
 from pipeline.coach.segmentation import (
-    SEGMENT_COLUMNS,
     Hysteresis,
     RepSpan,
     SegmenterConfig,

@@ -48,7 +48,7 @@ within 0.5 s.
   set that alternates sides, the other side's rep counts at once when the levels and
   recognition both say it was that side (:meth:`TemplateSegmenter._other_side`). Templates
   of a one-sided move done with either limb are turned to one side before its axis is
-  taken (:func:`_one_side`).
+  taken (:func:`pipeline.coach.sides.one_side`).
 - :class:`RepSegmenter` (no templates, e.g. while a coach records a new exercise): the mean
   of the two largest rotations (radians) of any body segments away from a resting pose
   learnt while idle, median-filtered over 9 frames: a one-arm movement moves one or two
@@ -69,16 +69,9 @@ from functools import partial
 
 import numpy as np
 
-from pipeline.coach.features import CHANNELS, SEGMENTS, Features
+from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, Features
 from pipeline.coach.phase import phase
-
-SEGMENT_COLUMNS = np.array(
-    [[CHANNELS.index(f"{name}_{axis}") for axis in "xyz"] for name, _, _ in SEGMENTS]
-)
-"""(S, 3) feature columns of each segment's direction."""
-DIRECTION_COLUMNS = SEGMENT_COLUMNS.ravel()
-ASYMMETRIC_COSINE = 0.9  # a move whose mirror image moves less alike than this is one-sided
-SIDE_MARGIN = 0.5  # a template is the other side's when mirrored it is this much more alike
+from pipeline.coach.sides import ASYMMETRIC_COSINE, filled, one_side, rest_and_peak
 
 
 @dataclass(frozen=True)
@@ -334,64 +327,7 @@ class MotionAxis:
     rest: np.ndarray  # (S·3,) segment directions at rest
     gain: np.ndarray  # (S·3,) peak − rest, divided by its squared norm
     curves: tuple[np.ndarray, ...] = ()  # each template's level, frame by frame
-    either_side: bool = False  # its templates were done with both limbs (turned: _one_side)
-
-
-def _filled(values: np.ndarray) -> np.ndarray:
-    """Unseen values replaced by the channel's mean (0 when never seen)."""
-    with np.errstate(all="ignore"):
-        fill = np.nan_to_num(np.nanmean(values, axis=0))
-    return np.where(np.isfinite(values), values, fill)
-
-
-def _rest_and_peak(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """A template's resting pose (median of its first and last frames: a rep starts and
-    ends at rest) and peak (mean of the frames ≥ 80 % of the way furthest from rest)."""
-    x = _filled(values)
-    rest = np.median(np.vstack([x[:3], x[-3:]]), axis=0)
-    distance = np.linalg.norm((x - rest)[:, DIRECTION_COLUMNS], axis=1)
-    if len(x) < 2 or distance.max() <= 0:
-        return None
-    return rest, x[distance >= 0.8 * distance.max()].mean(axis=0)
-
-
-def _one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
-    """The templates of a one-sided move turned to one side: a template is mirrored when its
-    mirror image clearly moves more like the template that moves most (cosines of their
-    movements at least ``SIDE_MARGIN`` apart). Enrolled with either limb (a person who steps
-    with the other leg, trunk tilts to the left and to the right cut as separate reps) the
-    median peak would lie half-way between the sides, on an axis that neither side moves
-    along. On UI-PRMD a subject's hurdle steps with the other leg differ by 0.84-0.97,
-    noisy inline lunges (arms drifting behind the back) by at most 0.35: those stay. A
-    symmetric move (its mirror image moves alike, as for
-    :meth:`TemplateSegmenter._asymmetric`) is left as recorded."""
-    steps: list[np.ndarray | None] = []
-    for values in templates:
-        rest_peak = _rest_and_peak(values)
-        steps.append(None if rest_peak is None else rest_peak[1] - rest_peak[0])
-    sized = [step for step in steps if step is not None]
-    if not sized:
-        return templates
-    largest = max(sized, key=lambda step: np.linalg.norm(step[DIRECTION_COLUMNS]))
-    reference = largest[DIRECTION_COLUMNS]
-    mirrored_reference = Features(largest[None]).mirrored().values[0, DIRECTION_COLUMNS]
-    if mirrored_reference @ reference >= ASYMMETRIC_COSINE * (reference @ reference):
-        return templates
-    turned = []
-    for values, step in zip(templates, steps, strict=True):
-        if step is not None:
-            mirrored = Features(step[None]).mirrored().values[0]
-            gain = _cosine(mirrored[DIRECTION_COLUMNS], reference) - _cosine(
-                step[DIRECTION_COLUMNS], reference
-            )
-            if gain >= SIDE_MARGIN:
-                values = Features(values).mirrored().values
-        turned.append(values)
-    return turned
-
-
-def _cosine(a: np.ndarray, b: np.ndarray) -> float:
-    return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+    either_side: bool = False  # its templates were done with both limbs (turned: sides.one_side)
 
 
 def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
@@ -401,9 +337,9 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
     templates mirrored)."""
     axes = []
     for name, recorded in exercises.items():
-        templates = _one_side(recorded)
+        templates = one_side(recorded)
         either_side = any(a is not b for a, b in zip(templates, recorded, strict=True))
-        found = [rp for rp in (_rest_and_peak(v) for v in templates) if rp is not None]
+        found = [rp for rp in (rest_and_peak(v) for v in templates) if rp is not None]
         if not found:
             continue
         rows = np.vstack(
@@ -415,7 +351,7 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
             continue
         gain = step / np.dot(step, step)
         curves = tuple(
-            np.ascontiguousarray((_filled(v)[:, DIRECTION_COLUMNS] - rest) @ gain)
+            np.ascontiguousarray((filled(v)[:, DIRECTION_COLUMNS] - rest) @ gain)
             for v in templates
             if len(v) >= 2
         )

@@ -55,6 +55,32 @@ def test_a_left_limb_rep_matches_a_right_limb_template_and_names_the_left(librar
     assert "left" in cues and "right" not in cues
 
 
+def test_references_done_with_either_leg_judge_reps_as_one_sided_references_do(tmp_path):
+    """A one-sided move enrolled by people who used different legs: the form model's
+    references are turned to one side, so they judge like references all done with the
+    right leg (mixed, their spread was the two sides', and a low step scored 47 of 100,
+    against 0.4); a rep and its mirror image are judged the same."""
+    scores = {}
+    for sides in (("right", "left", "right", "left"), ("right",) * 4):
+        lib = TemplateLibrary(tmp_path / "-".join(sides), create=True)
+        for seed, side in enumerate(sides, start=1):
+            for rep in _reps(SessionSpec(exercise="hurdle_step", reps=2, seed=seed, side=side)):
+                lib.add(rep, "hurdle_step", group=f"person-{seed}")
+        coach = Coach(lib)
+        for side in ("right", "left"):
+            for error in (None, "low_step"):
+                spec = SessionSpec(
+                    exercise="hurdle_step", reps=1, seed=9, side=side, form_error=error
+                )
+                result = coach.score_sequence(_reps(spec)[0])
+                assert result.exercise == "hurdle_step"
+                assert result.standard == (error is None)
+                scores[sides, side, error] = result.score
+    for key, score in scores.items():
+        assert score == pytest.approx(scores[("right",) * 4, *key[1:]], abs=1.0)
+    assert max(s for (_, _, error), s in scores.items() if error) < 10
+
+
 def test_a_form_error_scores_lower_than_a_good_rep(library):
     coach = Coach(library)
     good = coach.score_sequence(_reps(SessionSpec(exercise="deep_squat", reps=1, seed=8))[0])

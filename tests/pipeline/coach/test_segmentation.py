@@ -6,17 +6,16 @@ import pytest
 
 from pipeline.coach.coach import Coach
 from pipeline.coach.evaluation import _coach, load_uiprmd
-from pipeline.coach.features import Features, compute_features
+from pipeline.coach.features import DIRECTION_COLUMNS, Features, compute_features
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
 from pipeline.coach.segmentation import (
-    DIRECTION_COLUMNS,
     Hysteresis,
     SegmenterConfig,
     TemplateSegmenter,
-    _one_side,
     motion_axes,
 )
+from pipeline.coach.sides import one_side
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -185,10 +184,10 @@ def test_templates_of_either_limb_give_the_axis_of_one_side():
     lies between the sides and neither side's reps reach it."""
     right = _truth_reps("hurdle_step", 1) + _truth_reps("hurdle_step", 2)
     left = _truth_reps("hurdle_step", 3, side="left") + _truth_reps("hurdle_step", 4, side="left")
-    one_side = motion_axes({"hurdle_step": right + _truth_reps("hurdle_step", 5)})[0]
+    right_only = motion_axes({"hurdle_step": right + _truth_reps("hurdle_step", 5)})[0]
     either, either_mirrored = motion_axes({"hurdle_step": right + left})
-    norms = np.linalg.norm(either.gain) * np.linalg.norm(one_side.gain)
-    assert either.gain @ one_side.gain / norms > 0.97
+    norms = np.linalg.norm(either.gain) * np.linalg.norm(right_only.gain)
+    assert either.gain @ right_only.gain / norms > 0.97
     for rep in left:  # each left rep rises to the mirrored axis's peak
         level = (rep[:, DIRECTION_COLUMNS] - either_mirrored.rest) @ either_mirrored.gain
         assert level.max() > 0.7
@@ -197,7 +196,7 @@ def test_templates_of_either_limb_give_the_axis_of_one_side():
 
 def test_a_symmetric_movements_templates_are_left_as_recorded():
     squats = _truth_reps("deep_squat", 1) + _truth_reps("deep_squat", 2)
-    assert all(a is b for a, b in zip(_one_side(squats), squats, strict=True))
+    assert all(a is b for a, b in zip(one_side(squats), squats, strict=True))
 
 
 @pytest.fixture(scope="module")
