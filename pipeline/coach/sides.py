@@ -80,12 +80,12 @@ def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def moving_like(values: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
-    """``values`` as done or mirrored, whichever moves more like ``reference`` (a
-    :func:`movement`): a mirror image is the same movement done with the other limb, and
-    of a symmetric exercise, the same movement."""
+    """``values`` mirrored when its mirror image clearly moves more like ``reference`` (a
+    :func:`movement`; by ``SIDE_MARGIN``, as :func:`one_side` turns a template), else as
+    given: a mirror image is the same movement done with the other limb."""
     step = movement(values)
     if reference is None or step is None:
         return values
-    if cosine(_mirrored_movement(step), reference) > cosine(step, reference):
+    if cosine(_mirrored_movement(step), reference) - cosine(step, reference) >= SIDE_MARGIN:
         return Features(values).mirrored().values
     return values
