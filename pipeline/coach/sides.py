@@ -7,8 +7,8 @@ same sequences, some mirrored (left and right swapped).
 People do a one-sided move with whichever limb they like. References recorded with both
 would put the movement's median half-way between the sides, on an axis neither side moves
 along (the segmenter's motion axes), and widen the spread the form model judges a rep
-against. So references are turned to one side (:func:`one_side`) and a rep is judged
-turned to the side it moves more like (:func:`moving_like`).
+against. So references are turned to one side (:func:`one_side`), and a rep is judged
+mirrored where its mirror image clearly moves more like them (:func:`moving_like`).
 """
 
 from __future__ import annotations
