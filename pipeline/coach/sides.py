@@ -13,6 +13,8 @@ mirrored where its mirror image clearly moves more like them (:func:`moving_like
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from pipeline.coach.features import CHANNELS, DIRECTION_COLUMNS, Features
@@ -23,7 +25,8 @@ SIDE_MARGIN = 0.5  # a template is the other side's when mirrored it is this muc
 
 def filled(values: np.ndarray) -> np.ndarray:
     """Unseen values replaced by the channel's mean (0 when never seen)."""
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a channel never seen: NaN, then 0
         fill = np.nan_to_num(np.nanmean(values, axis=0))
     return np.where(np.isfinite(values), values, fill)
 
