@@ -422,6 +422,7 @@ class Fuser:
         fit_lengths = not self.calibrated or not self.config.hold_lengths
         if fit_lengths or self.config.length_update_frames > 0:
             self._observe_lengths(measured, weights)
+        motion = self._motion_scale(observations)
         energy = FrameEnergy(
             self.kinematics,
             self.body,
@@ -430,8 +431,8 @@ class Fuser:
             self.history[-1] if self.history else None,
             self.history[-2] if len(self.history) > 1 else None,
             dt,
-            self.config.w_s * self._motion_scale(observations),
-            self.config.w_d * self._motion_scale(observations),
+            self.config.w_s * motion,
+            self.config.w_d * motion,
             fit_lengths=fit_lengths,
             w_theta=w_theta,
             theta_prior=theta_prior,

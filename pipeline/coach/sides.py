@@ -54,7 +54,7 @@ def _mirrored_movement(step: np.ndarray) -> np.ndarray:
     return Features(full[None]).mirrored().values[0, DIRECTION_COLUMNS]
 
 
-def cosine(a: np.ndarray, b: np.ndarray) -> float:
+def _cosine(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
 
 
@@ -75,7 +75,7 @@ def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
     turned = []
     for values, step in zip(templates, steps, strict=True):
         if step is not None:
-            gain = cosine(_mirrored_movement(step), reference) - cosine(step, reference)
+            gain = _cosine(_mirrored_movement(step), reference) - _cosine(step, reference)
             if gain >= SIDE_MARGIN:
                 values = Features(values).mirrored().values
         turned.append(values)
@@ -89,6 +89,6 @@ def moving_like(values: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
     step = movement(values)
     if reference is None or step is None:
         return values
-    if cosine(_mirrored_movement(step), reference) - cosine(step, reference) >= SIDE_MARGIN:
+    if _cosine(_mirrored_movement(step), reference) - _cosine(step, reference) >= SIDE_MARGIN:
         return Features(values).mirrored().values
     return values
