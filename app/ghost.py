@@ -10,22 +10,28 @@ Phase: the template's main angle (:func:`~app.angles.main_angle`) is a curve ove
 the live angle is matched to it online, searching a little behind and further ahead of the
 last match so the ghost only moves forward through a rep, and back to the start when the user
 is at rest again after the turning point. Cheap (a few numpy ops per frame) and needs no
-segmentation, so it follows the user from the first frame of a rep, not after it ends.
+segmentation, so it follows the user from the first frame of a rep, not after it ends. When
+the template's rep is over the ghost holds its end pose until the user is back at the start
+pose or sets off again (a template that ends a little off its start pose would otherwise be
+restarted while the user is still rising, 10-20 cm off for the rest of the rep).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from app.angles import angle_name, joint_angles, main_angle
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.skeleton import bone_lengths
 
 ROOT, LEFT_HIP, RIGHT_HIP = 0, 9, 12
 FEET = [11, 14]
 BEHIND, AHEAD = 3, 10  # template frames searched around the last match
 REST_SHARE = 0.15  # within this share of the range from the start pose: at rest
+RESTART_SHARE = 0.05  # moving this share of the range away from rest again: a new rep
 ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (lowest foot)
 
 
@@ -48,10 +54,15 @@ def _heading(positions: np.ndarray) -> float | None:
     return float(np.arctan2(axis[2], axis[0]))
 
 
-def _size(positions: np.ndarray) -> float:
-    """Mean distance of the joints from the root: a scale that survives missing joints."""
-    d = np.linalg.norm(positions - positions[ROOT], axis=-1)
-    return float(np.nanmean(d)) if np.isfinite(d).any() else np.nan
+def _scale(bones: np.ndarray, template_bones: np.ndarray) -> float:
+    """The user's size over the template person's: the ratio of their summed bone lengths
+    over the bones seen in both. Bone lengths stay put as the body folds; the joints'
+    spread about the root (the previous measure) shrinks in a squat and shrank the ghost
+    with it, so a user doing the template's own rep showed 30 cm off at the bottom."""
+    seen = np.isfinite(bones) & np.isfinite(template_bones)
+    if not seen.any():
+        return 1.0
+    return float(np.clip(bones[seen].sum() / template_bones[seen].sum(), 0.7, 1.4))
 
 
 class Ghost:
@@ -64,12 +75,14 @@ class Ghost:
         self._template: str | None = None
         self._anchor: np.ndarray | None = None
         self._k = 0
+        self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
 
     def _load(self, exercise: str) -> bool:
         version = self.library.version
         if exercise == self.exercise and version == self._version:
             return self._template is not None
         self.exercise, self._version, self._template, self._k = exercise, version, None, 0
+        self._settled = np.inf
         templates = [t for t in self.library.templates(exercise) if t.correct]
         if not templates:
             return False
@@ -79,10 +92,15 @@ class Ghost:
         self._index = main_angle(positions)
         self._curve = joint_angles(positions)[:, self._index]
         self._curve = np.where(np.isfinite(self._curve), self._curve, np.nanmean(self._curve))
-        self._turn = int(np.argmax(np.abs(self._curve - self._curve[0])))
         self._range = max(float(np.ptp(self._curve)), 1e-6)
+        self._turn = int(np.argmax(np.abs(self._curve - self._curve[0])))
+        resting = np.abs(self._curve - self._curve[0]) < REST_SHARE * self._range
+        back = np.flatnonzero(resting[self._turn :])
+        self._back = self._turn + int(back[0]) if back.size else len(self._curve) - 1
         self._heading = _heading(positions[0]) or 0.0
-        self._size = _size(positions[0])
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a bone never seen: NaN
+            self._bones = np.nanmedian(bone_lengths(positions), axis=0)
         self._template = template.id
         return True
 
@@ -90,10 +108,19 @@ class Ghost:
         k = self._k
         if not np.isfinite(angle):
             return k
-        if k >= self._turn and abs(angle - self._curve[0]) < REST_SHARE * self._range:
-            return 0
         lo, hi = max(0, k - BEHIND), min(len(self._curve), k + AHEAD + 1)
-        return lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
+        match = lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
+        if match < self._back:
+            return match
+        # the template's rep is over: hold its end until the user is back at its start pose
+        # or sets off again (moves away from the rest they came back to)
+        away = abs(angle - self._curve[0])
+        self._settled = min(self._settled, away)
+        set_off = away > self._settled + RESTART_SHARE * self._range
+        if away >= abs(angle - self._curve[match]) and not set_off:
+            return match
+        self._settled = np.inf
+        return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
         """The ghost for this frame, or None when the exercise has no correct template."""
@@ -111,8 +138,7 @@ class Ghost:
         yaw = (_heading(positions) or self._heading) - self._heading
         c, s = np.cos(yaw), np.sin(yaw)
         turn = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-        scale = _size(positions) / self._size if np.isfinite(_size(positions)) else 1.0
-        scale = float(np.clip(scale, 0.7, 1.4))
+        scale = _scale(bone_lengths(positions), self._bones)
         centred = (pose - pose[ROOT]) @ turn.T * scale
         placed = centred + (pose[ROOT] - self._positions[0][ROOT]) @ turn.T * scale
         if self._anchor is not None:  # over the user's spot, its feet on their floor
