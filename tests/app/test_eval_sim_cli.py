@@ -95,6 +95,9 @@ def test_report_route_serves_the_folder_only(tmp_path):
     app.include_router(report.router)
     client = TestClient(app)
     assert "kinefit eval sim --report" in client.get("/report/").json()["detail"]
+    page = client.get("/report/", headers={"accept": "text/html,*/*"})  # a browser
+    assert page.status_code == 404 and page.headers["content-type"].startswith("text/html")
+    assert f"kinefit eval sim --report {(tmp_path / 'report').resolve()}" in page.text
     (tmp_path / "report").mkdir()
     (tmp_path / "report" / "index.html").write_text("<h1>report</h1>")
     (tmp_path / "secret.txt").write_text("no")

@@ -141,3 +141,14 @@ def test_api_docs_and_the_viser_client_load_offline(server, page):
     page.goto(f"http://127.0.0.1:{port}/")
     page.locator("canvas").first.wait_for(timeout=TIMEOUT_MS)
     assert not page.blocked, f"a page reached outside: {page.blocked}"
+
+
+def test_every_page_links_every_page_and_a_missing_report_says_how_to_make_one(server, page):
+    for path in ("/", "/coach", "/report/"):
+        page.goto(f"{server}{path}")
+        links = page.locator("nav a").evaluate_all("links => links.map(a => a.textContent)")
+        assert links == ["Train", "Coach", "API", "Report"], path
+    # the server under test has no report in its data folder: the link gives a page, not JSON
+    assert "kinefit eval sim --report" in page.get_by_test_id("report-command").inner_text()
+    screenshot(page, "no-report")
+    assert not page.blocked, f"a page reached outside: {page.blocked}"
