@@ -56,6 +56,23 @@ function viserUrl(port) { return `${location.protocol}//${location.hostname}:${p
 function embedAvatar(frame, port) {
   const url = viserUrl(port);
   if (port && frame.dataset.src !== url) { frame.dataset.src = url; frame.src = url; }
+  if (!frame.dataset.fitted) {
+    frame.dataset.fitted = "1";
+    fitAvatar(frame);
+    window.addEventListener("resize", () => fitAvatar(frame));
+  }
+}
+
+// Below 576 px (Mantine's xs breakpoint) viser turns its control panel into a bottom sheet,
+// open, over the avatar; on a phone the frame is drawn AVATAR_MIN_WIDTH wide and scaled down.
+const AVATAR_MIN_WIDTH = 600;
+function fitAvatar(frame) {
+  const box = frame.parentElement.getBoundingClientRect();
+  const scale = Math.min(1, box.width / AVATAR_MIN_WIDTH);
+  frame.style.transformOrigin = "0 0";
+  frame.style.transform = scale < 1 ? `scale(${scale})` : "";
+  frame.style.width = scale < 1 ? `${AVATAR_MIN_WIDTH}px` : "";
+  frame.style.height = scale < 1 ? `${box.height / scale}px` : "";
 }
 
 // The live pipeline's state as one short phrase and a colour class, for the header pill.

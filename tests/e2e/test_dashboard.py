@@ -152,3 +152,19 @@ def test_every_page_links_every_page_and_a_missing_report_says_how_to_make_one(s
     assert "kinefit eval sim --report" in page.get_by_test_id("report-command").inner_text()
     screenshot(page, "no-report")
     assert not page.blocked, f"a page reached outside: {page.blocked}"
+
+
+def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_desktop(
+    server, page
+):
+    """Below 576 px viser opens its controls as a sheet over the scene: the avatar's frame is
+    laid out 600 px wide and scaled down to the screen instead."""
+    page.set_viewport_size({"width": 400, "height": 860})
+    for path in ("/", "/coach"):
+        page.goto(f"{server}{path}")
+        page.wait_for_function("document.getElementById('avatar').src !== ''", timeout=TIMEOUT_MS)
+        assert page.evaluate("document.documentElement.scrollWidth") <= 400, path
+        frame = page.locator("#avatar")
+        assert frame.evaluate("f => f.offsetWidth") >= 576, path  # what viser lays out for
+        assert frame.evaluate("f => f.getBoundingClientRect().right") <= 400, path
+    screenshot(page, "coach-phone")
