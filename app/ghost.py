@@ -8,12 +8,12 @@ stays), with its feet on the floor the user stands on.
 
 Phase: the template's main angle (:func:`~app.angles.main_angle`) is a curve over the rep;
 the live angle is matched to it online, searching a little behind and further ahead of the
-last match so the ghost only moves forward through a rep, and back to the start when the user
-is at rest again after the turning point. Cheap (a few numpy ops per frame) and needs no
-segmentation, so it follows the user from the first frame of a rep, not after it ends. When
-the template's rep is over the ghost holds its end pose until the user is back at the start
-pose or sets off again (a template that ends a little off its start pose would otherwise be
-restarted while the user is still rising, 10-20 cm off for the rest of the rep).
+last match so the ghost only moves forward through a rep. Once the template's rep is over
+(back within ``REST_SHARE`` of its start after the turning point) the ghost holds its end
+pose until the user is back at the start pose or sets off again, and then starts over (a
+template that ends a little off its start pose was restarted while the user was still
+rising, 10-20 cm off for the rest of the rep). Cheap (a few numpy ops per frame) and needs
+no segmentation, so it follows the user from the first frame of a rep, not after it ends.
 """
 
 from __future__ import annotations
