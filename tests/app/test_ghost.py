@@ -43,3 +43,15 @@ def test_the_ghost_waits_at_the_end_of_its_rep_and_starts_again_with_the_users_n
     assert phases[len(rep) - 1] > 0.9  # still at its end while the user stands
     assert phases[len(rep) + len(rep) // 2] < 0.6  # the second rep followed from its start
     assert np.nanmax([f.deviation for f in frames]) < ON_TEMPLATE
+
+
+def test_missing_joints_and_empty_frames_give_unknown_deviations_not_errors(templates):
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library).copy()
+    rep[10:20] = np.nan  # nobody in view
+    rep[30:40, 5] = np.nan  # a hand lost
+    ghost = Ghost(library)
+    frames = [ghost.step("deep_squat", frame) for frame in rep]
+    assert all(np.isnan(f.deviation).all() for f in frames[10:20])
+    assert all(np.isnan(f.deviation[5]) and np.isfinite(f.deviation[0]) for f in frames[30:40])
+    assert np.nanmax([f.deviation for f in frames[40:]]) < ON_TEMPLATE  # back on it
