@@ -58,6 +58,12 @@ def _cosine(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
 
 
+def _other_side(step: np.ndarray, reference: np.ndarray) -> bool:
+    """Whether a movement's mirror image moves clearly (``SIDE_MARGIN``) more like the
+    reference movement than the movement itself does."""
+    return _cosine(_mirrored_movement(step), reference) - _cosine(step, reference) >= SIDE_MARGIN
+
+
 def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
     """The templates of a one-sided move turned to one side: a template is mirrored when its
     mirror image clearly moves more like the template that moves most (cosines of their
@@ -74,10 +80,8 @@ def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
         return templates
     turned = []
     for values, step in zip(templates, steps, strict=True):
-        if step is not None:
-            gain = _cosine(_mirrored_movement(step), reference) - _cosine(step, reference)
-            if gain >= SIDE_MARGIN:
-                values = Features(values).mirrored().values
+        if step is not None and _other_side(step, reference):
+            values = Features(values).mirrored().values
         turned.append(values)
     return turned
 
@@ -89,6 +93,4 @@ def moving_like(values: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
     step = movement(values)
     if reference is None or step is None:
         return values
-    if _cosine(_mirrored_movement(step), reference) - _cosine(step, reference) >= SIDE_MARGIN:
-        return Features(values).mirrored().values
-    return values
+    return Features(values).mirrored().values if _other_side(step, reference) else values
