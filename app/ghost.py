@@ -2,9 +2,16 @@
 
 INPUT per frame: the fused kinefit15 skeleton. OUTPUT: the template's pose at the matching
 phase, placed beside the user's spot and turned to face as they do, its main joint angle, the
-phase (0-1) and each joint's deviation from it (metres, both root-centred, the template
-scaled to the user's size). The ghost moves as in the template (it squats, the user's spot
-stays), with its feet on the floor the user stands on.
+phase (0-1) and each joint's deviation from it (metres, the template scaled to the user's
+size). The ghost moves as in the template (it squats, the user's spot stays), with its feet
+on the floor the user stands on.
+
+Deviation compares *movements*: the user's pose against the ghost's, root-centred in the
+template's heading, less the difference the two had while both were at rest. How a person
+holds their hands or sets their feet at rest says more about them than about the rep (the
+coach's form model leaves the held posture out for the same reason): compared pose to pose,
+a simulated person standing still showed their hands 15-26 cm "off" the template's, red on
+the avatar. Until the user has been seen at rest, poses are compared.
 
 Phase: the template's main angle (:func:`~app.angles.main_angle`) is a curve over the rep;
 the live angle is matched to it online, searching a little behind and further ahead of the
@@ -33,6 +40,8 @@ BEHIND, AHEAD = 3, 10  # template frames searched around the last match
 REST_SHARE = 0.15  # within this share of the range from the start pose: at rest
 RESTART_SHARE = 0.05  # moving this share of the range away from rest again: a new rep
 ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (lowest foot)
+STEADY_FRAMES = 5  # the template's running median (a sixth of a second at 30 Hz)
+REST_SMOOTHING = 0.1  # per-frame EWMA of the held posture (about a third of a second)
 
 
 @dataclass(frozen=True)
@@ -65,6 +74,20 @@ def _scale(bones: np.ndarray, template_bones: np.ndarray) -> float:
     return float(np.clip(bones[seen].sum() / template_bones[seen].sum(), 0.7, 1.4))
 
 
+def _steadied(positions: np.ndarray) -> np.ndarray:
+    """The template's joints, each the median of its ``STEADY_FRAMES`` about it: a sensor's
+    one-frame glitch in a template (the default squat's right ankle jumps 30 cm for a
+    frame) is no pose to follow, and it would flash the joint red."""
+    half = STEADY_FRAMES // 2
+    padded = np.concatenate(
+        [positions[:1].repeat(half, 0), positions, positions[-1:].repeat(half, 0)]
+    )
+    windows = np.lib.stride_tricks.sliding_window_view(padded, STEADY_FRAMES, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a joint unseen throughout a window
+        return np.nanmedian(windows, axis=-1)
+
+
 class Ghost:
     """Follows one exercise's first correct template; re-reads it when the library changes."""
 
@@ -76,18 +99,19 @@ class Ghost:
         self._anchor: np.ndarray | None = None
         self._k = 0
         self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
+        self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
 
     def _load(self, exercise: str) -> bool:
         version = self.library.version
         if exercise == self.exercise and version == self._version:
             return self._template is not None
         self.exercise, self._version, self._template, self._k = exercise, version, None, 0
-        self._settled = np.inf
+        self._settled, self._posture = np.inf, None
         templates = [t for t in self.library.templates(exercise) if t.correct]
         if not templates:
             return False
         template = templates[0]
-        positions = self.library.sequence(template).to_kinefit15().positions
+        positions = _steadied(self.library.sequence(template).to_kinefit15().positions)
         self._positions = positions
         self._index = main_angle(positions)
         self._curve = joint_angles(positions)[:, self._index]
@@ -95,6 +119,7 @@ class Ghost:
         self._range = max(float(np.ptp(self._curve)), 1e-6)
         self._turn = int(np.argmax(np.abs(self._curve - self._curve[0])))
         resting = np.abs(self._curve - self._curve[0]) < REST_SHARE * self._range
+        self._set_off = int(np.argmin(resting[: self._turn + 1]))
         back = np.flatnonzero(resting[self._turn :])
         self._back = self._turn + int(back[0]) if back.size else len(self._curve) - 1
         self._heading = _heading(positions[0]) or 0.0
@@ -144,7 +169,7 @@ class Ghost:
         if self._anchor is not None:  # over the user's spot, its feet on their floor
             placed[:, [0, 2]] += self._anchor[[0, 2]]
             placed[:, 1] += self._anchor[1] - np.nanmin(placed[FEET, 1])
-        deviation = np.linalg.norm((positions - root) - centred, axis=-1)
+        deviation = self._deviation((positions - root) @ turn / scale, angle) * scale
         return GhostFrame(
             placed,
             deviation,
@@ -154,3 +179,25 @@ class Ghost:
             self._k / max(len(self._curve) - 1, 1),
             self._template,
         )
+
+    def _deviation(self, local: np.ndarray, angle: float) -> np.ndarray:
+        """Per joint, how far the user's pose is from the ghost's less how far it was while
+        both were at rest (the user's held posture), in the template's frame and size
+        (``local``: the user's root-centred pose there); pose against pose for a joint not
+        yet seen at rest."""
+        pose = local - (self._positions[self._k] - self._positions[self._k, ROOT])
+        at_rest = abs(angle - self._curve[0]) < REST_SHARE * self._range and (
+            self._k <= self._set_off or self._k >= self._back
+        )
+        seen = np.isfinite(pose).all(axis=1)
+        if at_rest and seen.any():
+            if self._posture is None:
+                self._posture = np.full_like(pose, np.nan)
+            known = np.isfinite(self._posture).all(axis=1)
+            self._posture[seen & ~known] = pose[seen & ~known]
+            both = seen & known
+            self._posture[both] += REST_SMOOTHING * (pose[both] - self._posture[both])
+        if self._posture is None:
+            return np.linalg.norm(pose, axis=-1)
+        held = np.isfinite(self._posture).all(axis=1)
+        return np.linalg.norm(np.where(held[:, None], pose - self._posture, pose), axis=-1)

@@ -1,16 +1,20 @@
 """The template ghost: its phase and the per-joint deviation the avatar is coloured by."""
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from app.ghost import Ghost
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.sequence import SkeletonSequence
 
 ON_TEMPLATE = 0.05  # metres: the avatar's green band (app.avatar.deviation_colours)
 
 
 def _squat_template(library: TemplateLibrary):
+    """The ghost's squat as the ghost plays it: each joint's 5-frame running median."""
     template = next(t for t in library.templates("deep_squat") if t.correct)
-    return library.sequence(template).to_kinefit15().positions
+    positions = library.sequence(template).to_kinefit15().positions
+    return median_filter(positions, size=(5, 1, 1), mode="nearest")
 
 
 def test_a_user_doing_the_template_rep_is_on_the_template_throughout(templates):
@@ -55,3 +59,53 @@ def test_missing_joints_and_empty_frames_give_unknown_deviations_not_errors(temp
     assert all(np.isnan(f.deviation).all() for f in frames[10:20])
     assert all(np.isnan(f.deviation[5]) and np.isfinite(f.deviation[0]) for f in frames[30:40])
     assert np.nanmax([f.deviation for f in frames[40:]]) < ON_TEMPLATE  # back on it
+
+
+def test_how_a_user_holds_their_arms_at_rest_is_not_counted_as_off(templates):
+    """Compared pose to pose, arms held 20° forward (hands ~20 cm) showed red while the
+    user stood still, before and after the rep; compared as movements they are green."""
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library)
+    still = np.repeat(rep[:1], 30, axis=0)
+    user = np.concatenate([still, rep, still]).copy()
+    c, s = np.cos(np.radians(20)), np.sin(np.radians(20))
+    forward = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])  # toward the camera
+    for shoulder, arm in ((3, [4, 5]), (6, [7, 8])):
+        user[:, arm] = (
+            user[:, shoulder, None] + (user[:, arm] - user[:, shoulder, None]) @ forward.T
+        )
+    ghost = Ghost(library)
+    deviations = np.array([ghost.step("deep_squat", frame).deviation for frame in user])
+    at_rest = np.r_[5:30, len(user) - 20 : len(user)]
+    assert np.nanmax(deviations[at_rest]) < ON_TEMPLATE
+
+
+def test_knees_caving_in_the_squat_are_off_the_template(templates):
+    """The ghost follows the user's knee angle, so a shallow squat meets it half-way;
+    a fault in how the body moves there shows: knees 15 cm in at the bottom are red."""
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library)
+    travel = np.linalg.norm(rep[:, 10] - rep[0, 10], axis=-1)
+    depth = travel / travel.max()
+    caving = rep.copy()
+    for knee in (10, 13):
+        inward = np.sign(rep[0, 0, 0] - rep[0, knee, 0])
+        caving[:, knee, 0] += inward * 0.15 * depth
+    user = np.concatenate([np.repeat(rep[:1], 30, axis=0), caving])
+    ghost = Ghost(library)
+    deviations = np.array([ghost.step("deep_squat", frame).deviation for frame in user])
+    assert np.nanmax(deviations[30:, [10, 13]]) > 0.12
+    assert np.nanmax(deviations[:30]) < ON_TEMPLATE
+
+
+def test_a_one_frame_glitch_in_the_template_is_not_played(templates, tmp_path):
+    """A sensor's one-frame jump in a template is no pose to follow: the ghost plays each
+    joint's running median, so a user moving smoothly stays on it."""
+    rep = _squat_template(TemplateLibrary(templates))
+    glitched = rep.copy()
+    glitched[40, 14] += [0.0, 0.0, 0.3]  # the right ankle, 30 cm off for one frame
+    library = TemplateLibrary(tmp_path / "glitched", create=True)
+    library.add(SkeletonSequence(30.0, "kinefit15", glitched), "deep_squat")
+    ghost = Ghost(library)
+    deviations = [ghost.step("deep_squat", frame).deviation for frame in rep]
+    assert np.nanmax(deviations) < ON_TEMPLATE
