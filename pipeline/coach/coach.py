@@ -18,6 +18,8 @@ exercises whose templates changed are refitted; features are cached per template
   as the candidates show, at least twice as far): an incorrect rep lies beyond the spread
   of the correct ones yet is still its exercise, done badly (UI-PRMD, LOSO, correct
   references only: recognition of all reps 93.7 % → 94.7 %).
+  A rep lasting over 3× the exercise's slowest reference or under a third of its quickest
+  is ``unknown`` (:meth:`Coach._plausible_tempo`).
 - **nearest template**: DTW on the exercise's own channel weights (channels weigh by how
   much they move in its correct templates) against its correct templates; its value is
   the reported distance, its path gives the cues.
@@ -72,6 +74,7 @@ class CoachConfig:
     neighbours: int = 5  # recognition votes among this many nearest templates
     keep: int = 24  # templates aligned in full after the DTW screen
     weight_floor: float = 0.15  # share of the largest movement weight every channel keeps
+    tempo_factor: float = 3.0  # a rep takes a third to 3× the exercise's references' durations
 
 
 @dataclass(frozen=True)
@@ -300,11 +303,12 @@ class Coach:
     def score_sequence(
         self, seq: SkeletonSequence, start: int = 0, end: int | None = None
     ) -> RepResult:
-        """Score frames ``start``..``end`` (inclusive) of ``seq`` as one rep."""
+        """Score frames ``start``..``end`` (inclusive) of ``seq`` as one rep (the caller's
+        word: its duration is not checked, see :meth:`score_features`)."""
         end = seq.n_frames - 1 if end is None else end
         positions, confidence = _k15(seq)
         features = compute_features(positions[start : end + 1], confidence[start : end + 1])
-        return self.score_features(features, start, end, seq.fps)
+        return self.score_features(features, start, end, seq.fps, one_rep=True)
 
     def score_features_array(self, values: np.ndarray, fps: float = 30.0) -> RepResult:
         """Score a feature sequence (T, C) as one rep."""
@@ -317,11 +321,15 @@ class Coach:
         end: int,
         fps: float,
         context: str | None = None,
+        one_rep: bool = False,
     ) -> RepResult:
         """Score one rep. ``context``: the exercise the person is doing (the live
         segmenter's focus); a rep too far from every template to be recognised on its own is
         still judged as that exercise when it is nearer to it than to any other (a shallow
-        squat in a set of squats is a bad squat, not an unknown movement)."""
+        squat in a set of squats is a bad squat, not an unknown movement). A span the
+        segmenter cut is no rep of an exercise whose references take a very different time
+        (:meth:`_plausible_tempo`); ``one_rep``: the caller knows it is one (``--whole``, a
+        labelled rep), so its duration is not checked."""
         models = self.models()
         tempo = (end - start + 1) / fps
         if not models:
@@ -337,8 +345,22 @@ class Coach:
         if exercise is None:
             return _unknown(start, end, tempo, "not like any enrolled exercise")
         model = models[exercise]
+        if not one_rep and not self._plausible_tempo(model, tempo):
+            return _unknown(start, end, tempo, f"not a rep of {exercise}: {tempo:.1f} s long")
         rep = features.mirrored() if mirrored else features
         return self._judge(model, rep, mirrored, start, end, tempo, raw)
+
+    def _plausible_tempo(self, model: ExerciseModel, tempo: float) -> bool:
+        """Whether a rep of ``tempo`` seconds can be one of ``model``'s: one person's reps
+        take up to 3× longer or shorter than the templates' (issue #5; UI-PRMD: every
+        held-out rep within 1.95× of the other subjects' range). A trunk rotation held for
+        33 s with the arms out, scored against arm lifts, is no slow arm lift."""
+        references = [model.templates[i] for i in (model.correct or range(len(model.templates)))]
+        durations = [t.n_frames / t.fps for t in references if t.fps > 0]
+        if not durations:
+            return True
+        factor = self.config.tempo_factor
+        return min(durations) / factor <= tempo <= max(durations) * factor
 
     def _recognise(
         self, features: Features, models: dict[str, ExerciseModel], *, strict: bool = True

@@ -99,7 +99,7 @@ def score_source(
         for k in range(len(session.reps)):
             values = session.rep(k)
             start = time.perf_counter()
-            result = coach.score_features(Features(values), 0, len(values) - 1, FPS)
+            result = coach.score_features(Features(values), 0, len(values) - 1, FPS, one_rep=True)
             seconds = time.perf_counter() - start
             reps.append(
                 RepRecord(

@@ -107,6 +107,33 @@ def test_error_examples_name_the_mistake(library, tmp_path):
     assert not result.standard and "knees caving" in result.cues[0]
 
 
+def test_a_span_far_longer_than_any_rep_of_the_exercise_is_not_one(library):
+    """One person's reps take up to 3× the templates' time (issue #5); a movement held
+    four times as long as the slowest template (a KIMORE trunk rotation with the arms out,
+    33 s, came out as one "arm lift") is no rep of it; 2.5× slower still is. A span the
+    caller says is one rep (``--whole``) is judged whatever it lasts."""
+    coach = Coach(library)
+    rep = _reps(SessionSpec(exercise="deep_squat", reps=1, seed=9))[0]
+    slowest = max(t.n_frames / t.fps for t in library.templates("deep_squat"))
+    for stretch, recognised in ((2.5, True), (4.0 * slowest / (rep.n_frames / 30.0), False)):
+        frames = np.linspace(0, rep.n_frames - 1, int(rep.n_frames * stretch))
+        slow = np.stack(
+            [
+                np.interp(frames, np.arange(rep.n_frames), rep.positions[:, j, k])
+                for j in range(15)
+                for k in range(3)
+            ],
+            axis=-1,
+        ).reshape(len(frames), 15, 3)
+        span = compute_features(slow, np.ones((len(slow), 15)))
+        result = coach.score_features(span, 0, len(slow) - 1, 30.0)  # as the segmenter cut it
+        assert (result.exercise == "deep_squat") == recognised, (stretch, result)
+        if not recognised:
+            assert result.exercise == UNKNOWN and "long" in result.cues[0]
+            whole = coach.score_sequence(SkeletonSequence(30.0, "kinefit15", slow))
+            assert whole.exercise == "deep_squat"  # `--whole`: the caller says it is one rep
+
+
 def test_bad_input_gives_unknown_not_an_exception(library, tmp_path):
     coach = Coach(library)
     still = SkeletonSequence(30.0, "kinefit15", np.full((2, 15, 3), np.nan))
