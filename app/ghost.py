@@ -15,7 +15,8 @@ the avatar. Until the user has been seen at rest, poses are compared.
 
 Phase: the template's main angle (:func:`~app.angles.main_angle`) is a curve over the rep;
 the live angle is matched to it online, searching a little behind and further ahead of the
-last match so the ghost only moves forward through a rep. Once the template's rep is over
+last match, on the template's way out until the user turns back and then on its way back,
+so the ghost moves forward through a rep. Once the template's rep is over
 (back within ``REST_SHARE`` of its start after the turning point) the ghost holds its end
 pose until the user is back at the start pose or sets off again, and then starts over (a
 template that ends a little off its start pose was restarted while the user was still
@@ -39,6 +40,7 @@ FEET = [11, 14]
 BEHIND, AHEAD = 3, 10  # template frames searched around the last match
 REST_SHARE = 0.15  # within this share of the range from the start pose: at rest
 RESTART_SHARE = 0.05  # moving this share of the range away from rest again: a new rep
+TURN_SHARE = 0.1  # back this share of the range from the deepest: the user turned back
 ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (lowest foot)
 STEADY_FRAMES = 5  # the template's running median (a sixth of a second at 30 Hz)
 REST_SMOOTHING = 0.1  # per-frame EWMA of the held posture (about a third of a second)
@@ -88,6 +90,11 @@ def _steadied(positions: np.ndarray) -> np.ndarray:
         return np.nanmedian(windows, axis=-1)
 
 
+def _mean(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(finite.mean()) if finite.size else np.inf
+
+
 class Ghost:
     """Follows one exercise's first correct template; re-reads it when the library changes."""
 
@@ -99,6 +106,7 @@ class Ghost:
         self._anchor: np.ndarray | None = None
         self._k = 0
         self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
+        self._deepest = 0.0  # the user's largest main-angle excursion on this rep's way out
         self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
 
     def _load(self, exercise: str) -> bool:
@@ -106,7 +114,7 @@ class Ghost:
         if exercise == self.exercise and version == self._version:
             return self._template is not None
         self.exercise, self._version, self._template, self._k = exercise, version, None, 0
-        self._settled, self._posture = np.inf, None
+        self._settled, self._posture, self._deepest = np.inf, None, 0.0
         templates = [t for t in self.library.templates(exercise) if t.correct]
         if not templates:
             return False
@@ -130,10 +138,24 @@ class Ghost:
         return True
 
     def _match(self, angle: float) -> int:
+        """The template frame for the user's main angle: searched near the last match, on
+        the template's way out until the user turns back (``TURN_SHARE`` of the range
+        below their deepest this rep), then on its way back. One window over both ways
+        let a ghost at the bottom of a squat walk back down its descent as the user rose
+        (it matched the same angles there) or sit at the bottom, 80 cm off, while the user
+        stood up."""
         k = self._k
         if not np.isfinite(angle):
             return k
-        lo, hi = max(0, k - BEHIND), min(len(self._curve), k + AHEAD + 1)
+        excursion = abs(angle - self._curve[0])
+        if k < self._turn:
+            self._deepest = max(self._deepest, excursion)
+            if self._deepest - excursion <= TURN_SHARE * self._range:
+                lo, hi = max(0, k - BEHIND), min(self._turn + 1, k + AHEAD + 1)
+                return lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
+            way_back = self._curve[self._turn : self._back + 1]
+            return self._turn + int(np.argmin(np.abs(way_back - angle)))
+        lo, hi = max(self._turn, k - BEHIND), min(len(self._curve), k + AHEAD + 1)
         match = lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
         if match < self._back:
             return match
@@ -144,7 +166,7 @@ class Ghost:
         set_off = away > self._settled + RESTART_SHARE * self._range
         if away >= abs(angle - self._curve[match]) and not set_off:
             return match
-        self._settled = np.inf
+        self._settled, self._deepest = np.inf, 0.0
         return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
@@ -159,45 +181,57 @@ class Ghost:
             self._anchor = spot if a is None else a + ANCHOR_SMOOTHING * (spot - a)
         angle = float(joint_angles(positions)[self._index])
         self._k = self._match(angle)
-        pose = self._positions[self._k]
         yaw = (_heading(positions) or self._heading) - self._heading
         c, s = np.cos(yaw), np.sin(yaw)
         turn = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
         scale = _scale(bone_lengths(positions), self._bones)
+        local = (positions - root) @ turn / scale  # the user in the template's frame and size
+        at_rest = abs(angle - self._curve[0]) < REST_SHARE * self._range
+        shown = self._k
+        if at_rest and self._k >= self._back:  # it rests as it began or as it ended
+            shown = min((self._k, 0), key=lambda frame: _mean(self._deviation(local, frame)))
+        if at_rest and shown <= self._set_off:
+            self._learn_posture(self._difference(local, shown))
+        deviation = self._deviation(local, shown) * scale
+        pose = self._positions[shown]
         centred = (pose - pose[ROOT]) @ turn.T * scale
         placed = centred + (pose[ROOT] - self._positions[0][ROOT]) @ turn.T * scale
         if self._anchor is not None:  # over the user's spot, its feet on their floor
             placed[:, [0, 2]] += self._anchor[[0, 2]]
             placed[:, 1] += self._anchor[1] - np.nanmin(placed[FEET, 1])
-        deviation = self._deviation((positions - root) @ turn / scale, angle) * scale
         return GhostFrame(
             placed,
             deviation,
             angle_name(self._index),
             angle,
-            float(self._curve[self._k]),
-            self._k / max(len(self._curve) - 1, 1),
+            float(self._curve[shown]),
+            shown / max(len(self._curve) - 1, 1),
             self._template,
         )
 
-    def _deviation(self, local: np.ndarray, angle: float) -> np.ndarray:
-        """Per joint, how far the user's pose is from the ghost's less how far it was while
-        both were at rest (the user's held posture), in the template's frame and size
-        (``local``: the user's root-centred pose there); pose against pose for a joint not
-        yet seen at rest."""
-        pose = local - (self._positions[self._k] - self._positions[self._k, ROOT])
-        at_rest = abs(angle - self._curve[0]) < REST_SHARE * self._range and (
-            self._k <= self._set_off or self._k >= self._back
-        )
-        seen = np.isfinite(pose).all(axis=1)
-        if at_rest and seen.any():
-            if self._posture is None:
-                self._posture = np.full_like(pose, np.nan)
-            known = np.isfinite(self._posture).all(axis=1)
-            self._posture[seen & ~known] = pose[seen & ~known]
-            both = seen & known
-            self._posture[both] += REST_SMOOTHING * (pose[both] - self._posture[both])
+    def _difference(self, local: np.ndarray, frame: int) -> np.ndarray:
+        """(15, 3) the user's root-centred pose less the template's at ``frame``."""
+        return local - (self._positions[frame] - self._positions[frame, ROOT])
+
+    def _learn_posture(self, difference: np.ndarray) -> None:
+        """Follow how the user's rest pose differs from the template's start pose."""
+        seen = np.isfinite(difference).all(axis=1)
+        if not seen.any():
+            return
         if self._posture is None:
-            return np.linalg.norm(pose, axis=-1)
+            self._posture = np.full_like(difference, np.nan)
+        known = np.isfinite(self._posture).all(axis=1)
+        self._posture[seen & ~known] = difference[seen & ~known]
+        both = seen & known
+        self._posture[both] += REST_SMOOTHING * (difference[both] - self._posture[both])
+
+    def _deviation(self, local: np.ndarray, frame: int) -> np.ndarray:
+        """(15,) metres in the template's size: how far the user's pose is from the
+        template's at ``frame`` less how far it was while both were at rest (the user's
+        held posture); pose against pose for a joint not yet seen at rest."""
+        difference = self._difference(local, frame)
+        if self._posture is None:
+            return np.linalg.norm(difference, axis=-1)
         held = np.isfinite(self._posture).all(axis=1)
-        return np.linalg.norm(np.where(held[:, None], pose - self._posture, pose), axis=-1)
+        moved = np.where(held[:, None], difference - self._posture, difference)
+        return np.linalg.norm(moved, axis=-1)

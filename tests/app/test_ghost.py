@@ -3,6 +3,7 @@
 import numpy as np
 from scipy.ndimage import median_filter
 
+from app.angles import joint_angles, main_angle
 from app.ghost import Ghost
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
@@ -109,3 +110,24 @@ def test_a_one_frame_glitch_in_the_template_is_not_played(templates, tmp_path):
     ghost = Ghost(library)
     deviations = [ghost.step("deep_squat", frame).deviation for frame in rep]
     assert np.nanmax(deviations) < ON_TEMPLATE
+
+
+def test_a_user_who_turns_back_before_the_bottom_is_followed_on_the_way_back(templates):
+    """Matched by angle in one window over both ways, a ghost walked back down its
+    descent as a user rose from a shallower bottom than the template's (the same angles
+    lie behind it there), or sat at the bottom, 80 cm off, while the user stood up. The
+    user here goes down the template's way to 80 % of its depth and comes up its way."""
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library)
+    curve = joint_angles(rep)[:, main_angle(rep)]
+    excursion = np.abs(curve - curve[0])
+    bottom = int(np.argmax(excursion))
+    down = int(np.argmax(excursion >= 0.8 * excursion[bottom]))
+    up = bottom + int(np.argmax(excursion[bottom:] <= excursion[down]))
+    user = np.concatenate([rep[: down + 1], rep[up:]])
+    ghost = Ghost(library)
+    frames = [ghost.step("deep_squat", frame) for frame in user]
+    way_up = len(rep) - up
+    rising = frames[down + 1 + way_up // 3 : down + 1 + 2 * way_up // 3]  # past TURN_SHARE
+    assert min(f.phase for f in rising) > bottom / (len(rep) - 1)  # on the template's way back
+    assert np.nanmax([f.deviation for f in frames]) < ON_TEMPLATE
