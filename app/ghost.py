@@ -6,7 +6,7 @@ phase (0-1) and each joint's deviation from it (metres, the template scaled to t
 size). The ghost moves as in the template (it squats, the user's spot stays), with its feet
 on the floor the user stands on.
 
-Deviation compares *movements*: the user's pose against the ghost's, root-centred in the
+Deviation compares *movements*, segment by segment (:meth:`Ghost._difference`), in the
 template's heading, less the difference the two had while both were at rest. How a person
 holds their hands or sets their feet at rest says more about them than about the rep (the
 coach's form model leaves the held posture out for the same reason): compared pose to pose,
@@ -33,9 +33,10 @@ import numpy as np
 
 from app.angles import angle_name, joint_angles, main_angle
 from pipeline.coach.templates import TemplateLibrary
-from pipeline.skeleton import bone_lengths
+from pipeline.skeleton import BONES, bone_lengths
 
 ROOT, LEFT_HIP, RIGHT_HIP = 0, 9, 12
+PARENT_OF, CHILDREN = (list(ends) for ends in zip(*BONES, strict=True))
 FEET = [11, 14]
 BEHIND, AHEAD = 3, 10  # template frames searched around the last match
 REST_SHARE = 0.15  # within this share of the range from the start pose: at rest
@@ -159,12 +160,11 @@ class Ghost:
         match = lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
         if match < self._back:
             return match
-        # the template's rep is over: hold its end until the user is back at its start pose
-        # or sets off again (moves away from the rest they came back to)
+        # the template's rep is over: hold it (shown at rest as it began or as it ended,
+        # see step) until the user sets off again (moves away from the rest they came back to)
         away = abs(angle - self._curve[0])
         self._settled = min(self._settled, away)
-        set_off = away > self._settled + RESTART_SHARE * self._range
-        if away >= abs(angle - self._curve[match]) and not set_off:
+        if away <= self._settled + RESTART_SHARE * self._range:
             return match
         self._settled, self._deepest = np.inf, 0.0
         return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
@@ -210,8 +210,23 @@ class Ghost:
         )
 
     def _difference(self, local: np.ndarray, frame: int) -> np.ndarray:
-        """(15, 3) the user's root-centred pose less the template's at ``frame``."""
-        return local - (self._positions[frame] - self._positions[frame, ROOT])
+        """(15, 3) per joint, where it would be with the user's segment above it (parent →
+        joint) turned as the template's at ``frame``, the segment as long as the
+        template's; the root's, the user's root less the template's (0 in ``local``).
+        Segment by segment, not root-centred: a user who sits back further than the
+        template person in a good squat had knees and feet 10-15 cm "off" because the root
+        moved, not the legs (a correct simulated squat by another person: frames with a
+        joint over 15 cm 15.5 → 3.0 %)."""
+        template = self._positions[frame]
+        mine = local[CHILDREN] - local[PARENT_OF]
+        theirs = template[CHILDREN] - template[PARENT_OF]
+        length = np.linalg.norm(theirs, axis=-1, keepdims=True)
+        with np.errstate(all="ignore"):
+            turned = mine / np.linalg.norm(mine, axis=-1, keepdims=True) * length - theirs
+        difference = np.empty_like(local)
+        difference[ROOT] = local[ROOT]  # 0, or NaN when the root is not seen
+        difference[CHILDREN] = turned
+        return difference
 
     def _learn_posture(self, difference: np.ndarray) -> None:
         """Follow how the user's rest pose differs from the template's start pose."""
