@@ -21,7 +21,8 @@ def _replay_file(tmp_path, *, holes: bool) -> str:
         positions[100:200, 5] = np.nan  # a hand lost
         positions[250] = np.inf  # garbage
     path = tmp_path / "squats.json"
-    write_sequence(SkeletonSequence(300.0, "kinefit15", positions), path)  # 10x speed
+    # twice the speed: the coach takes reps up to 3x quicker than its templates as reps
+    write_sequence(SkeletonSequence(60.0, "kinefit15", positions), path)
     return str(path)
 
 
