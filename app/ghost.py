@@ -79,8 +79,9 @@ def _scale(bones: np.ndarray, template_bones: np.ndarray) -> float:
 
 def _steadied(positions: np.ndarray) -> np.ndarray:
     """The template's joints, each the median of its ``STEADY_FRAMES`` about it: a sensor's
-    one-frame glitch in a template (the default squat's right ankle jumps 30 cm for a
-    frame) is no pose to follow, and it would flash the joint red."""
+    glitch of a frame or two in a template (the default squat's right ankle jumps 17 cm for
+    two frames) is no pose to follow, and it would flash the joint red. Longer ones stay
+    (the same ankle later sits off for eight frames): a longer median would clip peaks."""
     half = STEADY_FRAMES // 2
     padded = np.concatenate(
         [positions[:1].repeat(half, 0), positions, positions[-1:].repeat(half, 0)]
