@@ -17,11 +17,12 @@ Phase: the template's main angle (:func:`~app.angles.main_angle`) is a curve ove
 the live angle is matched to it online, searching a little behind and further ahead of the
 last match, on the template's way out until the user turns back and then on its way back,
 so the ghost moves forward through a rep. Once the template's rep is over
-(back within ``REST_SHARE`` of its start after the turning point) the ghost holds its end
-pose until the user is back at the start pose or sets off again, and then starts over (a
-template that ends a little off its start pose was restarted while the user was still
-rising, 10-20 cm off for the rest of the rep). Cheap (a few numpy ops per frame) and needs
-no segmentation, so it follows the user from the first frame of a rep, not after it ends.
+(back within ``REST_SHARE`` of its start after the turning point) the ghost holds it until
+the user sets off again, and then starts over (a template that ends a little off its start
+pose was restarted while the user was still rising, 10-20 cm off for the rest of the rep);
+while the user is at rest it shows its start or end pose, whichever the user is nearer.
+Cheap (a few numpy ops per frame) and needs no segmentation, so it follows the user from the
+first frame of a rep, not after it ends.
 """
 
 from __future__ import annotations
