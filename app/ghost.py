@@ -46,6 +46,7 @@ TURN_SHARE = 0.1  # back this share of the range from the deepest: the user turn
 ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (lowest foot)
 STEADY_FRAMES = 5  # the template's running median (a sixth of a second at 30 Hz)
 REST_SMOOTHING = 0.1  # per-frame EWMA of the held posture (about a third of a second)
+POSTURE_STEP_M = 0.02  # ... whose steps are held to this length (a glitch is not posture)
 
 
 @dataclass(frozen=True)
@@ -231,7 +232,11 @@ class Ghost:
         return difference
 
     def _learn_posture(self, difference: np.ndarray) -> None:
-        """Follow how the user's rest pose differs from the template's start pose."""
+        """Follow how the user's rest pose differs from the template's start pose, each
+        frame's step held to ``POSTURE_STEP_M`` per joint: a sensor glitch in the template or
+        the user (the default lateral raise's right ankle sits 28 cm off for six frames
+        near its start) would otherwise be learnt as posture and colour the joint all rep
+        (7-12 cm, amber); a real change of how the user stands is learnt within seconds."""
         seen = np.isfinite(difference).all(axis=1)
         if not seen.any():
             return
@@ -240,7 +245,10 @@ class Ghost:
         known = np.isfinite(self._posture).all(axis=1)
         self._posture[seen & ~known] = difference[seen & ~known]
         both = seen & known
-        self._posture[both] += REST_SMOOTHING * (difference[both] - self._posture[both])
+        step = difference[both] - self._posture[both]
+        size = np.linalg.norm(step, axis=-1, keepdims=True)
+        step *= np.minimum(1.0, POSTURE_STEP_M / np.maximum(size, 1e-12))
+        self._posture[both] += REST_SMOOTHING * step
 
     def _deviation(self, local: np.ndarray, frame: int) -> np.ndarray:
         """(15,) metres in the template's size: how far the user's pose is from the

@@ -131,3 +131,17 @@ def test_a_user_who_turns_back_before_the_bottom_is_followed_on_the_way_back(tem
     rising = frames[down + 1 + way_up // 3 : down + 1 + 2 * way_up // 3]  # past TURN_SHARE
     assert min(f.phase for f in rising) > bottom / (len(rep) - 1)  # on the template's way back
     assert np.nanmax([f.deviation for f in frames]) < ON_TEMPLATE
+
+
+def test_a_longer_glitch_near_the_templates_start_is_not_learnt_as_posture(templates, tmp_path):
+    """A glitch the running median leaves (six frames, as the default lateral raise's
+    ankle near its start) flashes while the ghost plays it, and is not taken for how the
+    user stands: before, it coloured the ankle 7-12 cm for the rest of the rep."""
+    rep = _squat_template(TemplateLibrary(templates))
+    glitched = rep.copy()
+    glitched[2:8, 14] += [0.0, 0.0, 0.28]
+    library = TemplateLibrary(tmp_path / "glitched", create=True)
+    library.add(SkeletonSequence(30.0, "kinefit15", glitched), "deep_squat")
+    ghost = Ghost(library)
+    deviations = [ghost.step("deep_squat", frame).deviation for frame in rep]
+    assert np.nanmax(deviations[12:]) < ON_TEMPLATE
