@@ -132,6 +132,23 @@ function updatePicker() {
   (chosen ? chosen.form_errors : []).forEach((name) => errors.add(new Option(prettyName(name), name)));
 }
 
+// The picker starts as the running source, so a reload does not show "Simulator, person 0"
+// for a replay or another simulated person.
+function showSource(source) {
+  const picker = $("picker");
+  if (source) {
+    picker.elements.kind.value = source.kind;
+    if (source.kind === "sim") $("exercise-select").value = source.exercise;
+  }
+  updatePicker();
+  if (!source) return;
+  if (source.kind === "sim") {
+    picker.elements.form_error.value = source.form_error || "";
+    picker.elements.seed.value = source.seed;
+  } else if (source.kind === "webcam") picker.elements.device.value = source.device;
+  else picker.elements.path.value = source.path || "";
+}
+
 async function switchSource(event) {
   event.preventDefault();
   const form = new FormData($("picker"));
@@ -155,8 +172,7 @@ async function start() {
   if (status.last_rep) showRep(status.last_rep);
   exercises = (await api("/api/exercises")).filter((e) => e.simulated);
   exercises.forEach((e) => $("exercise-select").add(new Option(prettyName(e.name), e.name)));
-  if (status.source && status.source.kind === "sim") $("exercise-select").value = status.source.exercise;
-  updatePicker();
+  showSource(status.source);
   $("kind").onchange = updatePicker;
   $("exercise-select").onchange = updatePicker;
   $("picker").onsubmit = switchSource;

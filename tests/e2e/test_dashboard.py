@@ -168,3 +168,25 @@ def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_
         assert frame.evaluate("f => f.offsetWidth") >= 576, path  # what viser lays out for
         assert frame.evaluate("f => f.getBoundingClientRect().right") <= 400, path
     screenshot(page, "coach-phone")
+
+
+def test_the_source_picker_shows_the_running_source_after_a_reload(server, page):
+    """It showed "Simulator, deep squat, person 0, good form" whatever was running."""
+    spec = {"kind": "sim", "exercise": "lateral_raise", "seed": 3}
+    exercises = httpx.get(f"{server}/api/exercises").json()
+    errors = next(e["form_errors"] for e in exercises if e["name"] == "lateral_raise")
+    spec["form_error"] = errors[0]
+    httpx.post(f"{server}/api/source", json=spec).raise_for_status()
+    try:
+        page.goto(server)
+        page.wait_for_function(
+            "() => document.getElementById('exercise-select').options.length > 0",
+            timeout=TIMEOUT_MS,
+        )
+        shown = page.evaluate(
+            "() => { const f = document.getElementById('picker').elements;"
+            " return [f.kind.value, f.exercise.value, f.form_error.value, f.seed.value]; }"
+        )
+        assert shown == ["sim", "lateral_raise", errors[0], "3"]
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
