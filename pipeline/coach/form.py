@@ -41,6 +41,8 @@ from pipeline.coach.features import START_FRAMES
 from pipeline.coach.logistic import fit_logistic, probability
 
 SD_FLOOR = 0.01  # radians / direction units: below this a spread is noise, not a signal
+PRIOR_REPS = 5  # the one-class spreads are shrunk toward SD_FLOOR as if by this many reps
+GUARD = 0.001  # ... and kept off zero
 QUANTILE = 0.8
 TOP = 3  # the z-statistic averages this many of the largest deviations
 MIN_REPS = 5  # a person's own quantile of z needs this many of their reps
@@ -122,9 +124,19 @@ class FormModel:
 
 
 def _stats(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and spread of the references' summary numbers, the spread's variance shrunk
+    toward the sensor's (``SD_FLOOR``, 0.6°) as if ``PRIOR_REPS`` more reps had shown it:
+    with many references their own spread decides, with a few the floor. Added as a
+    constant, the floor discounted the numbers that barely vary between many correct reps,
+    which an incorrect rep may move (UI-PRMD, 40 references per exercise, LOSO one-class:
+    0.767 as a constant, 0.785 left out, 0.775 shrunk), and left out, a few references'
+    accidentally small spreads set the statistic (the default library's six: simulated form
+    errors flagged 35 → 24 of 52); shrunk, the simulator keeps 36 of 52."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a number never seen: NaN
-        return np.nanmean(rows, axis=0), np.nanstd(rows, axis=0) + SD_FLOOR
+        n = np.sum(np.isfinite(rows), axis=0)
+        variance = (n * np.nanvar(rows, axis=0) + PRIOR_REPS * SD_FLOOR**2) / (n + PRIOR_REPS)
+        return np.nanmean(rows, axis=0), np.sqrt(variance) + GUARD
 
 
 def _threshold(rows: np.ndarray, groups: list[str]) -> float:

@@ -75,3 +75,19 @@ def test_a_one_frame_glitch_does_not_set_the_one_class_range_but_a_movement_does
     moved = rep.copy()
     moved[20:26, 1] = 0.8  # a fifth of a second held there is movement, not a glitch
     assert form_summary(moved, two_class=False)[1] == pytest.approx(0.8)
+
+
+def test_spreads_are_the_references_own_when_many_and_the_sensors_when_few():
+    """A number that barely varies between many correct reps keeps its small spread, so an
+    incorrect rep that moves it stands out; between a few references such a spread may be
+    small by chance, and is taken nearer the sensor's 0.6°."""
+    rng = np.random.default_rng(1)
+    still = 0.002  # radians: a channel that barely varies between correct reps
+    spreads, rows = {}, {}
+    for n in (6, 200):
+        rows[n] = np.column_stack([rng.normal(0.0, still, n), rng.normal(0.0, 0.1, n)])
+        spreads[n] = fit_form(list(rows[n]), [f"p{i % 3}" for i in range(n)], []).sd
+    assert spreads[6][0] > 0.006  # a few references: about the sensor's floor
+    assert spreads[200][0] < 0.004  # many: their own
+    real = rows[200][:, 1].std()
+    assert spreads[200][1] == pytest.approx(real, rel=0.02)  # a real spread is left as it is
