@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.angles import angle_name, joint_angles, main_angle
+from pipeline.coach.form import running_median
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.skeleton import BONES, bone_lengths
 
@@ -84,14 +85,8 @@ def _steadied(positions: np.ndarray) -> np.ndarray:
     glitch of a frame or two in a template (the default squat's right ankle jumps 17 cm for
     two frames) is no pose to follow, and it would flash the joint red. Longer ones stay
     (the same ankle later sits off for eight frames): a longer median would clip peaks."""
-    half = STEADY_FRAMES // 2
-    padded = np.concatenate(
-        [positions[:1].repeat(half, 0), positions, positions[-1:].repeat(half, 0)]
-    )
-    windows = np.lib.stride_tricks.sliding_window_view(padded, STEADY_FRAMES, axis=0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a joint unseen throughout a window
-        return np.nanmedian(windows, axis=-1)
+    flat = positions.reshape(len(positions), -1)
+    return running_median(flat, STEADY_FRAMES).reshape(positions.shape)
 
 
 def _mean(values: np.ndarray) -> float:
@@ -165,9 +160,8 @@ class Ghost:
             return match
         # the template's rep is over: hold it (shown at rest as it began or as it ended,
         # see step) until the user sets off again (moves away from the rest they came back to)
-        away = abs(angle - self._curve[0])
-        self._settled = min(self._settled, away)
-        if away <= self._settled + RESTART_SHARE * self._range:
+        self._settled = min(self._settled, excursion)
+        if excursion <= self._settled + RESTART_SHARE * self._range:
             return match
         self._settled, self._deepest = np.inf, 0.0
         return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
