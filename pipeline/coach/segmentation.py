@@ -70,6 +70,7 @@ from functools import partial
 import numpy as np
 
 from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, Features
+from pipeline.coach.form import running_median
 from pipeline.coach.phase import phase
 from pipeline.coach.sides import ASYMMETRIC_COSINE, filled, one_side, rest_and_peak
 
@@ -133,9 +134,11 @@ class Hysteresis:
         adaptive: bool,
         phase: Callable[[int, int, float], float | None] | None = None,
         tempo: Callable[[], float | None] | None = None,
+        onset: Callable[[int, int], int] | None = None,
     ):
         self.fps, self.config, self.floor, self.adaptive = fps, config, floor, adaptive
         self.phase = phase  # (start, end, start level) → share of a template, None: not asked
+        self.onset = onset  # (earliest, now) → the frame the rep starts at, in between
         self.tempo = tempo  # → the set's typical rep length (frames), None: not known yet
         self.dip: tuple[float, int] | None = None  # the lowest level since a fall past split_off
         self.resumed = False  # the active rep has been resumed once already
@@ -170,6 +173,8 @@ class Hysteresis:
                 # a long idle is not part of the rep
                 lead = int(cfg.lead_seconds * self.fps)
                 self.start = max(self.valley_frame, self.bottom_frame - lead)
+                if self.onset is not None:
+                    self.start = self.onset(self.start, frame)
             return None
         if self.held is not None:
             return self._hold(frame, level)
@@ -367,6 +372,11 @@ Recognise = Callable[[int, int], tuple[str | None, bool]]
 """(first, last frame) → (recognised exercise or None, done mirrored)."""
 
 
+SETUP_TURN = 1.0  # a set-up brings the pose this much nearer the templates' rest (a
+# segment turned by 60°: the chord of a unit direction) ...
+SETUP_ARRIVAL = 1 / 3  # ... and arrives there: at most this share of where it came from
+
+
 class TemplateSegmenter:
     """One detector per :class:`MotionAxis`, a focus chosen by recognition (module
     docstring). ``recognise`` is called only while no focus is set, once per new span."""
@@ -393,11 +403,14 @@ class TemplateSegmenter:
                 adaptive=False,
                 phase=partial(self._phase, d),
                 tempo=partial(self._tempo, d),
+                onset=partial(self._onset, d),
             )
             for d in range(len(axes))
         ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
         self.levels: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
+        # each frame's distance from every axis's resting pose, for the frames a rep may start at
+        self.off_rest: deque[np.ndarray] = deque(maxlen=int((cfg.lead_seconds + 1.0) * fps))
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
@@ -422,7 +435,9 @@ class TemplateSegmenter:
         x = np.asarray(features, dtype=np.float64)[DIRECTION_COLUMNS]
         self.last_seen = np.where(np.isfinite(x), x, self.last_seen)
         x = np.where(np.isfinite(self.last_seen), self.last_seen, self.rest)  # unseen: at rest
-        self.recent.append(np.einsum("dk,dk->d", self.gain, x - self.rest))
+        away = x - self.rest
+        self.recent.append(np.einsum("dk,dk->d", self.gain, away))
+        self.off_rest.append(np.linalg.norm(away, axis=1))
         levels = np.median(np.array(self.recent), axis=0)
         self.levels.append(levels)
         out = None
@@ -546,6 +561,31 @@ class TemplateSegmenter:
             return None
         candidate = np.array([row[d] for row in self._levels_between(start, end)]) - start_level
         return phase(candidate, list(self.axes[d].curves))
+
+    def _onset(self, d: int, earliest: int, now: int) -> int:
+        """Where detector ``d``'s rep starts, from ``earliest`` (the valley, at most
+        ``lead_seconds`` before the level left the bottom) to ``now``: after a set-up, where
+        the body arrived at its templates' resting pose. The level sees only the exercise's
+        own movement, so a set-up it hardly moves (a shoulder press begun with the arms
+        hanging: the forearms swing up to the shoulders as the press begins) opened the rep
+        and was judged part of it (the simulator's first presses scored 0-1, the others
+        60-80). A set-up is a turn of at least ``SETUP_TURN`` that arrives near that pose
+        (the simulator's: 2.2-3.1, arriving at 0.2-0.8; a lateral raise passing the press's
+        rest pose: 1.0-1.2, still 0.9 or more from it); else the start stays, as a person
+        who stands a little differently from the templates' people may come nearer their
+        rest as the rep begins. Distances are of the 9-frame median, so a glitch is none."""
+        first = self.frame - len(self.off_rest) + 1
+        frames = range(max(earliest, first), now + 1)
+        if not frames:
+            return earliest
+        off = running_median(
+            np.array([self.off_rest[f - first][d] for f in frames])[:, None],
+            self.config.smooth_frames,
+        )[:, 0]
+        nearest = int(np.argmin(off))
+        arrived, came_from = off[nearest], float(np.max(off[: nearest + 1]))
+        set_up = came_from - arrived >= SETUP_TURN and arrived <= SETUP_ARRIVAL * came_from
+        return frames[nearest] if set_up else earliest
 
     def _tempo(self, d: int) -> float | None:
         """The focus exercise's typical rep length (median of its last reps, either side:

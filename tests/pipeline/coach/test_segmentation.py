@@ -233,6 +233,18 @@ def test_a_sensor_stream_with_walk_in_and_rests_gives_each_rep_once(library, exe
         assert result.start_frame <= (start + end) // 2 <= result.end_frame
 
 
+@pytest.mark.parametrize("seed", [2, 3])
+def test_a_rep_begun_from_a_set_up_starts_where_the_set_up_ended(library, seed):
+    """A shoulder press set begins with the arms hanging; they swing up to the shoulders as
+    the first press begins, a movement the press's axis hardly sees. The first rep starts
+    where they arrived, not half-way through the swing."""
+    spec = SessionSpec(exercise="shoulder_press", reps=3, seed=seed)
+    live, session = _live_sdk(Coach(library), spec)
+    first_start = session.motion.reps[0][0]
+    assert live.count == 3
+    assert first_start - 5 <= live.results[0].start_frame <= first_start + 5
+
+
 def test_a_left_limb_session_is_counted_by_the_mirrored_detector(library):
     spec = SessionSpec(exercise="hurdle_step", reps=4, seed=9, side="left")
     live, _ = _live_sdk(Coach(library), spec)
