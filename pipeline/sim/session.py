@@ -14,6 +14,7 @@ children of the seed), so their errors are independent and fusion has something 
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, replace
@@ -33,6 +34,7 @@ from pipeline.sim.occlusion import occluded
 from pipeline.skeleton import COCO18, KINECT_V2_25
 
 WALL_BEHIND_M = 1.5
+GAP_SECONDS = 3.0  # a looped stream's gap between one person's set and the next's
 
 
 @dataclass(frozen=True)
@@ -188,14 +190,24 @@ def stream(
     """Frames of ``spec`` one by one, for a live source.
 
     ``realtime`` paces them at the session's frame rate (as a camera would deliver them);
-    otherwise they come as fast as they are made. ``loop`` starts a new session (next seed)
-    when one ends, with frame indices and timestamps running on.
+    otherwise they come as fast as they are made. ``loop`` starts a new session (next seed,
+    so another person) when one ends, after ``GAP_SECONDS`` of frames that see nobody, with
+    frame indices and timestamps running on: the next person steps in once the last has
+    left, as in front of a real camera, and the fuser forgets a body after two seconds
+    without one. Back to back, the next person kept the last one's bones for the first
+    half of their set (the fuser's length window): a shoulder press set's first reps
+    scored 60-75 with "lean the trunk forward more" against 77-85 when fused afresh.
     """
     index, t0, session_spec = 0, 0.0, spec
     start = time.monotonic()
     while True:
         session = SimulatedSession(session_spec, sensors=sensors)
-        for sim_frame in session.frames(with_depth=with_depth, first_index=index, t0=t0):
+        nobody: Iterator[SimFrame] = iter(())
+        if index:
+            nobody = _nobody(session, index, t0)
+            index, t0 = index + _gap_frames(spec), t0 + _gap_frames(spec) / spec.fps
+        frames = session.frames(with_depth=with_depth, first_index=index, t0=t0)
+        for sim_frame in itertools.chain(nobody, frames):
             if realtime:
                 delay = start + sim_frame.frame.timestamp - time.monotonic()
                 if delay > 0:
@@ -206,3 +218,15 @@ def stream(
         if not loop:
             return
         session_spec = replace(session_spec, seed=session_spec.seed + 1)
+
+
+def _gap_frames(spec: SessionSpec) -> int:
+    return round(GAP_SECONDS * spec.fps)
+
+
+def _nobody(session: SimulatedSession, index: int, t0: float) -> Iterator[SimFrame]:
+    """``GAP_SECONDS`` of frames from ``index`` on in which no sensor sees anyone."""
+    truth = np.full((len(session.truth[0]), 3), np.nan)
+    for i in range(_gap_frames(session.spec)):
+        frame = Frame(index + i, t0 + i / session.spec.fps, session.rig)
+        yield SimFrame(frame, truth, -1)

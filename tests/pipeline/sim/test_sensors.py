@@ -1,14 +1,18 @@
 """The simulated sensors: deterministic, independent, within their documented error ranges,
 and consistent with each other's geometry."""
 
+import itertools
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from pipeline.fusion import Fuser
 from pipeline.io import read_recording, read_sequence, write_recording
 from pipeline.sim.depth import render_ideal
 from pipeline.sim.exercises import EXERCISES
 from pipeline.sim.motion import SessionSpec
-from pipeline.sim.session import SimulatedSession, simulate, stream
+from pipeline.sim.session import GAP_SECONDS, SimulatedSession, simulate, stream
 from pipeline.skeleton import BONE_NAMES, COCO18, KINECT_V2_25, bone_lengths
 
 
@@ -142,9 +146,23 @@ def test_stream_matches_the_session_and_loops_on():
     np.testing.assert_array_equal(frames[40].truth, session.truth[40])
     np.testing.assert_array_equal(frames[40].frame.skeleton.positions, session.skeleton[40])
     assert not hasattr(frames[40].frame, "truth")
-    looped = stream(spec, loop=True, with_depth=False)
-    indices = [next(looped).frame.index for _ in range(session.n_frames + 5)]
-    assert indices == list(range(session.n_frames + 5))
+    gap = round(GAP_SECONDS * spec.fps)
+    looped = list(
+        itertools.islice(stream(spec, loop=True, with_depth=False), session.n_frames + gap + 5)
+    )
+    assert [f.frame.index for f in looped] == list(range(session.n_frames + gap + 5))
+    timestamps = np.array([f.frame.timestamp for f in looped])
+    np.testing.assert_allclose(np.diff(timestamps), 1 / spec.fps)
+    # the next person steps in after nobody has been seen for longer than the fuser waits
+    nobody = looped[session.n_frames : session.n_frames + gap]
+    assert all(f.frame.skeleton is None and f.frame.keypoints is None for f in nobody)
+    assert gap / spec.fps > 2.0 and np.isnan(nobody[0].truth).all()
+    following = SimulatedSession(replace(spec, seed=spec.seed + 1))
+    np.testing.assert_array_equal(looped[session.n_frames + gap].truth, following.truth[0])
+    fuser = Fuser()
+    fused = [fuser.step(f.frame) for f in looped]
+    assert not fused[session.n_frames - 1].calibrating
+    assert fused[session.n_frames + gap].calibrating  # the next person's bones are their own
 
 
 @pytest.mark.parametrize(
