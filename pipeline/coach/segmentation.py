@@ -64,7 +64,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
@@ -134,11 +134,9 @@ class Hysteresis:
         adaptive: bool,
         phase: Callable[[int, int, float], float | None] | None = None,
         tempo: Callable[[], float | None] | None = None,
-        onset: Callable[[int, int], int] | None = None,
     ):
         self.fps, self.config, self.floor, self.adaptive = fps, config, floor, adaptive
         self.phase = phase  # (start, end, start level) → share of a template, None: not asked
-        self.onset = onset  # (earliest, now) → the frame the rep starts at, in between
         self.tempo = tempo  # → the set's typical rep length (frames), None: not known yet
         self.dip: tuple[float, int] | None = None  # the lowest level since a fall past split_off
         self.resumed = False  # the active rep has been resumed once already
@@ -173,8 +171,6 @@ class Hysteresis:
                 # a long idle is not part of the rep
                 lead = int(cfg.lead_seconds * self.fps)
                 self.start = max(self.valley_frame, self.bottom_frame - lead)
-                if self.onset is not None:
-                    self.start = self.onset(self.start, frame)
             return None
         if self.held is not None:
             return self._hold(frame, level)
@@ -375,6 +371,7 @@ Recognise = Callable[[int, int], tuple[str | None, bool]]
 SETUP_TURN = 1.0  # a set-up brings the pose this much nearer the templates' rest (a
 # segment turned by 60°: the chord of a unit direction) ...
 SETUP_ARRIVAL = 1 / 3  # ... and arrives there: at most this share of where it came from
+UNDER_WAY = 0.25  # a set-up is looked for until the level is this share of the way up
 
 
 class TemplateSegmenter:
@@ -403,14 +400,13 @@ class TemplateSegmenter:
                 adaptive=False,
                 phase=partial(self._phase, d),
                 tempo=partial(self._tempo, d),
-                onset=partial(self._onset, d),
             )
             for d in range(len(axes))
         ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
         self.levels: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
         # each frame's distance from every axis's resting pose, for the frames a rep may start at
-        self.off_rest: deque[np.ndarray] = deque(maxlen=int((cfg.lead_seconds + 1.0) * fps))
+        self.off_rest: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
@@ -444,7 +440,7 @@ class TemplateSegmenter:
         for d, detector in enumerate(self.detectors):
             span = detector.push(self.frame, float(levels[d]))
             if span is not None and out is None:
-                out = self._consider(d, span)
+                out = self._consider(d, self._after_set_up(d, span))
         return out
 
     def flush(self) -> RepSpan | None:
@@ -453,7 +449,7 @@ class TemplateSegmenter:
         for d, detector in enumerate(self.detectors):
             span = detector.flush()
             if span is not None and out is None:
-                out = self._consider(d, span)
+                out = self._consider(d, self._after_set_up(d, span))
         return out
 
     def feedback(self, exercise: str | None) -> None:
@@ -562,30 +558,36 @@ class TemplateSegmenter:
         candidate = np.array([row[d] for row in self._levels_between(start, end)]) - start_level
         return phase(candidate, list(self.axes[d].curves))
 
-    def _onset(self, d: int, earliest: int, now: int) -> int:
-        """Where detector ``d``'s rep starts, from ``earliest`` (the valley, at most
-        ``lead_seconds`` before the level left the bottom) to ``now``: after a set-up, where
-        the body arrived at its templates' resting pose. The level sees only the exercise's
-        own movement, so a set-up it hardly moves (a shoulder press begun with the arms
-        hanging: the forearms swing up to the shoulders as the press begins) opened the rep
-        and was judged part of it (the simulator's first presses scored 0-1, the others
-        60-80). A set-up is a turn of at least ``SETUP_TURN`` that arrives near that pose
+    def _after_set_up(self, d: int, span: RepSpan) -> RepSpan:
+        """``span`` of detector ``d``, begun where a set-up arrived at its templates'
+        resting pose. The level sees only the exercise's own movement, so a set-up it hardly
+        moves (a shoulder press begun with the arms hanging: the forearms swing up to the
+        shoulders as the press begins) opened the rep and was judged part of it (the
+        simulator's first presses scored 0-1, the others 60-80). Looked for until the level
+        is ``UNDER_WAY`` up (a slow set-up still arrives after the level has left the
+        bottom): a turn of at least ``SETUP_TURN`` toward that pose that arrives near it
         (the simulator's: 2.2-3.1, arriving at 0.2-0.8; a lateral raise passing the press's
-        rest pose: 1.0-1.2, still 0.9 or more from it); else the start stays, as a person
-        who stands a little differently from the templates' people may come nearer their
-        rest as the rep begins. Distances are of the 9-frame median, so a glitch is none."""
-        first = self.frame - len(self.off_rest) + 1
-        frames = range(max(earliest, first), now + 1)
-        if not frames:
-            return earliest
+        rest pose: 1.0-1.2, still 0.9 or more from it); the rep then starts at the frame
+        nearest that pose. Else the start stays, as a person who stands a little
+        differently from the templates' people may come nearer their rest as the rep
+        begins. Distances are of the 9-frame median, so a glitch is none."""
+        first = max(span.start, self._first_kept, self.frame - len(self.off_rest) + 1)
+        level = np.array([row[d] for row in self._levels_between(first, span.end)])
+        if level.size < 2:
+            return span
+        half = int(np.argmax(level - level[0] >= UNDER_WAY * (level.max() - level[0])))
+        offset = self.frame - len(self.off_rest) + 1
         off = running_median(
-            np.array([self.off_rest[f - first][d] for f in frames])[:, None],
+            np.array([self.off_rest[f - offset][d] for f in range(first, first + half + 1)])[
+                :, None
+            ],
             self.config.smooth_frames,
         )[:, 0]
         nearest = int(np.argmin(off))
         arrived, came_from = off[nearest], float(np.max(off[: nearest + 1]))
-        set_up = came_from - arrived >= SETUP_TURN and arrived <= SETUP_ARRIVAL * came_from
-        return frames[nearest] if set_up else earliest
+        if came_from - arrived < SETUP_TURN or arrived > SETUP_ARRIVAL * came_from:
+            return span
+        return replace(span, start=first + nearest)
 
     def _tempo(self, d: int) -> float | None:
         """The focus exercise's typical rep length (median of its last reps, either side:
