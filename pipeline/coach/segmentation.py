@@ -405,7 +405,7 @@ class TemplateSegmenter:
         ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
         self.levels: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
-        # each frame's distance from every axis's resting pose, for the frames a rep may start at
+        # each frame's distance from every axis's resting pose (kept as long as the levels)
         self.off_rest: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
@@ -571,18 +571,14 @@ class TemplateSegmenter:
         nearest that pose. Else the start stays, as a person who stands a little
         differently from the templates' people may come nearer their rest as the rep
         begins. Distances are of the 9-frame median, so a glitch is none."""
-        first = max(span.start, self._first_kept, self.frame - len(self.off_rest) + 1)
+        first = max(span.start, self._first_kept)
         level = np.array([row[d] for row in self._levels_between(first, span.end)])
         if level.size < 2:
             return span
-        half = int(np.argmax(level - level[0] >= UNDER_WAY * (level.max() - level[0])))
-        offset = self.frame - len(self.off_rest) + 1
-        off = running_median(
-            np.array([self.off_rest[f - offset][d] for f in range(first, first + half + 1)])[
-                :, None
-            ],
-            self.config.smooth_frames,
-        )[:, 0]
+        under_way = int(np.argmax(level - level[0] >= UNDER_WAY * (level.max() - level[0])))
+        kept = list(self.off_rest)[first - self._first_kept :][: under_way + 1]
+        off = running_median(np.array([row[d] for row in kept])[:, None], self.config.smooth_frames)
+        off = off[:, 0]
         nearest = int(np.argmin(off))
         arrived, came_from = off[nearest], float(np.max(off[: nearest + 1]))
         if came_from - arrived < SETUP_TURN or arrived > SETUP_ARRIVAL * came_from:
