@@ -66,6 +66,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import partial
+from itertools import islice
 
 import numpy as np
 
@@ -405,8 +406,9 @@ class TemplateSegmenter:
         ]
         self.recent: deque[np.ndarray] = deque(maxlen=cfg.smooth_frames)
         self.levels: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
-        # each frame's distance from every axis's resting pose (kept as long as the levels)
-        self.off_rest: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
+        # each frame's segment directions as each axis sees them (unseen: its rest), kept as
+        # long as the levels
+        self.poses: deque[np.ndarray] = deque(maxlen=int(cfg.history_seconds * fps))
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
@@ -431,9 +433,8 @@ class TemplateSegmenter:
         x = np.asarray(features, dtype=np.float64)[DIRECTION_COLUMNS]
         self.last_seen = np.where(np.isfinite(x), x, self.last_seen)
         x = np.where(np.isfinite(self.last_seen), self.last_seen, self.rest)  # unseen: at rest
-        away = x - self.rest
-        self.recent.append(np.einsum("dk,dk->d", self.gain, away))
-        self.off_rest.append(np.linalg.norm(away, axis=1))
+        self.poses.append(x)
+        self.recent.append(np.einsum("dk,dk->d", self.gain, x - self.rest))
         levels = np.median(np.array(self.recent), axis=0)
         self.levels.append(levels)
         out = None
@@ -546,8 +547,12 @@ class TemplateSegmenter:
 
     def _levels_between(self, start: int, end: int) -> list[np.ndarray]:
         """The detectors' levels kept for frames ``start``..``end`` (inclusive)."""
+        return self._kept(self.levels, start, end)
+
+    def _kept(self, history: deque[np.ndarray], start: int, end: int) -> list[np.ndarray]:
+        """Rows of a per-frame ``history`` (levels, poses) for frames ``start``..``end``."""
         first = self._first_kept
-        return list(self.levels)[start - first : end - first + 1]
+        return list(islice(history, max(start - first, 0), max(end - first + 1, 0)))
 
     def _phase(self, d: int, start: int, end: int, start_level: float) -> float | None:
         """The share of its templates detector ``d``'s rep start..end covers
@@ -576,9 +581,9 @@ class TemplateSegmenter:
         if level.size < 2:
             return span
         under_way = int(np.argmax(level - level[0] >= UNDER_WAY * (level.max() - level[0])))
-        kept = list(self.off_rest)[first - self._first_kept :][: under_way + 1]
-        off = running_median(np.array([row[d] for row in kept])[:, None], self.config.smooth_frames)
-        off = off[:, 0]
+        poses = np.array([row[d] for row in self._kept(self.poses, first, first + under_way)])
+        off = np.linalg.norm(poses - self.rest[d], axis=1)[:, None]
+        off = running_median(off, self.config.smooth_frames)[:, 0]
         nearest = int(np.argmin(off))
         arrived, came_from = off[nearest], float(np.max(off[: nearest + 1]))
         if came_from - arrived < SETUP_TURN or arrived > SETUP_ARRIVAL * came_from:

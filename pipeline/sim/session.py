@@ -205,7 +205,8 @@ def stream(
         nobody: Iterator[SimFrame] = iter(())
         if index:
             nobody = _nobody(session, index, t0)
-            index, t0 = index + _gap_frames(spec), t0 + _gap_frames(spec) / spec.fps
+            gap = _gap_frames(spec)
+            index, t0 = index + gap, t0 + gap / spec.fps
         frames = session.frames(with_depth=with_depth, first_index=index, t0=t0)
         for sim_frame in itertools.chain(nobody, frames):
             if realtime:
