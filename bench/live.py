@@ -74,7 +74,8 @@ def main() -> None:
     args = parser.parse_args()
     seconds = 5.0 if args.quick else 20.0
     port = _free_port()
-    data = Path(tempfile.mkdtemp(prefix="kinefit-bench-"))
+    scratch = tempfile.TemporaryDirectory(prefix="kinefit-bench-")
+    data = Path(scratch.name)
     server = subprocess.Popen(
         [sys.executable, "-m", "app", "serve", "--port", str(port), "--viser-port",
          str(_free_port()), "--data", str(data)],
@@ -106,6 +107,7 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=10)
+        scratch.cleanup()
     print(json.dumps(result))
 
 

@@ -232,7 +232,8 @@ def main() -> None:
     if args.quick:
         args.duration = 10.0
     port = _free_port()
-    data = Path(tempfile.mkdtemp(prefix="kinefit-soak-"))
+    scratch = tempfile.TemporaryDirectory(prefix="kinefit-soak-")
+    data = Path(scratch.name)
     server = subprocess.Popen(
         [sys.executable, "-m", "app", "serve", "--port", str(port), "--viser-port",
          str(_free_port()), "--data", str(data)],
@@ -256,6 +257,7 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=15)
+        scratch.cleanup()
     print(json.dumps(result))
 
 
