@@ -12,13 +12,18 @@ every 0.5 s, not every frame (each ask reads the index's modification time).
 A rep is a span the segmenter cuts that the coach recognises: an ``unknown`` result is
 returned (the worker shows its cue) but is not a rep, so walking into position, fidgeting
 or a part of a rep the segmenter mistakes for a movement does not count unless it looks
-like an exercise. ``results`` holds the reps, and ``count`` is their number — the same
-reps ``kinefit score`` lists and the UI-PRMD evaluation counts.
+like an exercise. Nor is a span over which the person went somewhere (walked into view):
+where positions come with the features, a span whose pelvis ends more than
+:data:`~pipeline.coach.travel.MAX_TRAVEL` trunk lengths from where it began is neither
+recognised (it cannot set the focus) nor returned. ``results`` holds the reps, and
+``count`` is their number — the same reps ``kinefit score`` lists and the UI-PRMD
+evaluation counts.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from itertools import islice
 
 import numpy as np
 
@@ -31,9 +36,11 @@ from pipeline.coach.segmentation import (
     SegmenterConfig,
     TemplateSegmenter,
 )
+from pipeline.coach.travel import floor_places, walked
 
 MAX_REP_SECONDS = 12.0
 CHECK_SECONDS = 0.5  # how often the library is asked whether it changed
+NOWHERE = np.full(5, np.nan)  # a frame pushed without positions: no travel measured
 
 
 class LiveCoach:
@@ -46,6 +53,7 @@ class LiveCoach:
         self.fps = fps
         self.config = config
         self.buffer: deque[np.ndarray] = deque(maxlen=int(MAX_REP_SECONDS * fps))
+        self.places: deque[np.ndarray] = deque(maxlen=self.buffer.maxlen)  # travel.floor_places
         self.frame = -1
         self.results: list[RepResult] = []  # the reps so far: recognised results only
         self._axes: list[MotionAxis] | None = None
@@ -59,12 +67,17 @@ class LiveCoach:
         return len(self.results)
 
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
-        return self.push_features(compute_features(positions[None], confidence[None]).values[0])
+        values = compute_features(positions[None], confidence[None]).values[0]
+        return self.push_features(values, floor_places(positions[None], confidence[None])[0])
 
-    def push_features(self, values: np.ndarray) -> RepResult | None:
-        """One frame's features (C,)."""
+    def push_features(
+        self, values: np.ndarray, place: np.ndarray | None = None
+    ) -> RepResult | None:
+        """One frame's features (C,) and, when known, where the person stands
+        (:func:`~pipeline.coach.travel.floor_places`, (5,))."""
         self.frame += 1
         self.buffer.append(values)
+        self.places.append(NOWHERE if place is None else place)
         segmenter = self._current_segmenter()
         return self._result(segmenter, segmenter.push(values))
 
@@ -80,6 +93,8 @@ class LiveCoach:
         if span is None:
             return None
         start, end = span.start + self._origin, span.end + self._origin
+        if walked(self._rows(start, end, self.places)):
+            return None  # the person went somewhere: no rep, and no verdict on the focus
         rows = Features(self._rows(start, end))
         result = self.coach.score_features(rows, start, end, self.fps, context=span.exercise)
         if isinstance(segmenter, TemplateSegmenter):
@@ -88,11 +103,12 @@ class LiveCoach:
             self.results.append(result)
         return result
 
-    def _rows(self, start: int, end: int) -> np.ndarray:
-        """Buffered features of stream frames start..end (clipped to what is buffered)."""
-        first = self.frame - len(self.buffer) + 1
-        rows = list(self.buffer)[max(start, first) - first : end - first + 1]
-        return np.array(rows)
+    def _rows(self, start: int, end: int, history: deque[np.ndarray] | None = None) -> np.ndarray:
+        """Buffered features (or places) of stream frames start..end (clipped to what is
+        buffered)."""
+        history = self.buffer if history is None else history
+        first = self.frame - len(history) + 1
+        return np.array(list(islice(history, max(start - first, 0), max(end - first + 1, 0))))
 
     def _current_segmenter(self) -> RepSegmenter | TemplateSegmenter:
         """The segmenter for the library as it is: asked every ``CHECK_SECONDS``, not every
@@ -109,5 +125,7 @@ class LiveCoach:
         return self._segmenter
 
     def _recognise(self, start: int, end: int) -> tuple[str | None, bool]:
-        rows = self._rows(start + self._origin, end + self._origin)
-        return self.coach.recognise(rows, strict=False)
+        start, end = start + self._origin, end + self._origin
+        if walked(self._rows(start, end, self.places)):
+            return None, False
+        return self.coach.recognise(self._rows(start, end), strict=False)

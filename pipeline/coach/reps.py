@@ -21,6 +21,7 @@ from pipeline.coach.live import LiveCoach
 from pipeline.coach.rest_search import split_by_rest
 from pipeline.coach.segmentation import SegmenterConfig, segment
 from pipeline.coach.templates import Template
+from pipeline.coach.travel import floor_places
 from pipeline.sequence import SkeletonSequence
 
 SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
@@ -77,8 +78,10 @@ def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> l
     when it holds a set, the set judged by its reps (:func:`judge_set`)."""
     canonical = seq.to_kinefit15()
     live = LiveCoach(coach, seq.fps)
-    for row in compute_features(canonical.positions, canonical.confidence).values:
-        live.push_features(row)
+    values = compute_features(canonical.positions, canonical.confidence).values
+    places = floor_places(canonical.positions, canonical.confidence)
+    for row, place in zip(values, places, strict=True):
+        live.push_features(row, place)
     live.flush()
     if not whole:
         return live.results

@@ -7,8 +7,11 @@ resting pose, so well within 0.5 s of the rep's end.
 Both segmenters drive a :class:`Hysteresis` with one number per frame that rises and falls
 once per rep: a rep starts when the level rises a threshold above the last valley and ends
 when it has fallen back by (1 − ``off``) of its own rise — relative to the valley, not to
-zero, so a baseline a little off only raises the valley. Guards against double counts: a
-rep must last ``min_seconds`` and reach a minimum rise.
+zero, so a baseline a little off only raises the valley; a valley ``rebase_seconds`` old
+gives way to the lowest level of that time (a body that stands still a little above a dip,
+e.g. after walking in, is at rest: the rep starts where it leaves that rest, not 3 s
+earlier at the dip). Guards against double counts: a rep must last ``min_seconds`` and
+reach a minimum rise.
 
 The level alone cannot tell a rep that moves twice (a hurdle step lifted twice: the level
 falls part-way and rises again) from two reps, nor two reps that do not come back to rest in
@@ -91,6 +94,8 @@ class SegmenterConfig:
     floor: float = 0.25  # radians a rep must rise at least (≈ 14°)
     min_seconds: float = 0.6
     lead_seconds: float = 0.5  # a rep starts at most this long before leaving the bottom
+    rebase_seconds: float = 2.0  # a valley older than this gives way to the lowest level
+    # of that time (a dip, e.g. a walk-in's last step, is not the rest the body stands at)
     tail_seconds: float = 0.4  # after falling past ``off``, follow the fall this long at most
     min_peak_ratio: float = 0.4
     smooth_frames: int = 9  # median window: longer than a tracking glitch (2-8 frames)
@@ -146,6 +151,7 @@ class Hysteresis:
         self.active = False
         self.valley, self.valley_frame = np.inf, 0
         self.bottom_frame = 0  # the last frame the level was near the valley
+        self.since_end: deque[float] = deque(maxlen=max(1, int(config.rebase_seconds * fps)))
         self.start, self.start_level, self.peak = 0, 0.0, 0.0
         self.ended = False  # the active phase ended on the last frame pushed
         self.last = (0, np.inf)  # the last frame pushed and its level
@@ -161,8 +167,11 @@ class Hysteresis:
         self.ended, self.last = False, (frame, level)
         if not self.active:
             rise = max(self.floor, cfg.on * self.typical_amplitude())
+            self.since_end.append(level)
             if level < self.valley:
                 self.valley, self.valley_frame = level, frame
+            elif frame - self.valley_frame >= self.since_end.maxlen:
+                self._rebase(frame)
             if level <= self.valley + 0.25 * rise:
                 self.bottom_frame = frame  # still at the bottom: the rep has not begun
             if level - self.valley > rise:
@@ -195,6 +204,12 @@ class Hysteresis:
         span = self._finish(lowest, end)
         self.split = not bottom  # rising again before back at rest
         return span
+
+    def _rebase(self, frame: int) -> None:
+        """The valley: the lowest level of the last ``rebase_seconds`` since the last rep."""
+        lowest = int(np.argmin(self.since_end))
+        self.valley = self.since_end[lowest]
+        self.valley_frame = frame - (len(self.since_end) - 1 - lowest)
 
     def _short(self, end: int) -> bool:
         """The active rep, ended at ``end``, is much shorter than the set's reps: a part of
@@ -272,6 +287,7 @@ class Hysteresis:
         self.active, self.ended, self.tail, self.resumed = False, True, None, False
         self.held = self.dip = None
         self.valley, self.valley_frame = level, end
+        self.since_end.clear()
         amplitude = self.peak - self.start_level
         long_enough = (end - self.start + 1) >= cfg.min_seconds * self.fps and not part
         big_enough = not self.adaptive or amplitude >= cfg.min_peak_ratio * self.typical_amplitude()

@@ -56,6 +56,15 @@ def test_a_rep_starts_where_the_level_leaves_the_bottom_not_at_the_idles_start()
     assert 45 - 15 <= spans[0].start <= 50  # at most lead_seconds (0.5 s) before
 
 
+def test_a_rep_starts_where_the_level_leaves_the_bottom_not_at_a_dip_before_an_idle():
+    """A dip (the end of a walk), then 3 s idle 0.06 above it (more than the bottom band of
+    a quarter of the 0.15 start threshold), then a rep: it starts at the rep."""
+    level = np.concatenate([np.full(20, -0.04), np.full(90, 0.02), _bumps(1)[45:]])
+    spans = _cut(level)
+    assert len(spans) == 1 and 110 - 15 <= spans[0].start <= 115  # the bump starts at 110,
+    # and a rep may start up to lead_seconds (0.5 s) before leaving the bottom
+
+
 def _lift(frames: int = 40) -> np.ndarray:
     return np.sin(np.linspace(0, np.pi, frames)) ** 2
 
@@ -229,6 +238,25 @@ def test_a_sensor_stream_with_walk_in_and_rests_gives_each_rep_once(library, exe
     live, session = _live_sdk(Coach(library), spec)
     assert live.count == 5
     assert [r.exercise for r in live.results] == [exercise] * 5
+    for result, (start, end) in zip(live.results, session.motion.reps, strict=True):
+        assert result.start_frame <= (start + end) // 2 <= result.end_frame
+
+
+@pytest.mark.parametrize(
+    ("exercise", "seed"), [("lateral_raise", 2), ("lateral_raise", 4), ("shoulder_press", 4)]
+)
+def test_a_walk_in_is_no_rep_and_the_idle_after_it_is_not_the_first_reps(library, exercise, seed):
+    """Walking in sideways swings the legs like a hurdle step, and a walk once counted set
+    the focus on that exercise (the set's first reps then lost): a span over which the
+    whole body moved across the floor is no rep (:mod:`pipeline.coach.travel`). The person
+    then stands for 3 s at a level a little above the walk's last dip; that idle once opened
+    the first rep (frame ~70 for a rep at ~170), which doubled the set's tempo so the second
+    rep was taken for a part of one. Now a valley 2 s old gives way to the lowest level
+    since, and the first rep starts within a third of a second of the truth's start."""
+    spec = SessionSpec(exercise=exercise, reps=3, seed=seed, walk_in=True)
+    live, session = _live_sdk(Coach(library), spec)
+    assert [r.exercise for r in live.results] == [exercise] * 3
+    assert abs(live.results[0].start_frame - session.motion.reps[0][0]) <= 10
     for result, (start, end) in zip(live.results, session.motion.reps, strict=True):
         assert result.start_frame <= (start + end) // 2 <= result.end_frame
 
