@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from itertools import repeat
 
 import numpy as np
 
@@ -32,6 +33,7 @@ class SourceSession:
     job: SessionJob
     reps: np.ndarray  # (N, 2)
     values: np.ndarray  # (T, C) features
+    places: np.ndarray | None = None  # (T, 5) where the body stands (coach.travel)
 
     def rep(self, k: int) -> np.ndarray:
         start, end = self.reps[k]
@@ -121,8 +123,9 @@ def score_source(
 def _stream(coach: Coach, source: str, index: int, session: SourceSession) -> LiveRecord:
     streamer = LiveCoach(coach, FPS)
     start = time.perf_counter()
-    for row in session.values.astype(np.float64):
-        streamer.push_features(row)
+    places = session.places if session.places is not None else repeat(None)
+    for row, place in zip(session.values.astype(np.float64), places, strict=False):
+        streamer.push_features(row, None if place is None else place.astype(np.float64))
     ms = (time.perf_counter() - start) * 1000 / len(session.values)
     exercise = session.job.spec.exercise
     counted = sum(r.exercise == exercise for r in streamer.results)

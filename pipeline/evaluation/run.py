@@ -33,7 +33,7 @@ ABLATION_VARIANTS = {  # row → (skeleton source, comparison)
 
 def _slim(results: list[SessionResult], source: str) -> list[tuple[int, SourceSession]]:
     return [
-        (i, SourceSession(r.job, r.reps, r.features[source]))
+        (i, SourceSession(r.job, r.reps, r.features[source], r.places.get(source)))
         for i, r in enumerate(results)
         if source in r.features
     ]

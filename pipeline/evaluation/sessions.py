@@ -21,11 +21,12 @@ features for the ablation's recogniser) beside them.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from pipeline.coach.features import compute_features
+from pipeline.coach.travel import floor_places
 from pipeline.evaluation.accuracy import skeleton_errors
 from pipeline.evaluation.design import SessionJob
 from pipeline.fusion import Fuser, FusionConfig, kinect_observation, lift_observation
@@ -49,6 +50,8 @@ class SessionResult:
     features: dict[str, np.ndarray]  # source → (T, C) float32
     errors: dict[str, dict[str, float]]  # source → {"mpjpe_mm", "abnormal"}
     ms_per_frame: dict[str, float]  # stage → compute time per frame
+    places: dict[str, np.ndarray] = field(default_factory=dict)  # source → (T, 5) float32,
+    # where the body stands (coach.travel.floor_places: the live coach's walk test)
 
     @property
     def n_frames(self) -> int:
@@ -114,6 +117,7 @@ def measure_session(job: SessionJob) -> SessionResult:
         {k: v.astype(np.float32) for k, v in features.items()},
         {k: skeleton_errors(p, session.truth) for k, (p, _) in skeletons.items() if k != "truth"},
         clock,
+        {k: floor_places(p, c).astype(np.float32) for k, (p, c) in skeletons.items()},
     )
 
 
