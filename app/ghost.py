@@ -112,8 +112,8 @@ class Ghost:
         version = self.library.version
         if exercise == self.exercise and version == self._version:
             return self._template is not None
-        self.exercise, self._version, self._template, self._k = exercise, version, None, 0
-        self._settled, self._posture, self._deepest = np.inf, None, 0.0
+        self.exercise, self._version, self._template = exercise, version, None
+        self._k, self._settled, self._posture, self._deepest = 0, np.inf, None, 0.0
         templates = [t for t in self.library.templates(exercise) if t.correct]
         if not templates:
             return False
@@ -167,12 +167,17 @@ class Ghost:
         return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
-        """The ghost for this frame, or None when the exercise has no correct template."""
+        """The ghost for this frame, or None when the exercise has no correct template or
+        no one is in view (the fused skeleton has no root): then the person is forgotten,
+        so the next one gets a ghost at their own spot, compared with their own rest."""
         if exercise is None or not self._load(exercise):
             return None
         root = positions[ROOT]
+        if not np.isfinite(root).all():
+            self._forget_person()
+            return None
         feet = positions[FEET, 1]
-        if np.isfinite(root).all() and np.isfinite(feet).any():
+        if np.isfinite(feet).any():
             spot = np.array([root[0], np.nanmin(feet), root[2]])  # x, floor, z
             a = self._anchor
             self._anchor = spot if a is None else a + ANCHOR_SMOOTHING * (spot - a)
@@ -205,6 +210,10 @@ class Ghost:
             shown / max(len(self._curve) - 1, 1),
             self._template,
         )
+
+    def _forget_person(self) -> None:
+        self._anchor, self._posture, self._k = None, None, 0
+        self._settled, self._deepest = np.inf, 0.0
 
     def _difference(self, local: np.ndarray, frame: int) -> np.ndarray:
         """(15, 3) per joint, where it would be with the user's segment above it (parent →

@@ -50,14 +50,14 @@ def test_the_ghost_waits_at_the_end_of_its_rep_and_starts_again_with_the_users_n
     assert np.nanmax([f.deviation for f in frames]) < ON_TEMPLATE
 
 
-def test_missing_joints_and_empty_frames_give_unknown_deviations_not_errors(templates):
+def test_missing_joints_give_unknown_deviations_and_empty_frames_no_ghost(templates):
     library = TemplateLibrary(templates)
     rep = _squat_template(library).copy()
     rep[10:20] = np.nan  # nobody in view
     rep[30:40, 5] = np.nan  # a hand lost
     ghost = Ghost(library)
     frames = [ghost.step("deep_squat", frame) for frame in rep]
-    assert all(np.isnan(f.deviation).all() for f in frames[10:20])
+    assert all(f is None for f in frames[10:20])  # no one to show a ghost beside
     assert all(np.isnan(f.deviation[5]) and np.isfinite(f.deviation[0]) for f in frames[30:40])
     assert np.nanmax([f.deviation for f in frames[40:]]) < ON_TEMPLATE  # back on it
 
@@ -145,3 +145,18 @@ def test_a_longer_glitch_near_the_templates_start_is_not_learnt_as_posture(templ
     ghost = Ghost(library)
     deviations = [ghost.step("deep_squat", frame).deviation for frame in rep]
     assert np.nanmax(deviations[12:]) < ON_TEMPLATE
+
+
+def test_no_ghost_while_no_one_is_in_view_and_the_next_person_gets_their_own_spot(templates):
+    """The fused skeleton is all NaN while no one is in view: no ghost then (it stood at
+    the last person's spot before), and the next person's ghost stands at their spot at
+    once, not drifting over from where the last one stood."""
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library)
+    ghost = Ghost(library)
+    for frame in rep + np.array([0.4, 0.0, 0.8]):
+        ghost.step("deep_squat", frame)
+    assert ghost.step("deep_squat", np.full((15, 3), np.nan)) is None
+    elsewhere = rep[0] + np.array([-1.0, 0.0, 0.2])
+    shown = ghost.step("deep_squat", elsewhere).positions
+    assert abs(shown[0, 2] - elsewhere[0, 2]) < 0.05  # beside the new person, at their depth
