@@ -19,12 +19,14 @@ from pipeline.coach.coach import Coach, RepResult
 from pipeline.coach.features import compute_features
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.rest_search import split_by_rest
-from pipeline.coach.segmentation import SegmenterConfig, segment
+from pipeline.coach.segmentation import RepSpan, SegmenterConfig, segment
 from pipeline.coach.templates import Template
-from pipeline.coach.travel import floor_places
+from pipeline.coach.travel import floor_places, walked
 from pipeline.sequence import SkeletonSequence
 
 SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
+SET_SECONDS = 8.0  # no rep lasts this long: UI-PRMD's longest 6 s (180 frames, the range
+# its reps span), the simulator's 4 s; a span longer is a set that never came back to rest
 
 
 def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
@@ -32,31 +34,53 @@ def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
     as the live segmenter cuts it, or, when that never sees the body back at rest (no rep,
     or one still going at the file's end: a set begun from a set-up pose it never returns
     to), at returns to the set's own resting pose (:mod:`pipeline.coach.rest_search`); the
-    whole file when neither finds a set."""
+    whole file when neither finds a set. A walk (walking into view first) is no rep
+    (:mod:`pipeline.coach.travel`)."""
     canonical = seq.to_kinefit15()
     values = compute_features(canonical.positions, canonical.confidence).values
-    return split_features(values, seq.fps)
+    return split_features(values, seq.fps, floor_places(canonical.positions, canonical.confidence))
 
 
-def split_features(values: np.ndarray, fps: float = 30.0) -> list[tuple[int, int]]:
-    """:func:`split_reps` on a feature sequence (T, C): a first cut without templates, then
-    the set cut again as the live coach cuts it, with the first cut's reps as its templates
-    (the template-driven segmenter counts far better than the template-free one), and any
-    rep shorter than ``short`` of the set's median rep dropped: a part of one (the set's
-    tempo, as the live segmenter reads it), not a template."""
-    spans = segment(values, fps)
-    if not spans or (len(spans) == 1 and spans[0].end == len(values) - 1):
-        spans = split_by_rest(values, fps)
+def split_features(
+    values: np.ndarray, fps: float = 30.0, places: np.ndarray | None = None
+) -> list[tuple[int, int]]:
+    """:func:`split_reps` on a feature sequence (T, C) and, when known, where the body
+    stands (T, 5): a first cut without templates (walks left out), then the set cut again
+    as the live coach cuts it, with the first cut's reps as its templates (the
+    template-driven segmenter counts far better than the template-free one), and any rep
+    shorter than ``short`` of the set's median rep dropped: a part of one (the set's tempo,
+    as the live segmenter reads it), not a template."""
+
+    def no_walks(spans: list[RepSpan]) -> list[RepSpan]:
+        if places is None:
+            return spans
+        return [s for s in spans if not walked(places[s.start : s.end + 1])]
+
+    spans = no_walks(segment(values, fps))
+    if not spans or _missed_rest(spans, len(values), fps):
+        spans = no_walks(split_by_rest(values, fps)) or spans
     if len(spans) < 2:
         return [(0, len(values) - 1)]
     first = [(s.start, s.end) for s in spans]
-    cut = _recut(values, first, fps) or first
+    cut = _recut(values, first, fps, places) or first
     typical = np.median([b - a + 1 for a, b in cut])
     whole = [(a, b) for a, b in cut if b - a + 1 >= SegmenterConfig().short * typical]
     return whole if len(whole) >= 2 else [(0, len(values) - 1)]
 
 
-def _recut(values: np.ndarray, spans: list[tuple[int, int]], fps: float) -> list[tuple[int, int]]:
+def _missed_rest(spans: list[RepSpan], n_frames: int, fps: float) -> bool:
+    """The first cut never saw the set's rest: its one span is still going at the file's
+    end (a set begun from a set-up pose it never returns to), or a span is longer than
+    any rep (``SET_SECONDS``: a press set begun with the arms hanging, which never come
+    back down between reps, is one 10-12 s span)."""
+    if len(spans) == 1 and spans[0].end == n_frames - 1:
+        return True
+    return any(s.end - s.start + 1 > SET_SECONDS * fps for s in spans)
+
+
+def _recut(
+    values: np.ndarray, spans: list[tuple[int, int]], fps: float, places: np.ndarray | None
+) -> list[tuple[int, int]]:
     """The set cut by a live coach whose templates are its own reps ``spans`` (one person:
     no rep is too far to count); [] when that finds fewer than two."""
     items = [
@@ -64,8 +88,8 @@ def _recut(values: np.ndarray, spans: list[tuple[int, int]], fps: float) -> list
         for i, (a, b) in enumerate(spans)
     ]
     live = LiveCoach(Coach.from_features(items), fps)
-    for row in values:
-        live.push_features(row)
+    for i, row in enumerate(values):
+        live.push_features(row, None if places is None else places[i])
     live.flush()
     cut = [(r.start_frame, r.end_frame) for r in live.results]
     return cut if len(cut) >= 2 else []

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from pipeline.coach.coach import Coach, RepResult
-from pipeline.coach.reps import SET_REPS, judge_set, score_file
+from pipeline.coach.reps import SET_REPS, judge_set, score_file, split_reps
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
+from pipeline.skeleton import KINECT_V2_25
 
 FPS = 30.0
 
@@ -71,3 +72,23 @@ def test_the_sets_exercise_is_its_most_frequent_and_cues_say_how_often():
     assert result.cues == ["knee: deeper (2 of 3 reps)", "trunk: upright (1 of 3 reps)"]
     tie = judge_set([reps[0], reps[2]], 100)  # one rep each: the nearer exercise
     assert tie.exercise == "sit_to_stand"
+
+
+@pytest.mark.parametrize("walk_in", [False, True])
+@pytest.mark.parametrize("seed", [2, 6])
+def test_a_press_set_begun_with_the_arms_hanging_is_enrolled_rep_by_rep(seed, walk_in):
+    """A simulated shoulder press set (the SDK skeleton) begins and ends with the arms
+    hanging and rests at the shoulders between reps: the template-free first cut saw one
+    10-12 s span, which is no rep, and the file was enrolled as one template; with a walk
+    in first, the walk's spans were reps too. Now the set's rest is searched for and walks
+    are left out: each of the three reps is cut, and nothing else."""
+    spec = SessionSpec(exercise="shoulder_press", reps=3, seed=seed, walk_in=walk_in)
+    session = SimulatedSession(spec)
+    positions, confidence = KINECT_V2_25.to_kinefit15(
+        session.skeleton.astype(float), (session.skeleton_state > 0) * 1.0
+    )
+    cut = split_reps(SkeletonSequence(FPS, "kinefit15", positions, confidence))
+    assert len(cut) == 3
+    for (start, end), (first, last) in zip(session.motion.reps, cut, strict=True):
+        assert first <= (start + end) // 2 <= last
+        assert last - first + 1 >= 0.6 * (end - start + 1)
