@@ -13,8 +13,8 @@ A rep is a span the segmenter cuts that the coach recognises: an ``unknown`` res
 returned (the worker shows its cue) but is not a rep, so walking into position, fidgeting
 or a part of a rep the segmenter mistakes for a movement does not count unless it looks
 like an exercise. Nor is a span over which the person went somewhere (walked into view):
-where positions come with the features, a span whose pelvis ends more than
-:data:`~pipeline.coach.travel.MAX_TRAVEL` trunk lengths from where it began is neither
+where positions come with the features, a span whose pelvis and feet both end more than
+:data:`~pipeline.coach.travel.MAX_TRAVEL` trunk lengths from where they began is neither
 recognised (it cannot set the focus) nor returned. ``results`` holds the reps, and
 ``count`` is their number — the same reps ``kinefit score`` lists and the UI-PRMD
 evaluation counts.
