@@ -25,6 +25,7 @@ from pipeline.coach.travel import floor_places, walked
 from pipeline.sequence import SkeletonSequence
 
 SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
+SET_SPREADS = 10.0  # a rep of a set this many of its reps' spreads away is none of them
 SET_SECONDS = 8.0  # no rep lasts this long: UI-PRMD's longest 6 s (180 frames, the range
 # its reps span), the simulator's 4 s; a span longer is a set that never came back to rest
 
@@ -81,17 +82,22 @@ def _missed_rest(spans: list[RepSpan], n_frames: int, fps: float) -> bool:
 def _recut(
     values: np.ndarray, spans: list[tuple[int, int]], fps: float, places: np.ndarray | None
 ) -> list[tuple[int, int]]:
-    """The set cut by a live coach whose templates are its own reps ``spans`` (one person:
-    no rep is too far to count); [] when that finds fewer than two."""
+    """The set cut by a live coach whose templates are its own reps ``spans``; [] when that
+    finds fewer than two. One person's reps are far closer to each other than people's, so
+    the coach's own ``unknown`` threshold would drop real ones (UI-PRMD's joined sets: 18 of
+    991 beyond 3 spreads, none beyond 7); a cut rep ``SET_SPREADS`` away is none of them (a
+    simulated Arnold press set's lowering of the arms at the end: 110-120 spreads)."""
     items = [
         (Template(f"rep-{i}", "set", True, None, b - a + 1, fps, "", "set"), values[a : b + 1])
         for i, (a, b) in enumerate(spans)
     ]
-    live = LiveCoach(Coach.from_features(items), fps)
+    coach = Coach.from_features(items)
+    live = LiveCoach(coach, fps)
     for i, row in enumerate(values):
         live.push_features(row, None if places is None else places[i])
     live.flush()
-    cut = [(r.start_frame, r.end_frame) for r in live.results]
+    far = SET_SPREADS * coach.models()["set"].spread
+    cut = [(r.start_frame, r.end_frame) for r in live.results if r.distance <= far]
     return cut if len(cut) >= 2 else []
 
 

@@ -74,15 +74,26 @@ def test_the_sets_exercise_is_its_most_frequent_and_cues_say_how_often():
     assert tie.exercise == "sit_to_stand"
 
 
-@pytest.mark.parametrize("walk_in", [False, True])
-@pytest.mark.parametrize("seed", [2, 6])
-def test_a_press_set_begun_with_the_arms_hanging_is_enrolled_rep_by_rep(seed, walk_in):
-    """A simulated shoulder press set (the SDK skeleton) begins and ends with the arms
-    hanging and rests at the shoulders between reps: the template-free first cut saw one
-    10-12 s span, which is no rep, and the file was enrolled as one template; with a walk
-    in first, the walk's spans were reps too. Now the set's rest is searched for and walks
-    are left out: each of the three reps is cut, and nothing else."""
-    spec = SessionSpec(exercise="shoulder_press", reps=3, seed=seed, walk_in=walk_in)
+@pytest.mark.parametrize(
+    ("exercise", "seed", "walk_in"),
+    [
+        ("shoulder_press", 2, False),
+        ("shoulder_press", 6, False),
+        ("shoulder_press", 2, True),
+        ("shoulder_press", 6, True),
+        ("arnold_press", 4, False),
+        ("arnold_press", 2, True),
+    ],
+)
+def test_a_press_set_begun_with_the_arms_hanging_is_enrolled_rep_by_rep(exercise, seed, walk_in):
+    """A simulated press set (the SDK skeleton) begins and ends with the arms hanging and
+    rests at the shoulders between reps: the template-free first cut saw one 10-12 s span,
+    which is no rep, and the file was enrolled as one template; with a walk in first, the
+    walk's spans were reps too; and the Arnold press's lowering of the arms at the end was
+    cut as a fourth rep. Now the set's rest is searched for, walks are left out, and a cut
+    rep ten of the set's spreads from its reps is none of them: each of the three reps is
+    cut, and nothing else."""
+    spec = SessionSpec(exercise=exercise, reps=3, seed=seed, walk_in=walk_in)
     session = SimulatedSession(spec)
     positions, confidence = KINECT_V2_25.to_kinefit15(
         session.skeleton.astype(float), (session.skeleton_state > 0) * 1.0
