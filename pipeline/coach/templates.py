@@ -21,6 +21,8 @@ import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
+
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
 from pipeline.io.json_sequence import sequence_to_dict
@@ -146,6 +148,9 @@ class TemplateLibrary:
             correct = False
         if seq.n_frames < 2:
             raise TemplateError(f"{source or 'template'}: a template needs at least 2 frames")
+        body = seq.to_kinefit15()
+        if (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1).sum() < 2:
+            raise TemplateError(f"{source or 'template'}: no joint is seen in 2 frames or more")
         self.refresh()
         used = {t.id for t in self._templates}
         number, stem = len(self._templates), _slug(exercise)

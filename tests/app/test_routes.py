@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -18,6 +19,9 @@ def client(tmp_path_factory):
     settings = Settings(data_dir=tmp_path_factory.mktemp("data"), avatar=False, worker=False)
     with TestClient(create_app(settings)) as client:
         yield client
+
+
+NO_ONE = SkeletonSequence(30.0, "kinefit15", np.full((10, 15, 3), np.nan))  # no one in view
 
 
 def _squats(reps: int = 2, seed: int = 9) -> SkeletonSequence:
@@ -74,6 +78,7 @@ def test_upload_a_file_cut_into_reps(client, tmp_path):
         ({"exercise": "ok"}, "exactly one"),
         ({"exercise": "ok", "sequence": {"fps": -1, "frames": []}}, "fps"),
         ({"exercise": "ok", "recording": {"recording_id": 12345}}, "no recording"),
+        ({"exercise": "ok", "sequence": sequence_to_dict(NO_ONE)}, "no joint is seen"),
     ],
 )
 def test_bad_template_requests_say_why(client, body, message):

@@ -42,6 +42,20 @@ def test_names_are_checked_and_folders_must_exist(tmp_path):
         lib.add(_seq(1), "deep_squat")
 
 
+def test_a_recording_in_which_no_one_is_seen_is_no_template(tmp_path):
+    """A file of empty frames (the sensor saw no one) was stored as a template with no
+    body; now it is refused, naming the file, and nothing is stored."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    empty = SkeletonSequence(30.0, "kinefit15", np.full((40, 15, 3), np.nan))
+    with pytest.raises(TemplateError, match=r"empty\.json:0-39: no joint is seen"):
+        lib.add(empty, "deep_squat", source="empty.json:0-39")
+    positions = _seq().positions.copy()
+    positions[1:] = np.nan  # one frame with a body is no movement either
+    with pytest.raises(TemplateError, match="no joint is seen in 2 frames"):
+        lib.add(SkeletonSequence(30.0, "kinefit15", positions), "deep_squat")
+    assert lib.templates() == []
+
+
 def test_a_corrupt_index_is_a_clear_error(tmp_path):
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     (tmp_path / "lib" / "index.json").write_text("{not json")
