@@ -46,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             seq = read_sequence(path)
         except (KinefitError, OSError) as exc:
-            print(f"kinefit score: error: {exc}", file=sys.stderr)
+            reason = f"{path}: no such file" if isinstance(exc, FileNotFoundError) else exc
+            print(f"kinefit score: error: {reason}", file=sys.stderr)
             failed += 1
             continue
         results = score_file(coach, seq, whole=args.whole)

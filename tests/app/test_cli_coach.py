@@ -64,3 +64,8 @@ def test_bad_input(tmp_path, capsys):
     assert main(["score", good, str(empty), "--templates", lib, "--json"]) == 1
     captured = capsys.readouterr()
     assert len(captured.out.splitlines()) == 1 and "empty.json" in captured.err
+    missing = str(tmp_path / "absent.json")
+    assert main(["score", missing, good, "--templates", lib, "--json"]) == 1
+    captured = capsys.readouterr()
+    assert len(captured.out.splitlines()) == 1  # the good file is still scored
+    assert "absent.json: no such file" in captured.err  # as every command says it
