@@ -105,8 +105,7 @@ def _rep_counts(coach: Coach, test: list[Rep]) -> list[int]:
     errors = []
     for reps in streams.values():
         live = LiveCoach(coach)
-        for row in np.concatenate([r.values for r in sorted(reps, key=lambda r: r.path)]):
-            live.push_features(row)
+        live.push_sequence(np.concatenate([r.values for r in sorted(reps, key=lambda r: r.path)]))
         live.flush()
         errors.append(len(live.results) - len(reps))
     return errors

@@ -81,6 +81,12 @@ class LiveCoach:
         segmenter = self._current_segmenter()
         return self._result(segmenter, segmenter.push(values))
 
+    def push_sequence(self, values: np.ndarray, places: np.ndarray | None = None) -> None:
+        """Every frame of a recorded feature sequence (T, C) and, when known, where the
+        body stands (T, 5); the reps are in ``results``."""
+        for i, row in enumerate(values):
+            self.push_features(row, None if places is None else places[i])
+
     def flush(self) -> RepResult | None:
         """The stream ended (a recorded file): score a rep still on its way down."""
         if self._segmenter is None:

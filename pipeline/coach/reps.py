@@ -37,9 +37,18 @@ def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
     to), at returns to the set's own resting pose (:mod:`pipeline.coach.rest_search`); the
     whole file when neither finds a set. A walk (walking into view first) is no rep
     (:mod:`pipeline.coach.travel`)."""
+    values, places = _features_and_places(seq)
+    return split_features(values, seq.fps, places)
+
+
+def _features_and_places(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
+    """(T, C) features and (T, 5) places (:func:`~pipeline.coach.travel.floor_places`) of
+    ``seq``'s kinefit15 skeleton: what the live coach reads per frame."""
     canonical = seq.to_kinefit15()
-    values = compute_features(canonical.positions, canonical.confidence).values
-    return split_features(values, seq.fps, floor_places(canonical.positions, canonical.confidence))
+    return (
+        compute_features(canonical.positions, canonical.confidence).values,
+        floor_places(canonical.positions, canonical.confidence),
+    )
 
 
 def split_features(
@@ -93,8 +102,7 @@ def _recut(
     ]
     coach = Coach.from_features(items)
     live = LiveCoach(coach, fps)
-    for i, row in enumerate(values):
-        live.push_features(row, None if places is None else places[i])
+    live.push_sequence(values, places)
     live.flush()
     far = SET_SPREADS * coach.models()["set"].spread
     cut = [(r.start_frame, r.end_frame) for r in live.results if r.distance <= far]
@@ -106,12 +114,8 @@ def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> l
     a movement recognised as no exercise (``unknown``) is not listed, as it is not counted
     live (:mod:`pipeline.coach.live`). With ``whole``, one result: ``seq`` as one rep, or,
     when it holds a set, the set judged by its reps (:func:`judge_set`)."""
-    canonical = seq.to_kinefit15()
     live = LiveCoach(coach, seq.fps)
-    values = compute_features(canonical.positions, canonical.confidence).values
-    places = floor_places(canonical.positions, canonical.confidence)
-    for row, place in zip(values, places, strict=True):
-        live.push_features(row, place)
+    live.push_sequence(*_features_and_places(seq))
     live.flush()
     if not whole:
         return live.results

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from itertools import repeat
 
 import numpy as np
 
@@ -123,9 +122,8 @@ def score_source(
 def _stream(coach: Coach, source: str, index: int, session: SourceSession) -> LiveRecord:
     streamer = LiveCoach(coach, FPS)
     start = time.perf_counter()
-    places = session.places if session.places is not None else repeat(None)
-    for row, place in zip(session.values.astype(np.float64), places, strict=False):
-        streamer.push_features(row, None if place is None else place.astype(np.float64))
+    places = None if session.places is None else session.places.astype(np.float64)
+    streamer.push_sequence(session.values.astype(np.float64), places)
     ms = (time.perf_counter() - start) * 1000 / len(session.values)
     exercise = session.job.spec.exercise
     counted = sum(r.exercise == exercise for r in streamer.results)
