@@ -24,10 +24,14 @@ plain summary (with the smoothed one 86.1 → 85.4 %).
   61 % for the DTW threshold); without persons of several reps each (templates enrolled
   from files with no subject are a group each), the pooled 80 % quantile;
 - with error examples (two classes): an L2-regularised, class-balanced logistic regression
-  on the standardised summary numbers (:mod:`pipeline.coach.logistic`) learns which
-  channels and directions tell the exercise's mistakes from its correct reps (LOSO on
-  UI-PRMD: 86 %, against 81 % for per-number separation weights and 78 % for
-  nearest-neighbour DTW).
+  on the summary numbers (:mod:`pipeline.coach.logistic`) learns which channels and
+  directions tell the exercise's mistakes from its correct reps (LOSO on UI-PRMD: 86 %,
+  against 81 % for per-number separation weights and 78 % for nearest-neighbour DTW).
+  Each number is standardised as the one-class statistic is, by how much it varies among
+  the correct references (μ, σ): standardised by the spread of both classes, a number
+  the mistakes move far is shrunk by that very separation, and the ridge then holds its
+  weight back most (LOSO form harness on the true exercise: 0.871 → 0.887; by the correct
+  references' unshrunk spread + 0.01, 0.879; pooled within both classes, 0.872).
 """
 
 from __future__ import annotations
@@ -95,8 +99,7 @@ class FormModel:
     mu: np.ndarray
     sd: np.ndarray
     lam: float
-    scale: np.ndarray | None = None  # two-class part, when error examples exist
-    coef: np.ndarray | None = None
+    coef: np.ndarray | None = None  # two-class part, when error examples exist
     intercept: float = 0.0
 
     def z(self, summary: np.ndarray) -> float:
@@ -105,7 +108,7 @@ class FormModel:
     def p_correct(self, summary: np.ndarray) -> float:
         """The two-class probability that the rep is correct (needs error examples)."""
         x = np.where(np.isfinite(summary), summary, self.mu)
-        return float(probability((x - self.mu) / self.scale, self.coef, self.intercept))
+        return float(probability((x - self.mu) / self.sd, self.coef, self.intercept))
 
     @property
     def two_class(self) -> bool:
@@ -170,9 +173,6 @@ def fit_form(correct: list[np.ndarray], groups: list[str], errors: list[np.ndarr
         return FormModel(mu, sd, lam)
     both = np.vstack([rows, np.array(errors)])
     both = np.where(np.isfinite(both), both, mu)
-    centre, scale = np.mean(both, axis=0), np.std(both, axis=0) + SD_FLOOR
     labels = np.arange(len(both)) < len(rows)
-    coef, intercept = fit_logistic((both - centre) / scale, labels, RIDGE)
-    # folded into the one-class centre: p_correct standardises with (mu, scale)
-    intercept += float(coef @ ((mu - centre) / scale))
-    return FormModel(mu, sd, lam, scale, coef, intercept)
+    coef, intercept = fit_logistic((both - mu) / sd, labels, RIDGE)
+    return FormModel(mu, sd, lam, coef, intercept)

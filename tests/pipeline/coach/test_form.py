@@ -55,6 +55,24 @@ def test_error_examples_learn_the_mistakes_direction():
     assert model.standard(np.full(D, np.nan))  # nothing seen: no evidence of a mistake
 
 
+def test_a_mistake_in_one_number_among_many_is_learnt_from_a_few_examples():
+    # standardised by both classes' spread, the mistake's own number would be shrunk by the
+    # separation and held back by the ridge (0.84-0.93 on these reps); by the correct
+    # references' spread it keeps its weight
+    rng = np.random.default_rng(3)
+    many = 60
+
+    def reps(n: int, mistake: float) -> np.ndarray:
+        x = rng.normal(0.0, 0.05, (n, many))
+        x[:, 0] += mistake
+        return x
+
+    model = fit_form(list(reps(20, 0.0)), [f"p{i // 5}" for i in range(20)], list(reps(20, 0.4)))
+    hits = [model.standard(x) for x in reps(300, 0.0)]
+    hits += [not model.standard(x) for x in reps(300, 0.4)]
+    assert np.mean(hits) >= 0.97
+
+
 def test_summary_is_movement_not_posture():
     t = np.linspace(0, np.pi, 30)[:, None]
     rep = np.hstack([np.sin(t), -np.sin(t)])
