@@ -80,7 +80,10 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
         return f"{who}{limb}: about {deg}° {'lower' if more else 'higher'}"
     if axis == "x":
         if segment.endswith(("thigh", "shank")):
-            where = "in line, not out" if outward else "out, in line with the foot"
+            # the thigh points down to the knee, the shank from it to the foot: a shank
+            # turned out is a knee fallen in
+            knee_out = outward != segment.endswith("shank")
+            where = "in line, not out" if knee_out else "out, in line with the foot"
             return f"{who}knee: keep it {where}"
         where = "closer to the body" if outward else "further out to the side"
         return f"{who}{limb}: about {deg}° {where}"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.coach.cues import describe
-from pipeline.coach.features import CHANNELS
+from pipeline.coach.features import CHANNELS, compute_features
+from pipeline.skeleton import JOINTS, joint_index
 
 NONE_USUAL = np.zeros(len(CHANNELS))
 
@@ -64,3 +65,35 @@ def test_a_stance_too_narrow_is_told_but_no_foot_is_guessed():
     # left ankle − right ankle forward: the left foot too far forward or the right not enough
     step = describe(_diff(stance_z=0.5), NONE_USUAL, mirrored=True, error=None, standard=False)
     assert step == ["close to the template, but not quite: slow down"]
+
+
+def _standing(knee_in: float = 0.0) -> np.ndarray:
+    """A person facing the camera (their left at −x), knees moved ``knee_in`` m inward."""
+    points = {
+        "spine_base": (0, 1.0), "spine_shoulder": (0, 1.5), "head": (0, 1.7),
+        "left_shoulder": (-0.2, 1.45), "left_elbow": (-0.25, 1.2), "left_hand": (-0.25, 0.95),
+        "left_hip": (-0.1, 0.95), "left_knee": (-0.1 + knee_in, 0.5), "left_foot": (-0.1, 0.05),
+    }  # fmt: skip
+    positions = np.zeros((1, len(JOINTS), 3))
+    for name, (x, y) in points.items():
+        positions[0, joint_index(name)] = (x, y, 3.0)
+        if name.startswith("left_"):
+            positions[0, joint_index(name.replace("left_", "right_"))] = (-x, y, 3.0)
+    return positions
+
+
+def _only(diff: np.ndarray, *segments: str) -> np.ndarray:
+    keep = [any(name.endswith(f"{segment}_x") for segment in segments) for name in CHANNELS]
+    return np.where(keep, diff, 0.0)
+
+
+def test_knees_caving_in_are_told_to_go_out_by_thigh_and_shank_alike():
+    # the shank points from the knee down to the foot: a knee that caves in turns it out
+    template = compute_features(_standing()).values[0]
+    for knee_in, told in ((0.07, "out, in line with the foot"), (-0.07, "in line, not out")):
+        diff = compute_features(_standing(knee_in)).values[0] - template
+        for segments in (("thigh",), ("shank",), ("thigh", "shank")):
+            cues = describe(
+                _only(diff, *segments), NONE_USUAL, mirrored=False, error=None, standard=False
+            )
+            assert cues and all(cue.endswith(f"knee: keep it {told}") for cue in cues), cues
