@@ -36,12 +36,16 @@ USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's u
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
 
 
-def _side_and_part(name: str, mirrored: bool) -> tuple[str, str]:
+def _side_and_part(name: str) -> tuple[str, str]:
     for side in ("left", "right"):
         if name.startswith(side + "_"):
-            other = "right" if side == "left" else "left"
-            return (other if mirrored else side), name[len(side) + 1 :]
+            return side, name[len(side) + 1 :]
     return "", name
+
+
+def _said(side: str, mirrored: bool) -> str:
+    """The side to name: a mirrored match's channels are the other limb's."""
+    return {"left": "right", "right": "left"}.get(side, side) if mirrored else side
 
 
 def _degrees(value: float, is_angle: bool) -> int:
@@ -57,8 +61,8 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
         if not name.endswith("_x"):
             return None
         return "feet: closer together" if diff > 0 else "feet: further apart"
-    side, part = _side_and_part(name, mirrored)
-    who = f"{side} " if side else ""
+    side, part = _side_and_part(name)  # the channel's side: its x sign says what is out
+    who = f"{_said(side, mirrored)} " if side else ""
     is_angle = part.endswith("_angle")
     deg = _degrees(diff, is_angle)
     more = diff > 0  # the rep's value is larger than the template's

@@ -82,6 +82,11 @@ def _standing(knee_in: float = 0.0) -> np.ndarray:
     return positions
 
 
+def _features(positions: np.ndarray, mirrored: bool) -> np.ndarray:
+    features = compute_features(positions)
+    return (features.mirrored() if mirrored else features).values[0]
+
+
 def _only(diff: np.ndarray, *segments: str) -> np.ndarray:
     keep = [any(name.endswith(f"{segment}_x") for segment in segments) for name in CHANNELS]
     return np.where(keep, diff, 0.0)
@@ -89,11 +94,26 @@ def _only(diff: np.ndarray, *segments: str) -> np.ndarray:
 
 def test_knees_caving_in_are_told_to_go_out_by_thigh_and_shank_alike():
     # the shank points from the knee down to the foot: a knee that caves in turns it out
-    template = compute_features(_standing()).values[0]
-    for knee_in, told in ((0.07, "out, in line with the foot"), (-0.07, "in line, not out")):
-        diff = compute_features(_standing(knee_in)).values[0] - template
-        for segments in (("thigh",), ("shank",), ("thigh", "shank")):
-            cues = describe(
-                _only(diff, *segments), NONE_USUAL, mirrored=False, error=None, standard=False
-            )
-            assert cues and all(cue.endswith(f"knee: keep it {told}") for cue in cues), cues
+    # (a mirrored match compares the mirror images, whose x signs are turned with the sides)
+    for mirrored in (False, True):
+        template = _features(_standing(), mirrored)
+        for knee_in, told in ((0.07, "out, in line with the foot"), (-0.07, "in line, not out")):
+            diff = _features(_standing(knee_in), mirrored) - template
+            for segments in (("thigh",), ("shank",), ("thigh", "shank")):
+                cues = describe(
+                    _only(diff, *segments), NONE_USUAL, mirrored=mirrored, error=None,
+                    standard=False,
+                )  # fmt: skip
+                assert cues and all(cue.endswith(f"knee: keep it {told}") for cue in cues), cues
+
+
+def test_an_arm_out_to_the_side_is_told_closer_whichever_limb_matched():
+    out = _standing()
+    out[0, joint_index("left_elbow"), 0] -= 0.1  # the left arm further out (their left: −x)
+    out[0, joint_index("left_hand"), 0] -= 0.2
+    for mirrored in (False, True):
+        diff = _features(out, mirrored) - _features(_standing(), mirrored)
+        cues = describe(diff, NONE_USUAL, mirrored=mirrored, error=None, standard=False)
+        assert all(cue.startswith("left ") for cue in cues), cues
+        assert any("closer to the body" in cue for cue in cues), cues
+        assert not any("further out" in cue for cue in cues), cues
