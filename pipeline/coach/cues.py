@@ -80,6 +80,11 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
         return "keep the trunk upright"
     limb = segment.replace("_", " ")
     outward = (axis == "x") and (more == (side == "left"))
+    if segment == "shank" and axis != "x":
+        # knee → foot: the foot stands, so people steer the shin by its top, the knee
+        if axis == "z":  # the foot further ahead of the knee: the knee is too far back
+            return f"{who}knee: about {deg}° {'further forward' if more else 'further back'}"
+        return f"{who}shin: about {deg}° {'more upright' if more else 'more tilted'}"
     if axis == "y":
         return f"{who}{limb}: about {deg}° {'lower' if more else 'higher'}"
     if axis == "x":

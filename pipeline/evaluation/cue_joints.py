@@ -2,7 +2,7 @@
 
 Cues are sentences (:mod:`pipeline.coach.cues`): "left knee: bend about 15° more", "right
 upper arm: about 40° higher", "keep the trunk upright". A body segment stands for the joint
-that moves it (upper arm → shoulder, forearm → elbow, thigh → hip, shank → knee; "arm" is
+that moves it (upper arm → shoulder, forearm → elbow, thigh → hip, shank or shin → knee; "arm" is
 the shoulder angle); trunk and chest cues name the spine, which covers both spine joints.
 A cue matches the error's joint on the side the error is on, or on either side when the
 error acts on both limbs alike (both elbows bent, knees caving). A laxer reading also
@@ -25,9 +25,10 @@ PART_JOINT = {
     "thigh": "hip",
     "hip": "hip",
     "shank": "knee",
+    "shin": "knee",
     "knee": "knee",
 }
-LIMB = re.compile(r"^(left|right) (upper arm|forearm|thigh|shank|arm|shoulder|elbow|hip|knee)\b")
+LIMB = re.compile(rf"^(left|right) ({'|'.join(PART_JOINT)})\b")
 TRUNK = re.compile(r"\b(trunk|chest|back)\b")
 SPINE = "spine"
 PARAM_JOINT = {  # the simulator's pose parameters (pipeline.sim.body) → the joint moving

@@ -87,8 +87,8 @@ def _features(positions: np.ndarray, mirrored: bool) -> np.ndarray:
     return (features.mirrored() if mirrored else features).values[0]
 
 
-def _only(diff: np.ndarray, *segments: str) -> np.ndarray:
-    keep = [any(name.endswith(f"{segment}_x") for segment in segments) for name in CHANNELS]
+def _only(diff: np.ndarray, *segments: str, axis: str = "x") -> np.ndarray:
+    keep = [any(name.endswith(f"{segment}_{axis}") for segment in segments) for name in CHANNELS]
     return np.where(keep, diff, 0.0)
 
 
@@ -117,3 +117,22 @@ def test_an_arm_out_to_the_side_is_told_closer_whichever_limb_matched():
         assert all(cue.startswith("left ") for cue in cues), cues
         assert any("closer to the body" in cue for cue in cues), cues
         assert not any("further out" in cue for cue in cues), cues
+
+
+def test_a_knee_too_far_forward_is_told_back_by_thigh_and_shin_alike():
+    ahead = _standing()
+    for side in ("left", "right"):
+        ahead[0, joint_index(f"{side}_knee"), 2] -= 0.1  # toward the camera: forward
+    diff = _features(ahead, False) - _features(_standing(), False)
+    thigh = describe(_only(diff, "thigh", axis="z"), NONE_USUAL, mirrored=False, error=None,
+                     standard=False)  # fmt: skip
+    shank = describe(_only(diff, "shank", axis="z"), NONE_USUAL, mirrored=False, error=None,
+                     standard=False)  # fmt: skip
+    assert thigh and all(cue.endswith("thigh: about 15° further back") for cue in thigh), thigh
+    assert shank and all(cue.endswith("knee: about 15° further back") for cue in shank), shank
+    far = _standing()
+    far[0, joint_index("left_knee"), 2] -= 0.3  # the shin tilted a third of a metre
+    diff = _features(far, False) - _features(_standing(), False)
+    tilted = describe(_only(diff, "shank", axis="y"), NONE_USUAL, mirrored=False, error=None,
+                      standard=False)  # fmt: skip
+    assert tilted == ["left shin: about 10° more upright"], tilted
