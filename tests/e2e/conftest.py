@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from urllib.parse import urlparse
 
-import httpx
+import httpx2 as httpx
 import pytest
 
 CHROMIUM = os.environ.get("KINEFIT_CHROMIUM", "/usr/bin/chromium")

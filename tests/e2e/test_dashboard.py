@@ -8,7 +8,7 @@ import io
 import json
 from pathlib import Path
 
-import httpx
+import httpx2 as httpx
 
 from tests.e2e.conftest import screenshot
 
