@@ -77,7 +77,8 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
             return "keep the chest up, lean forward less" if more else "lean the trunk forward more"
         if axis == "x":
             return "keep the trunk upright, do not lean to the side"
-        return "keep the trunk upright"
+        # y: how upright; higher than the template's is a trunk that does not lean enough
+        return "lean the trunk further" if more else "keep the trunk upright"
     limb = segment.replace("_", " ")
     outward = (axis == "x") and (more == (side == "left"))
     if segment == "shank" and axis != "x":

@@ -136,3 +136,11 @@ def test_a_knee_too_far_forward_is_told_back_by_thigh_and_shin_alike():
     tilted = describe(_only(diff, "shank", axis="y"), NONE_USUAL, mirrored=False, error=None,
                       standard=False)  # fmt: skip
     assert tilted == ["left shin: about 10° more upright"], tilted
+
+
+def test_a_trunk_more_upright_than_the_template_is_told_to_lean_further():
+    # a deadlift's template hinges forward: a rep that stays upright is not told "upright"
+    cues = describe(_diff(trunk_y=0.3), NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == ["lean the trunk further"]
+    cues = describe(_diff(trunk_y=-0.3), NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == ["keep the trunk upright"]
