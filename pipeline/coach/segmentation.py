@@ -123,6 +123,10 @@ def rotation_activity(directions: np.ndarray, rest: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(top).all(axis=-1), top.mean(axis=-1), 0.0)
 
 
+def _length(span: RepSpan) -> int:
+    return span.end - span.start + 1
+
+
 def _overlap(a: RepSpan, b: RepSpan) -> float:
     """Overlap of two spans as a share of the shorter one."""
     shared = min(a.end, b.end) - max(a.start, b.start) + 1
@@ -389,6 +393,7 @@ SETUP_TURN = 1.0  # a set-up brings the pose this much nearer the templates' res
 # segment turned by 60°: the chord of a unit direction) ...
 SETUP_ARRIVAL = 1 / 3  # ... and arrives there: at most this share of where it came from
 UNDER_WAY = 0.25  # a set-up is looked for until the level is this share of the way up
+REUSE_LONGER = 1.25  # a span this much longer than one recognised is recognised anew
 
 
 class TemplateSegmenter:
@@ -628,9 +633,13 @@ class TemplateSegmenter:
 
     def _recognised(self, span: RepSpan) -> tuple[str | None, bool]:
         """Recognition of ``span``, reused for spans that mostly overlap one checked
-        already (several detectors usually propose the same rep)."""
+        already (several detectors usually propose the same rep), unless ``span`` is
+        ``REUSE_LONGER`` × longer: a part of a rep does not decide for the whole (the arms
+        overhead in a KIMORE arm lift looked like its trunk tilt, so every lift was counted
+        as half-reps of other exercises; UI-PRMD's joined streams 0.96 → 0.97 counted
+        exactly, a scaption stream's first rep no longer named after its 29-frame part)."""
         for seen, result in self.checked:
-            if _overlap(span, seen) > 0.8:
+            if _overlap(span, seen) > 0.8 and _length(span) <= REUSE_LONGER * _length(seen):
                 return result
         result = self.recognise(span.start, span.end)
         self.checked = [*self.checked[-7:], (span, result)]

@@ -5,8 +5,9 @@ import numpy as np
 from pipeline.coach.coach import UNKNOWN, Coach, RepResult
 from pipeline.coach.features import CHANNELS
 from pipeline.coach.live import LiveCoach
-from pipeline.coach.reps import score_file
+from pipeline.coach.reps import score_file, split_reps
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.io import read_sequence
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -88,3 +89,18 @@ def test_an_unknown_result_is_returned_but_is_not_a_rep_live_or_in_score_file(tm
     assert UNKNOWN not in {r.exercise for r in live.results}
     SecondRepUnknown.calls = 0
     assert [r.exercise for r in score_file(coach, seq)] == ["deep_squat"] * 3
+
+
+def test_one_persons_kimore_library_counts_an_arm_lift_set_as_arm_lifts(tmp_path, kimore_dir):
+    """Several detectors propose one rep; a part of it (the arms overhead, as in the trunk
+    tilt) must not decide the whole rep's recognition: with the arm lift, trunk tilt and
+    pelvis turn enrolled from one person, every rep of the arm-lift set was counted as a
+    half-rep of the other two."""
+    library = TemplateLibrary(tmp_path / "templates", create=True)
+    for number in (1, 2, 4):
+        seq = read_sequence(kimore_dir / f"JointPositionExercise{number}.csv")
+        for start, end in split_reps(seq):
+            library.add(seq.slice(start, end + 1), f"kimore_{number}", group="kimore-person")
+    lifts = read_sequence(kimore_dir / "JointPositionExercise1.csv")
+    results = score_file(Coach(library), lifts)
+    assert [r.exercise for r in results] == ["kimore_1"] * len(split_reps(lifts))
