@@ -119,7 +119,7 @@ class Pipeline:
         rep = None
         if result is not None:
             rep = result.to_json()
-            if self.spec.kind != "sim" and rep["exercise"] != "unknown":
+            if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
         ghost = self.ghost.step(self.exercise or self._any_exercise(), positions)
         message = {
@@ -143,6 +143,12 @@ class Pipeline:
                 template=ghost.template,
             )
         return message, rep
+
+    def _follows_recognition(self) -> bool:
+        """The ghost shows the exercise recognition last named, except on the simulator
+        while the library holds the exercise it performs (that one, from the first frame):
+        an exercise without templates has no ghost, and its plot no angle to draw."""
+        return self.spec.kind != "sim" or not self.ghost.library.templates(self.spec.exercise)
 
     def _any_exercise(self) -> str | None:
         exercises = self.ghost.library.exercises()

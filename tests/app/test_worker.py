@@ -91,3 +91,25 @@ def test_a_plugin_pose_model_serves_rgbd_frames_and_blazepose_the_rest(templates
     assert isinstance(pipeline._pose2d[True], TopDownPose) and False not in pipeline._pose2d
     pipeline.fuse(replace(rgbd, depth=None, skeleton=None))
     assert isinstance(pipeline._pose2d[False], BlazePose)
+
+
+def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recognition(templates):
+    """The simulator performs an exercise the library does not hold: no ghost (and no angle
+    on the plot) until a rep is recognised as one it holds, then that exercise's."""
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+
+    library = TemplateLibrary(templates)
+    spec = SourceSpec(kind="sim", exercise="standing_shoulder_abduction")
+    pipeline = Pipeline(spec, Coach(library), library, 30.0)
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=3, seed=5))
+    messages, reps = [], []
+    for sim in session.frames():
+        message, rep = pipeline.step(sim.frame, 0.0)
+        messages.append(message)
+        reps += [] if rep is None else [rep]
+    assert reps and reps[0]["exercise"] == "deep_squat"
+    first = reps[0]["end_frame"]
+    assert all("ghost" not in m for m in messages[:first])
+    assert messages[-1]["exercise"] == "deep_squat" and messages[-1]["angle_name"]
