@@ -113,7 +113,7 @@ class Ghost:
         if exercise == self.exercise and version == self._version:
             return self._template is not None
         self.exercise, self._version, self._template = exercise, version, None
-        self._k, self._settled, self._posture, self._deepest = 0, np.inf, None, 0.0
+        self._restart()
         templates = [t for t in self.library.templates(exercise) if t.correct]
         if not templates:
             return False
@@ -211,9 +211,13 @@ class Ghost:
             self._template,
         )
 
+    def _restart(self) -> None:
+        """From the template's first frame, the user's rest not yet learnt."""
+        self._k, self._settled, self._posture, self._deepest = 0, np.inf, None, 0.0
+
     def _forget_person(self) -> None:
-        self._anchor, self._posture, self._k = None, None, 0
-        self._settled, self._deepest = np.inf, 0.0
+        self._anchor = None
+        self._restart()
 
     def _difference(self, local: np.ndarray, frame: int) -> np.ndarray:
         """(15, 3) per joint, where it would be with the user's segment above it (parent →

@@ -85,7 +85,7 @@ def _missed_rest(spans: list[RepSpan], n_frames: int, fps: float) -> bool:
     back down between reps, is one 10-12 s span)."""
     if len(spans) == 1 and spans[0].end == n_frames - 1:
         return True
-    return any(s.end - s.start + 1 > SET_SECONDS * fps for s in spans)
+    return any(s.n_frames > SET_SECONDS * fps for s in spans)
 
 
 def _recut(

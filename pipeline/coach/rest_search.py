@@ -62,7 +62,7 @@ def _cut(level: np.ndarray, fps: float, config: SegmenterConfig) -> list[RepSpan
 
 
 def _similar(spans: list[RepSpan]) -> int:
-    lengths = np.array([s.end - s.start + 1 for s in spans])
+    lengths = np.array([s.n_frames for s in spans])
     typical = np.median(lengths)
     return int(np.sum((lengths >= typical / SIMILAR) & (lengths <= SIMILAR * typical)))
 

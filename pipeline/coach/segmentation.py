@@ -86,6 +86,10 @@ class RepSpan:
     peak: float  # the rep's rise above its starting valley
     exercise: str | None = None  # the detector's exercise (TemplateSegmenter)
 
+    @property
+    def n_frames(self) -> int:
+        return self.end - self.start + 1
+
 
 @dataclass(frozen=True)
 class SegmenterConfig:
@@ -123,14 +127,10 @@ def rotation_activity(directions: np.ndarray, rest: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(top).all(axis=-1), top.mean(axis=-1), 0.0)
 
 
-def _length(span: RepSpan) -> int:
-    return span.end - span.start + 1
-
-
 def _overlap(a: RepSpan, b: RepSpan) -> float:
     """Overlap of two spans as a share of the shorter one."""
     shared = min(a.end, b.end) - max(a.start, b.start) + 1
-    return max(shared, 0) / min(a.end - a.start + 1, b.end - b.start + 1)
+    return max(shared, 0) / min(a.n_frames, b.n_frames)
 
 
 class Hysteresis:
@@ -639,7 +639,7 @@ class TemplateSegmenter:
         as half-reps of other exercises; UI-PRMD's joined streams 0.96 → 0.97 counted
         exactly, a scaption stream's first rep no longer named after its 29-frame part)."""
         for seen, result in self.checked:
-            if _overlap(span, seen) > 0.8 and _length(span) <= REUSE_LONGER * _length(seen):
+            if _overlap(span, seen) > 0.8 and span.n_frames <= REUSE_LONGER * seen.n_frames:
                 return result
         result = self.recognise(span.start, span.end)
         self.checked = [*self.checked[-7:], (span, result)]
@@ -648,7 +648,7 @@ class TemplateSegmenter:
     def _emit(self, d: int, span: RepSpan) -> RepSpan:
         self.emitted = RepSpan(span.start, span.end, span.peak, self.axes[d].exercise)
         lengths = self.lengths.setdefault(self.axes[d].exercise, deque(maxlen=5))
-        lengths.append(span.end - span.start + 1)
+        lengths.append(span.n_frames)
         return self.emitted
 
 
