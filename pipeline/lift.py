@@ -25,6 +25,14 @@ times the depth support (the share of the expected window pixels that made the c
 saturating at 30 %). A keypoint that finds no depth (beyond the depth camera's range or
 image, no usable pixels) keeps its unit view ray and its 2D confidence (``rays``,
 ``ray_confidence``): the fuser can still use its direction.
+
+A keypoint outside the colour image is dropped (missing, no ray). BlazePose places the
+body parts it cannot see beyond the image's edge, with a visibility that stays well above
+0: on real photos cut above the knees, the real model put ankles 0.1-0.35 of the person's
+height below the image 0.12-0.27 of the height from where it finds them in the whole
+photo, about as far off as the edge itself, with visibilities of 0.12-0.77 (session 18).
+Such a ray points up to ~40 cm beside the joint at 1.5 m; the fuser does better with the
+Kinect's joint or its own prediction.
 """
 
 from __future__ import annotations
@@ -147,13 +155,14 @@ def lift_keypoints(
     pixels: np.ndarray, confidence: np.ndarray, depth: np.ndarray, rig: CameraRig
 ) -> Lifted:
     """Lift kinefit15 keypoints (15, 2) colour px with confidence (15,) through ``depth``
-    (H, W) uint16 mm. Never raises on NaN input: such joints come back missing."""
+    (H, W) uint16 mm. Never raises on NaN input: such joints come back missing, as do
+    keypoints outside the colour image (a 2D model's guess, see the module docstring)."""
     pixels = np.asarray(pixels, dtype=np.float64)
     confidence = np.asarray(confidence, dtype=np.float64)
     n = len(pixels)
     out = np.full((n, 3), np.nan)
     out_conf = np.zeros(n)
-    valid = (confidence > 0) & np.isfinite(pixels).all(axis=1)
+    valid = (confidence > 0) & np.isfinite(pixels).all(axis=1) & rig.color.contains(pixels)
     if depth is None or not valid.any():
         return Lifted(out, out_conf)
     idx = np.flatnonzero(valid)

@@ -118,3 +118,18 @@ def test_an_ankle_keypoint_that_lands_on_the_foot_reads_the_shin_depth():
     assert abs(surface_z - 3.0) < 0.02  # the shin's depth, not the foot's 2.87 m
     # and the ankle stays on its own keypoint's ray
     np.testing.assert_allclose(RIG.color.project(lifted.positions[11]), pixels[11], atol=1e-6)
+
+
+def test_keypoints_outside_the_colour_image_are_dropped_not_lifted_or_rayed():
+    """A 2D model's guess beyond the image edge (BlazePose gives one, with a visibility
+    well above 0) is neither lifted nor kept as a view ray."""
+    pixels = _pixels_on_plane(2.0)
+    pixels[2] = (-30.0, 500.0)  # left of the image
+    pixels[5] = (900.0, RIG.color.height + 40.0)  # below it
+    depth = _plane(2.0)  # the depth camera reads everywhere (its view is taller)
+    lifted = lift_keypoints(pixels, np.full(15, 0.6), depth, RIG)
+    for j in (2, 5):
+        assert lifted.confidence[j] == 0 and np.isnan(lifted.positions[j]).all()
+        assert lifted.ray_confidence[j] == 0 and np.isnan(lifted.rays[j]).all()
+    inside = np.setdiff1d(np.arange(15), [2, 5])
+    assert (lifted.confidence[inside] > 0).all()
