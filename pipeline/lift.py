@@ -27,12 +27,12 @@ image, no usable pixels) keeps its unit view ray and its 2D confidence (``rays``
 ``ray_confidence``): the fuser can still use its direction.
 
 A keypoint outside the colour image is dropped (missing, no ray). BlazePose places the
-body parts it cannot see beyond the image's edge, with a visibility that stays well above
-0: on real photos cut above the knees, the real model put ankles 0.1-0.35 of the person's
-height below the image 0.12-0.27 of the height from where it finds them in the whole
-photo, about as far off as the edge itself, with visibilities of 0.12-0.77 (session 18).
-Such a ray points up to ~40 cm beside the joint at 1.5 m; the fuser does better with the
-Kinect's joint or its own prediction.
+body parts it cannot see beyond the image's edge, with a visibility that stays above 0: on
+a real photo cut above the feet, the real model's 15 knees and ankles below the image
+(0.02-0.35 of the person's height out, median 0.13) were 0.10-0.28 of the height (median
+0.17) from where it finds them in the whole photo, further than the edge is, with
+visibilities 0.02-0.92 (median 0.36; session 18). Such a ray passes up to ~40 cm from the
+joint at 1.5 m; the fuser does better with the Kinect's joint or its own prediction.
 """
 
 from __future__ import annotations
