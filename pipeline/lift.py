@@ -31,8 +31,8 @@ body parts it cannot see beyond the image's edge, with a visibility that stays a
 a real photo cut above the feet, the real model's 15 knees and ankles below the image
 (0.02-0.35 of the person's height out, median 0.13) were 0.10-0.28 of the height (median
 0.17) from where it finds them in the whole photo, further than the edge is, with
-visibilities 0.02-0.92 (median 0.36; session 18). Such a ray passes up to ~40 cm from the
-joint at 1.5 m; the fuser does better with the Kinect's joint or its own prediction.
+visibilities 0.02-0.92 (median 0.36; session 18). For a 1.7 m person such a ray passes
+29 cm from the joint at the median, up to 48 cm, and its visibility does not say which.
 """
 
 from __future__ import annotations
