@@ -57,7 +57,7 @@ from pipeline.coach.features import (
 )
 from pipeline.coach.form import FormModel, fit_form, form_summary
 from pipeline.coach.segmentation import MotionAxis, motion_axes
-from pipeline.coach.sides import movement, moving_like, one_side
+from pipeline.coach.sides import movement, moving_like, one_side, one_sided
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 
@@ -89,7 +89,7 @@ class RepResult:
     cues: list[str]
     tempo_s: float = 0.0
     rom_deg: dict[str, float] = field(default_factory=dict)
-    side: str = "as_template"  # or "mirrored": done with the other limb
+    side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
 
     def to_json(self) -> dict:
         """The contract's fields (``kinefit score --json``) plus tempo, ROM and side."""
@@ -444,8 +444,16 @@ class Coach:
             cues,
             tempo,
             _rom(raw),
-            "mirrored" if mirrored else "as_template",
+            _side(model, mirrored),
         )
+
+
+def _side(model: ExerciseModel, mirrored: bool) -> str:
+    """Which limb did the rep, as the result reports it: for a symmetric exercise (a squat)
+    "both", whichever way recognition happened to match it."""
+    if not one_sided(model.form_movement):
+        return "both"
+    return "mirrored" if mirrored else "as_template"
 
 
 def _unknown(start: int, end: int, tempo: float, why: str) -> RepResult:

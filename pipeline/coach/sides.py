@@ -64,6 +64,15 @@ def _other_side(step: np.ndarray, reference: np.ndarray) -> bool:
     return _cosine(_mirrored_movement(step), reference) - _cosine(step, reference) >= SIDE_MARGIN
 
 
+def one_sided(step: np.ndarray | None) -> bool:
+    """Whether a :func:`movement` is one-sided: its mirror image moves less alike than
+    ``ASYMMETRIC_COSINE`` (a squat's mirror image is a squat, a hurdle step's is the other
+    leg's)."""
+    if step is None:
+        return False
+    return bool(_mirrored_movement(step) @ step < ASYMMETRIC_COSINE * (step @ step))
+
+
 def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
     """The templates of a one-sided move turned to one side: a template is mirrored when its
     mirror image clearly moves more like the template that moves most (cosines of their
@@ -76,7 +85,7 @@ def one_side(templates: list[np.ndarray]) -> list[np.ndarray]:
     if not sized:
         return templates
     reference = max(sized, key=np.linalg.norm)
-    if _mirrored_movement(reference) @ reference >= ASYMMETRIC_COSINE * (reference @ reference):
+    if not one_sided(reference):
         return templates
     turned = []
     for values, step in zip(templates, steps, strict=True):

@@ -55,6 +55,17 @@ def test_a_left_limb_rep_matches_a_right_limb_template_and_names_the_left(librar
     assert "left" in cues and "right" not in cues
 
 
+def test_a_symmetric_exercises_side_is_both_whichever_way_it_matched(library):
+    """A squat's mirror image is a squat: recognition may match either, and "mirrored"
+    (done with the other limb) would mean nothing; a one-sided move's side still counts."""
+    coach = Coach(library)
+    squats = _reps(SessionSpec(exercise="deep_squat", reps=2, seed=9, form_error="asymmetric"))
+    assert {coach.score_sequence(rep).side for rep in squats} == {"both"}
+    for side, expected in (("right", "as_template"), ("left", "mirrored")):
+        step = _reps(SessionSpec(exercise="hurdle_step", reps=1, seed=9, side=side))[0]
+        assert coach.score_sequence(step).side == expected
+
+
 def test_references_done_with_either_leg_judge_reps_as_one_sided_references_do(tmp_path):
     """A one-sided move enrolled by people who used different legs: the form model's
     references are turned to one side, so they judge like references all done with the
