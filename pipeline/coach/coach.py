@@ -291,14 +291,25 @@ class Coach:
             self._axes = (models, motion_axes(by_exercise))
         return self._axes[1]
 
-    def recognise(self, values: np.ndarray, *, strict: bool = True) -> tuple[str | None, bool]:
+    def recognise(
+        self, values: np.ndarray, *, strict: bool = True, fps: float | None = None
+    ) -> tuple[str | None, bool]:
         """Which exercise a feature sequence (T, C) is, and whether it was done mirrored
         (with the other limb than the templates); None when nothing is close (``strict``)
-        or nothing is enrolled."""
+        or nothing is enrolled. With ``fps``, also None when the sequence takes far longer
+        or shorter than any rep of the exercise it is nearest (:meth:`_plausible_tempo`,
+        as a rep is scored): the segmenter's spans may set its focus only so. A simulated
+        shoulder press's set-up, the dumbbells lifted to the shoulders in 0.8 s, was
+        nearest a shoulder abduction (90-116 frames) and held the focus for two reps."""
         models = self.models()
         if not models or len(values) < 2 or not np.isfinite(values).any():
             return None, False
-        return self._recognise(Features(with_motion(fill_gaps(values))), models, strict=strict)
+        name, mirrored = self._recognise(
+            Features(with_motion(fill_gaps(values))), models, strict=strict
+        )
+        if name is not None and fps and not self._plausible_tempo(models[name], len(values) / fps):
+            return None, False
+        return name, mirrored
 
     def score_sequence(
         self, seq: SkeletonSequence, start: int = 0, end: int | None = None

@@ -134,4 +134,4 @@ class LiveCoach:
         start, end = start + self._origin, end + self._origin
         if walked(self._rows(start, end, self.places)):
             return None, False
-        return self.coach.recognise(self._rows(start, end), strict=strict)
+        return self.coach.recognise(self._rows(start, end), strict=strict, fps=self.fps)

@@ -55,6 +55,21 @@ def test_a_left_limb_rep_matches_a_right_limb_template_and_names_the_left(librar
     assert "left" in cues and "right" not in cues
 
 
+def test_recognition_given_the_frame_rate_names_no_exercise_for_a_span_of_implausible_tempo(
+    library,
+):
+    """The segmenter's spans set its focus only through recognition: a span far quicker
+    than any rep of the exercise it is nearest is none of its reps."""
+    coach = Coach(library)
+    rep = _reps(SessionSpec(exercise="standing_shoulder_abduction", reps=1, seed=9))[0]
+    values = compute_features(rep.positions, rep.confidence).values
+    quickest = min(t.n_frames for t in library.templates("standing_shoulder_abduction"))
+    rushed = values[:: int(np.ceil(3.5 * len(values) / quickest))]  # under a third as long
+    assert coach.recognise(values, strict=False, fps=30.0)[0] == "standing_shoulder_abduction"
+    assert coach.recognise(rushed, strict=False)[0] == "standing_shoulder_abduction"
+    assert coach.recognise(rushed, strict=False, fps=30.0) == (None, False)
+
+
 def test_a_symmetric_exercises_side_is_both_whichever_way_it_matched(library):
     """A squat's mirror image is a squat: recognition may match either, and "mirrored"
     (done with the other limb) would mean nothing; a one-sided move's side still counts."""
