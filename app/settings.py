@@ -41,7 +41,7 @@ class Settings(BaseSettings):
     source_arg: str | None = None  # replay/video file, webcam device number
     exercise: str = "deep_squat"  # the simulator's exercise at start
     pose_model: Path | None = None  # a plug-in 2D model's TOML file (RGB-D sources), else BlazePose
-    enroll_defaults: bool = True  # enrol the paper's five exercises on first start
+    enroll_defaults: bool = True  # enrol every simulator exercise on first start
     frame_queue: int = Field(8, ge=1, le=1024)  # worker → web process, frames dropped when full
     client_queue: int = Field(4, ge=1, le=1024)  # per websocket client, drop-oldest frames
     avatar_hz: float = Field(30.0, gt=0, le=60)  # viser scene updates per second at most
