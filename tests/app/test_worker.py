@@ -93,14 +93,20 @@ def test_a_plugin_pose_model_serves_rgbd_frames_and_blazepose_the_rest(templates
     assert isinstance(pipeline._pose2d[False], BlazePose)
 
 
-def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recognition(templates):
+def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recognition(
+    templates, tmp_path
+):
     """The simulator performs an exercise the library does not hold: no ghost (and no angle
     on the plot) until a rep is recognised as one it holds, then that exercise's."""
+    import shutil
+
     from app.worker import Pipeline
     from pipeline.coach.coach import Coach
     from pipeline.coach.templates import TemplateLibrary
 
-    library = TemplateLibrary(templates)
+    library = TemplateLibrary(shutil.copytree(templates, tmp_path / "templates"))
+    for template in library.templates("standing_shoulder_abduction"):
+        library.remove(template.id)  # the default library holds every simulator exercise
     spec = SourceSpec(kind="sim", exercise="standing_shoulder_abduction")
     pipeline = Pipeline(spec, Coach(library), library, 30.0)
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=3, seed=5))
