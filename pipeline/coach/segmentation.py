@@ -79,7 +79,7 @@ import numpy as np
 from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, Features
 from pipeline.coach.form import running_median
 from pipeline.coach.phase import phase
-from pipeline.coach.sides import ASYMMETRIC_COSINE, filled, one_side, rest_and_peak
+from pipeline.coach.sides import filled, one_side, one_sided, rest_and_peak
 
 
 @dataclass(frozen=True)
@@ -449,11 +449,10 @@ class TemplateSegmenter:
     @staticmethod
     def _asymmetric(axes: list[MotionAxis]) -> set[str]:
         """Exercises whose mirrored axis differs from the recorded one (one-sided moves):
-        for these the side recognised must match the detector's too."""
-        by_name: dict[str, list[np.ndarray]] = {}
-        for a in axes:
-            by_name.setdefault(a.exercise, []).append(a.gain / np.linalg.norm(a.gain))
-        return {n for n, g in by_name.items() if len(g) == 2 and g[0] @ g[1] < ASYMMETRIC_COSINE}
+        for these the side recognised must match the detector's too. The mirrored axis is
+        the recorded one mirrored, so this is :func:`~pipeline.coach.sides.one_sided` of
+        the recorded axis's direction, the test the coach reports a rep's side by."""
+        return {a.exercise for a in axes if not a.mirrored and one_sided(a.gain)}
 
     def push(self, features: np.ndarray) -> RepSpan | None:
         self.frame += 1
