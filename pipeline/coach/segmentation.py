@@ -38,7 +38,9 @@ within 0.5 s.
   move, and swamp any exercise-blind signal. One detector per axis proposes reps; the
   first proposal the coach's recognition confirms (same exercise) picks the *focus*
   detector, and from then on only the focus detector's reps count, so other exercises'
-  partial projections and the idle arm's counter-movement cannot add reps. The focus
+  partial projections and the idle arm's counter-movement cannot add reps (a focus picked
+  by a rep only nearest its exercise is provisional: see
+  :meth:`TemplateSegmenter._discover`). The focus
   moves to another detector that keeps seeing a larger share of its own templates'
   movement (a change of exercise or side) only when recognition calls that rep the new
   detector's exercise, near its templates (the coach's ``unknown`` threshold; a shallow
@@ -439,6 +441,7 @@ class TemplateSegmenter:
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
+        self.provisional = False  # the focus was set by a rep only nearest its exercise
         self.better: dict[int, int] = {}  # other detectors' rises above the focus's, counted
         self.misses = 0  # reps in a row recognised as another exercise
         self.emitted: RepSpan | None = None
@@ -494,6 +497,7 @@ class TemplateSegmenter:
             return None
         if self.focus is not None:
             if d == self.focus:
+                self.provisional = False  # its detector counts a second rep: the set's
                 return self._emit(d, span)
             if self._other_side(d, span):
                 self._set_focus(d)  # alternating sides: this rep was done with the other limb
@@ -501,6 +505,9 @@ class TemplateSegmenter:
             focus_peaks = self.peaks[self.focus]  # empty when recognition just chose the side
             if (focus_peaks and span.peak <= float(np.median(focus_peaks))) or self._twin(d):
                 return None
+            if self.provisional and self._confirmed(d, span):
+                self._set_focus(d)  # a set-up was taken for the nearest exercise: see _discover
+                return self._emit(d, span)
             self.better[d] = self.better.get(d, 0) + 1  # this axis sees more of the movement
             if self.better[d] < self.config.focus_patience:
                 return None
@@ -513,10 +520,29 @@ class TemplateSegmenter:
             if d == best or self.emitted is None or _overlap(span, self.emitted) == 0:
                 return self._emit(best, span)
             return None  # another axis's timing: it may reach into the rep counted last
-        named = self._named(d, span) if span.peak >= self.config.discover_rise else None
+        return self._discover(d, span)
+
+    def _discover(self, d: int, span: RepSpan) -> RepSpan | None:
+        """With no focus: a span that rises ``discover_rise`` and that recognition names as
+        detector ``d``'s exercise sets the focus and counts. Named only as the nearest
+        exercise (beyond the coach's ``unknown`` threshold: an incorrect set may have no rep
+        within it), the focus is *provisional* until its detector counts another rep: a
+        rep of another detector that recognition names strictly, and that rose further along
+        its own axis than the focus's reps did, takes it over at once. A simulated sit to
+        stand begins standing: sitting down and the first rise were nearest a deadlift
+        (2.2× its threshold, a deep squat 1.06× as near) and set the focus there, and the
+        deadlift's detector, whose rest is standing, cut the next reps from mid-rise to
+        mid-rise, each scored about 5, until two of them had been recognised as sit to
+        stand."""
+        if span.peak < self.config.discover_rise:
+            return None
+        # strictly recognition names the exercise it names anyway, or none
+        provisional = self._recognised(span, strict=True)[0] is None
+        named = self._named(d, span, strict=not provisional)
         if named is None:
             return None
         self._set_focus(named)
+        self.provisional = provisional
         return self._emit(named, span)
 
     def _other_side(self, d: int, span: RepSpan) -> bool:
@@ -649,7 +675,7 @@ class TemplateSegmenter:
         return min(contenders, key=lambda d: abs(np.log(max(np.median(self.peaks[d]), 1e-6))))
 
     def _set_focus(self, d: int) -> None:
-        self.focus, self.misses, self.better = d, 0, {}
+        self.focus, self.misses, self.better, self.provisional = d, 0, {}, False
 
     def _recognised(self, span: RepSpan, strict: bool = False) -> tuple[str | None, bool]:
         """Recognition of ``span``, reused for spans that mostly overlap one checked
