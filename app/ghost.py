@@ -35,7 +35,7 @@ import numpy as np
 from app.angles import angle_name, joint_angles, main_angle
 from pipeline.coach.form import running_median
 from pipeline.coach.templates import TemplateLibrary
-from pipeline.skeleton import BONES, bone_lengths
+from pipeline.skeleton import BONES, bone_lengths, mirror_positions
 
 ROOT, LEFT_HIP, RIGHT_HIP = 0, 9, 12
 PARENT_OF, CHILDREN = (list(ends) for ends in zip(*BONES, strict=True))
@@ -48,6 +48,8 @@ ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (l
 STEADY_FRAMES = 5  # the template's running median (a sixth of a second at 30 Hz)
 REST_SMOOTHING = 0.1  # per-frame EWMA of the held posture (about a third of a second)
 POSTURE_STEP_M = 0.02  # ... whose steps are held to this length (a glitch is not posture)
+SIDE_SWITCH_SHARE = 0.25  # the other limb's main angle this share of the range further out
+ONE_SIDED_SHARE = 0.5  # a template whose other limb moves less than this share is one-sided
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,55 @@ class GhostFrame:
     ghost_angle: float  # the template's at the matched phase
     phase: float  # 0-1 through the template rep
     template: str
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """A template rep as the ghost plays it, recorded or mirrored."""
+
+    positions: np.ndarray  # (T, 15, 3)
+    index: int  # its main angle (ANGLES)
+    curve: np.ndarray  # (T,) that angle, degrees
+    range: float
+    turn: int  # the frame furthest from the start
+    set_off: int  # the last frame at rest before it
+    back: int  # the first frame back at rest after it
+    heading: float
+    bones: np.ndarray  # (14,) median bone lengths
+
+
+def _reference(positions: np.ndarray) -> _Reference:
+    index = main_angle(positions)
+    curve = joint_angles(positions)[:, index]
+    curve = np.where(np.isfinite(curve), curve, np.nanmean(curve))
+    span = max(float(np.ptp(curve)), 1e-6)
+    turn = int(np.argmax(np.abs(curve - curve[0])))
+    resting = np.abs(curve - curve[0]) < REST_SHARE * span
+    back = np.flatnonzero(resting[turn:])
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a bone never seen: NaN
+        bones = np.nanmedian(bone_lengths(positions), axis=0)
+    return _Reference(
+        positions,
+        index,
+        curve,
+        span,
+        turn,
+        int(np.argmin(resting[: turn + 1])),
+        turn + int(back[0]) if back.size else len(curve) - 1,
+        _heading(positions[0]) or 0.0,
+        bones,
+    )
+
+
+def _one_sided(recorded: _Reference, mirrored: _Reference) -> bool:
+    """The template moves one limb: its main angle's twin (the mirror's main angle, read
+    on the recorded rep) moves less than ``ONE_SIDED_SHARE`` as far. A squat's knees move
+    alike, so its ghost never switches sides."""
+    twin = joint_angles(recorded.positions)[:, mirrored.index]
+    with np.errstate(all="ignore"):
+        moved = float(np.nan_to_num(np.nanmax(twin) - np.nanmin(twin)))
+    return mirrored.index != recorded.index and moved < ONE_SIDED_SHARE * recorded.range
 
 
 def _heading(positions: np.ndarray) -> float | None:
@@ -107,6 +158,8 @@ class Ghost:
         self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
         self._deepest = 0.0  # the user's largest main-angle excursion on this rep's way out
         self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
+        self._refs: tuple[_Reference, ...] = ()  # the template as recorded [, mirrored]
+        self._side = 0  # which of them is played
 
     def _load(self, exercise: str) -> bool:
         version = self.library.version
@@ -119,22 +172,33 @@ class Ghost:
             return False
         template = templates[0]
         positions = _steadied(self.library.sequence(template).to_kinefit15().positions)
-        self._positions = positions
-        self._index = main_angle(positions)
-        self._curve = joint_angles(positions)[:, self._index]
-        self._curve = np.where(np.isfinite(self._curve), self._curve, np.nanmean(self._curve))
-        self._range = max(float(np.ptp(self._curve)), 1e-6)
-        self._turn = int(np.argmax(np.abs(self._curve - self._curve[0])))
-        resting = np.abs(self._curve - self._curve[0]) < REST_SHARE * self._range
-        self._set_off = int(np.argmin(resting[: self._turn + 1]))
-        back = np.flatnonzero(resting[self._turn :])
-        self._back = self._turn + int(back[0]) if back.size else len(self._curve) - 1
-        self._heading = _heading(positions[0]) or 0.0
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a bone never seen: NaN
-            self._bones = np.nanmedian(bone_lengths(positions), axis=0)
+        recorded = _reference(positions)
+        mirrored = _reference(mirror_positions(positions))
+        self._refs = (recorded, mirrored) if _one_sided(recorded, mirrored) else (recorded,)
+        self._side = 0
         self._template = template.id
         return True
+
+    @property
+    def _ref(self) -> _Reference:
+        return self._refs[self._side]
+
+    def _follow_side(self, positions: np.ndarray) -> None:
+        """Play the template mirrored when the user moves the other limb (a left-leg hurdle
+        step against a right-leg template): that side's main angle is further from its rest
+        than the template side's by ``SIDE_SWITCH_SHARE`` of the range. Before, the ghost
+        stepped with the right leg while the user stepped with the left, its phase stuck under
+        0.12 (the user's right knee hardly moves) and the moving leg shown up to 47 cm off."""
+        if len(self._refs) < 2:
+            return
+        angles = joint_angles(positions)
+        away = [abs(angles[r.index] - r.curve[0]) for r in self._refs]
+        other = 1 - self._side
+        if away[other] - away[self._side] > SIDE_SWITCH_SHARE * self._ref.range:
+            self._side = other
+            self._restart()  # then found on its way out, where the user is now
+            ref = self._ref
+            self._k = int(np.nanargmin(np.abs(ref.curve[: ref.turn + 1] - angles[ref.index])))
 
     def _match(self, angle: float) -> int:
         """The template frame for the user's main angle: searched near the last match, on
@@ -146,25 +210,25 @@ class Ghost:
         k = self._k
         if not np.isfinite(angle):
             return k
-        excursion = abs(angle - self._curve[0])
-        if k < self._turn:
+        excursion = abs(angle - self._ref.curve[0])
+        if k < self._ref.turn:
             self._deepest = max(self._deepest, excursion)
-            if self._deepest - excursion <= TURN_SHARE * self._range:
-                lo, hi = max(0, k - BEHIND), min(self._turn + 1, k + AHEAD + 1)
-                return lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
-            way_back = self._curve[self._turn : self._back + 1]
-            return self._turn + int(np.argmin(np.abs(way_back - angle)))
-        lo, hi = max(self._turn, k - BEHIND), min(len(self._curve), k + AHEAD + 1)
-        match = lo + int(np.argmin(np.abs(self._curve[lo:hi] - angle)))
-        if match < self._back:
+            if self._deepest - excursion <= TURN_SHARE * self._ref.range:
+                lo, hi = max(0, k - BEHIND), min(self._ref.turn + 1, k + AHEAD + 1)
+                return lo + int(np.argmin(np.abs(self._ref.curve[lo:hi] - angle)))
+            way_back = self._ref.curve[self._ref.turn : self._ref.back + 1]
+            return self._ref.turn + int(np.argmin(np.abs(way_back - angle)))
+        lo, hi = max(self._ref.turn, k - BEHIND), min(len(self._ref.curve), k + AHEAD + 1)
+        match = lo + int(np.argmin(np.abs(self._ref.curve[lo:hi] - angle)))
+        if match < self._ref.back:
             return match
         # the template's rep is over: hold it (shown at rest as it began or as it ended,
         # see step) until the user sets off again (moves away from the rest they came back to)
         self._settled = min(self._settled, excursion)
-        if excursion <= self._settled + RESTART_SHARE * self._range:
+        if excursion <= self._settled + RESTART_SHARE * self._ref.range:
             return match
         self._settled, self._deepest = np.inf, 0.0
-        return int(np.argmin(np.abs(self._curve[: self._turn + 1] - angle)))
+        return int(np.argmin(np.abs(self._ref.curve[: self._ref.turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
         """The ghost for this frame, or None when the exercise has no correct template or
@@ -181,33 +245,34 @@ class Ghost:
             spot = np.array([root[0], np.nanmin(feet), root[2]])  # x, floor, z
             a = self._anchor
             self._anchor = spot if a is None else a + ANCHOR_SMOOTHING * (spot - a)
-        angle = float(joint_angles(positions)[self._index])
+        self._follow_side(positions)
+        angle = float(joint_angles(positions)[self._ref.index])
         self._k = self._match(angle)
-        yaw = (_heading(positions) or self._heading) - self._heading
+        yaw = (_heading(positions) or self._ref.heading) - self._ref.heading
         c, s = np.cos(yaw), np.sin(yaw)
         turn = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-        scale = _scale(bone_lengths(positions), self._bones)
+        scale = _scale(bone_lengths(positions), self._ref.bones)
         local = (positions - root) @ turn / scale  # the user in the template's frame and size
-        at_rest = abs(angle - self._curve[0]) < REST_SHARE * self._range
+        at_rest = abs(angle - self._ref.curve[0]) < REST_SHARE * self._ref.range
         shown = self._k
-        if at_rest and self._k >= self._back:  # it rests as it began or as it ended
+        if at_rest and self._k >= self._ref.back:  # it rests as it began or as it ended
             shown = min((self._k, 0), key=lambda frame: _mean(self._deviation(local, frame)))
-        if at_rest and shown <= self._set_off:
+        if at_rest and shown <= self._ref.set_off:
             self._learn_posture(self._difference(local, shown))
         deviation = self._deviation(local, shown) * scale
-        pose = self._positions[shown]
+        pose = self._ref.positions[shown]
         centred = (pose - pose[ROOT]) @ turn.T * scale
-        placed = centred + (pose[ROOT] - self._positions[0][ROOT]) @ turn.T * scale
+        placed = centred + (pose[ROOT] - self._ref.positions[0][ROOT]) @ turn.T * scale
         if self._anchor is not None:  # over the user's spot, its feet on their floor
             placed[:, [0, 2]] += self._anchor[[0, 2]]
             placed[:, 1] += self._anchor[1] - np.nanmin(placed[FEET, 1])
         return GhostFrame(
             placed,
             deviation,
-            angle_name(self._index),
+            angle_name(self._ref.index),
             angle,
-            float(self._curve[shown]),
-            shown / max(len(self._curve) - 1, 1),
+            float(self._ref.curve[shown]),
+            shown / max(len(self._ref.curve) - 1, 1),
             self._template,
         )
 
@@ -227,7 +292,7 @@ class Ghost:
         template person in a good squat had knees and feet 10-15 cm "off" because the root
         moved, not the legs (a correct simulated squat by another person: frames with a
         joint over 15 cm 15.5 → 3.0 %)."""
-        template = self._positions[frame]
+        template = self._ref.positions[frame]
         mine = local[CHILDREN] - local[PARENT_OF]
         theirs = template[CHILDREN] - template[PARENT_OF]
         length = np.linalg.norm(theirs, axis=-1, keepdims=True)

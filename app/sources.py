@@ -45,6 +45,9 @@ class SourceSpec(BaseModel):
     form_error: str | None = Field(None, description="simulator: a mistake to make")
     severity: float = Field(1.0, ge=0.0, le=1.0, description="simulator: how bad, 0-1")
     reps: int = Field(10, ge=1, le=100, description="simulator: reps per set (sets loop)")
+    side: Literal["right", "left"] = Field(
+        "right", description="simulator: the working limb of a one-sided exercise"
+    )
     path: str | None = Field(None, description="replay / video: the file")
     device: int = Field(0, ge=0, description="webcam: OpenCV device number")
     fault: FaultSpec | None = Field(None, description="testing: make the source misbehave")
@@ -71,7 +74,8 @@ class SourceSpec(BaseModel):
         fault = f" [fault: {self.fault.kind}]" if self.fault else ""
         if self.kind == "sim":
             error = f", {self.form_error}" if self.form_error else ""
-            return f"simulator: {self.exercise}{error}{fault}"
+            side = ", left limb" if self.side == "left" else ""
+            return f"simulator: {self.exercise}{error}{side}{fault}"
         if self.kind == "webcam":
             return f"webcam {self.device}{fault}"
         return f"{self.kind}: {Path(self.path or '').name}{fault}"
@@ -145,6 +149,7 @@ def _sim(spec: SourceSpec) -> Source:
         seed=spec.seed,
         form_error=spec.form_error,
         severity=spec.severity,
+        side=spec.side,
     )
     frames = (s.frame for s in stream(session, loop=True))
     return Source(frames, session.fps)

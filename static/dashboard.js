@@ -145,6 +145,7 @@ function showSource(source) {
   if (source.kind === "sim") {
     picker.elements.form_error.value = source.form_error || "";
     picker.elements.seed.value = source.seed;
+    picker.elements.side.value = source.side || "right";
   } else if (source.kind === "webcam") picker.elements.device.value = source.device;
   else picker.elements.path.value = source.path || "";
 }
@@ -154,7 +155,7 @@ async function switchSource(event) {
   const form = new FormData($("picker"));
   const spec = { kind: form.get("kind") };
   if (spec.kind === "sim") {
-    Object.assign(spec, { exercise: form.get("exercise"), seed: Number(form.get("seed") || 0), form_error: form.get("form_error") || null });
+    Object.assign(spec, { exercise: form.get("exercise"), seed: Number(form.get("seed") || 0), form_error: form.get("form_error") || null, side: form.get("side") || "right" });
   } else if (spec.kind === "webcam") spec.device = Number(form.get("device") || 0);
   else spec.path = form.get("path");
   $("picker-error").textContent = "";

@@ -17,7 +17,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         description="Serve the dashboard at http://HOST:PORT/ with the live source running in a"
         " worker process, the 3D avatar on its own (viser) port, the REST API under /api and"
         " its docs at /docs. Data (sessions, templates, recordings) lives in DIR. The"
-        " paper's five exercises are enrolled from the simulator at the first start. Set"
+        " simulator's exercises are enrolled from simulated people at the first start. Set"
         " KINEFIT_TOKEN to require 'Authorization: Bearer' on every change (and to listen"
         " beyond this machine); KINEFIT_PRIVATE=1 to require it for reads too.",
     )

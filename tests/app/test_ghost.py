@@ -3,10 +3,11 @@
 import numpy as np
 from scipy.ndimage import median_filter
 
-from app.angles import joint_angles, main_angle
+from app.angles import angle_name, joint_angles, main_angle
 from app.ghost import Ghost
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
+from pipeline.skeleton import mirror_positions
 
 ON_TEMPLATE = 0.05  # metres: the avatar's green band (app.avatar.deviation_colours)
 
@@ -160,3 +161,34 @@ def test_no_ghost_while_no_one_is_in_view_and_the_next_person_gets_their_own_spo
     elsewhere = rep[0] + np.array([-1.0, 0.0, 0.2])
     shown = ghost.step("deep_squat", elsewhere).positions
     assert abs(shown[0, 2] - elsewhere[0, 2]) < 0.05  # beside the new person, at their depth
+
+
+def test_a_user_stepping_with_the_other_leg_is_followed_by_the_ghost_mirrored(templates):
+    """The hurdle step's template steps with one leg; a user stepping with the other gets
+    the ghost mirrored (its phase followed on that leg's angle) from the first rep, as close
+    as a user stepping with the template's leg, and the plot names the user's leg. Before,
+    the ghost kept stepping with the template's leg: its phase stuck under 0.12 and the
+    user's moving leg up to 47 cm off."""
+    library = TemplateLibrary(templates)
+    template = next(t for t in library.templates("hurdle_step") if t.correct)
+    rep = median_filter(
+        library.sequence(template).to_kinefit15().positions, size=(5, 1, 1), mode="nearest"
+    )
+    worst = {}
+    for side, user in (("recorded", rep), ("other", mirror_positions(rep))):
+        ghost = Ghost(library)
+        frames = [ghost.step("hurdle_step", f) for f in np.concatenate([user, user]) + 0.4]
+        assert max(g.phase for g in frames[: len(rep)]) > 0.9  # through the rep with the user
+        assert frames[-1].angle_name == angle_name(main_angle(user))
+        worst[side] = np.nanmax([g.deviation for g in frames], axis=1)
+    assert np.nanmax(worst["other"][: len(rep)]) < 0.15  # while it finds the side
+    assert np.all(worst["other"][len(rep) :] <= worst["recorded"][len(rep) :] + 0.01)
+
+
+def test_a_squats_ghost_never_switches_sides(templates):
+    """Both knees move alike in a squat: mirrored, it is the same movement."""
+    library = TemplateLibrary(templates)
+    rep = _squat_template(library)
+    ghost = Ghost(library)
+    names = {ghost.step("deep_squat", frame).angle_name for frame in mirror_positions(rep)}
+    assert len(names) == 1

@@ -63,6 +63,26 @@ def test_source_specs_are_validated():
     with pytest.raises(ValidationError, match="needs a file"):
         SourceSpec(kind="video")
     assert SourceSpec(kind="sim", exercise="deadlift").label() == "simulator: deadlift"
+    with pytest.raises(ValidationError, match="side"):
+        SourceSpec(kind="sim", side="middle")
+
+
+def test_the_simulator_source_steps_with_the_limb_asked_for():
+    """A one-sided exercise done with the left limb, as the dashboard's picker offers."""
+    from itertools import islice
+
+    from app.angles import ANGLES, joint_angles
+    from app.sources import open_source
+
+    spec = SourceSpec(kind="sim", exercise="hurdle_step", side="left", reps=1)
+    assert spec.label() == "simulator: hurdle_step, left limb"
+    angles = []
+    for frame in islice(open_source(spec).frames, 150):
+        sensor = SkeletonSequence(30.0, frame.skeleton.layout, frame.skeleton.positions[None])
+        angles.append(joint_angles(sensor.to_kinefit15().positions[0]))
+    moved = np.nanmax(angles, axis=0) - np.nanmin(angles, axis=0)
+    left, right = (moved[list(ANGLES).index(f"{side} knee")] for side in ("left", "right"))
+    assert left > 3 * right
 
 
 def test_a_plugin_pose_model_serves_rgbd_frames_and_blazepose_the_rest(templates, tmp_path):
