@@ -220,13 +220,16 @@ class Live:
         elif kind == "rep":
             with self._lock:
                 session = self.session_id
-            rep = {k: v for k, v in message.items() if k not in ("type", "count")}
+            rep = {k: v for k, v in message.items() if k not in ("type", "count", "withdraws")}
+            withdraws = message.get("withdraws")
+            if withdraws is not None and self.store.withdraw_rep(session, **withdraws):
+                self.count -= 1  # it was this rep's set-up (LiveCoach.withdrawn)
             row, number = self.store.add_rep(session, rep)  # committed before anyone hears
             if rep["exercise"] != "unknown":
                 self.count += 1
             self.last_rep = {
                 "type": "rep", "session": session, "count": self.count, "id": row,
-                "number": number, **rep,
+                "number": number, **rep, **({"withdraws": withdraws} if withdraws else {}),
             }  # fmt: skip
             self._publish(event_message(self.last_rep))
         elif kind == "status":

@@ -134,6 +134,26 @@ class Store:
             ).fetchone()
         return row["id"], row["number"]
 
+    def withdraw_rep(self, session_id: int, start_frame: int, end_frame: int) -> bool:
+        """Delete the session's rep of these frames (the live coach took it back: it was
+        the next rep's set-up) and number the later ones on from it; whether it was there."""
+        with self._lock:
+            self._db.execute("BEGIN")  # one transaction: the numbers never show a gap
+            deleted = self._db.execute(
+                "DELETE FROM reps WHERE id = (SELECT id FROM reps WHERE session_id = ?"
+                " AND json_extract(result, '$.start_frame') = ?"
+                " AND json_extract(result, '$.end_frame') = ? ORDER BY number DESC LIMIT 1)"
+                " RETURNING number",
+                (session_id, start_frame, end_frame),
+            ).fetchall()  # every row: a RETURNING statement still stepping blocks COMMIT
+            for (number,) in deleted:
+                self._db.execute(
+                    "UPDATE reps SET number = number - 1 WHERE session_id = ? AND number > ?",
+                    (session_id, number),
+                )
+            self._db.execute("COMMIT")
+        return bool(deleted)
+
     def sessions(self, limit: int = 100) -> list[dict]:
         rows = self._query(
             "SELECT s.*, COUNT(r.id) AS n_reps, AVG(r.score) AS mean_score"

@@ -119,6 +119,9 @@ class Pipeline:
         rep = None
         if result is not None:
             rep = result.to_json()
+            set_up = self.live.withdrawn  # the rep counted last was this one's set-up
+            if set_up is not None:
+                rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
             if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
         ghost = self.ghost.step(self.exercise or self._any_exercise(), positions)

@@ -74,6 +74,7 @@ async function pollHealth() {
 
 function onRep(rep) {
   showRep(rep);
+  if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
   trace.marks.push({ at: trace.live.length - 1, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
   if (selectedSession === rep.session || selectedSession == null) loadReps(rep.session);
   loadSessions();

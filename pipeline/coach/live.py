@@ -17,7 +17,10 @@ where positions come with the features, a span whose pelvis and feet both end mo
 :data:`~pipeline.coach.travel.MAX_TRAVEL` trunk lengths from where they began is neither
 recognised (it cannot set the focus) nor returned. ``results`` holds the reps, and
 ``count`` is their number — the same reps ``kinefit score`` lists and the UI-PRMD
-evaluation counts.
+evaluation counts. A rep counted while the segmenter's focus was provisional may be taken
+back by the next (``withdrawn``, set on the frame of the rep that takes it back): sitting
+down before a sit to stand set, with the first half of the first rise, is nearest a
+deadlift and is counted as one until the set's first rep shows it was that rep's set-up.
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ class LiveCoach:
         self.places: deque[np.ndarray] = deque(maxlen=self.buffer.maxlen)  # travel.floor_places
         self.frame = -1
         self.results: list[RepResult] = []  # the reps so far: recognised results only
+        # the rep the latest result took back (it was that rep's set-up), else None
+        self.withdrawn: RepResult | None = None
         self._axes: list[MotionAxis] | None = None
         self._segmenter: RepSegmenter | TemplateSegmenter | None = None
         self._origin = 0  # stream frame of the current segmenter's first frame
@@ -105,9 +110,23 @@ class LiveCoach:
         result = self.coach.score_features(rows, start, end, self.fps, context=span.exercise)
         if isinstance(segmenter, TemplateSegmenter):
             segmenter.feedback(None if result.exercise == UNKNOWN else result.exercise)
+        self.withdrawn = None
         if result.exercise != UNKNOWN:
+            self._withdraw(span.replaces)
             self.results.append(result)
         return result
+
+    def _withdraw(self, set_up: RepSpan | None) -> None:
+        """Take back the rep counted last when the segmenter says it was this rep's set-up
+        (:meth:`~pipeline.coach.segmentation.TemplateSegmenter._discover`)."""
+        if set_up is None or not self.results:
+            return
+        last = self.results[-1]
+        if (last.start_frame, last.end_frame) == (
+            set_up.start + self._origin,
+            set_up.end + self._origin,
+        ):
+            self.withdrawn = self.results.pop()
 
     def _rows(self, start: int, end: int, history: deque[np.ndarray] | None = None) -> np.ndarray:
         """Buffered features (or places) of stream frames start..end (clipped to what is

@@ -90,6 +90,7 @@ class RepSpan:
     end: int  # last frame of the rep (inclusive)
     peak: float  # the rep's rise above its starting valley
     exercise: str | None = None  # the detector's exercise (TemplateSegmenter)
+    replaces: RepSpan | None = None  # the rep emitted last was this rep's set-up, not a rep
 
     @property
     def n_frames(self) -> int:
@@ -489,10 +490,15 @@ class TemplateSegmenter:
             return
         self.misses = 0 if exercise == self.axes[self.focus].exercise else self.misses + 1
         if self.misses >= 2:
-            self.focus = None
+            self.focus, self.provisional = None, False
 
     def _consider(self, d: int, span: RepSpan) -> RepSpan | None:
         self.peaks[d].append(span.peak)
+        if self._takes_over(d, span):
+            last = self.emitted
+            set_up = last if last is not None and _overlap(span, last) > STRADDLE else None
+            self._set_focus(d)
+            return replace(self._emit(d, span), replaces=set_up)
         if self.emitted is not None and _overlap(span, self.emitted) > 0.5:
             return None
         if self.focus is not None:
@@ -505,9 +511,6 @@ class TemplateSegmenter:
             focus_peaks = self.peaks[self.focus]  # empty when recognition just chose the side
             if (focus_peaks and span.peak <= float(np.median(focus_peaks))) or self._twin(d):
                 return None
-            if self.provisional and self._confirmed(d, span):
-                self._set_focus(d)  # a set-up was taken for the nearest exercise: see _discover
-                return self._emit(d, span)
             self.better[d] = self.better.get(d, 0) + 1  # this axis sees more of the movement
             if self.better[d] < self.config.focus_patience:
                 return None
@@ -533,7 +536,9 @@ class TemplateSegmenter:
         (2.2× its threshold, a deep squat 1.06× as near) and set the focus there, and the
         deadlift's detector, whose rest is standing, cut the next reps from mid-rise to
         mid-rise, each scored about 5, until two of them had been recognised as sit to
-        stand."""
+        stand. The rep that takes the focus over ``replaces`` the provisional one when it
+        shares more than ``STRADDLE`` of itself with it: that was its set-up, part of this
+        rep (sitting down with the first half of the first rise), not a rep of its own."""
         if span.peak < self.config.discover_rise:
             return None
         # strictly recognition names the exercise it names anyway, or none
@@ -544,6 +549,23 @@ class TemplateSegmenter:
         self._set_focus(named)
         self.provisional = provisional
         return self._emit(named, span)
+
+    def _takes_over(self, d: int, span: RepSpan) -> bool:
+        """The focus is provisional (:meth:`_discover`), and detector ``d`` of another
+        exercise cut a rep that rose further along its axis than the focus's reps did and
+        that recognition names strictly as its exercise. Asked before the overlap with the
+        rep counted last is: the live simulator's first sit-to-stand rep shared 54 % of
+        itself with the set-up counted as a deadlift. The focus exercise's other side is
+        left to :meth:`_other_side`: in a set that alternates sides its rep is the next
+        rep, not a set-up."""
+        if not self.provisional or self.focus is None:
+            return False
+        if self.axes[d].exercise == self.axes[self.focus].exercise:
+            return False
+        focus_peaks = self.peaks[self.focus]
+        if focus_peaks and span.peak <= float(np.median(focus_peaks)):
+            return False
+        return self._confirmed(d, span)
 
     def _other_side(self, d: int, span: RepSpan) -> bool:
         """Detector ``d`` is the focus exercise's other side (a one-sided exercise), its rep

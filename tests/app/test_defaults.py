@@ -41,16 +41,16 @@ def test_a_press_sets_set_up_does_not_hold_the_focus_from_its_first_reps(templat
         assert max(rep.start_frame, start) < min(rep.end_frame, end)  # the same rep
 
 
-def test_sitting_down_before_a_sit_to_stand_set_does_not_put_its_reps_out_of_phase(templates):
+def test_sitting_down_before_a_sit_to_stand_set_is_not_a_rep(templates):
     """The set begins standing: sitting down and the first rise are nearest a deadlift
     (not within its threshold) and set the focus there; the deadlift's detector, at rest
-    standing, then cut the first reps from mid-rise to mid-rise (scored about 5). A rep that
-    recognition names strictly now takes such a provisional focus over at once."""
+    standing, then cut the first reps from mid-rise to mid-rise (scored about 5), and the
+    set-up was counted as a deadlift. A rep that recognition names strictly now takes such
+    a provisional focus over at once, and takes back the rep it began inside."""
     coach = Coach(TemplateLibrary(templates))
     recording = simulate(SessionSpec(exercise="sit_to_stand", reps=5, seed=1))
     reps = score_file(coach, recording.sensor_sequence())
-    reps = [r for r in reps if r.exercise == "sit_to_stand"]  # the set-up: a deadlift, still
-    assert len(reps) == 5
+    assert [r.exercise for r in reps] == ["sit_to_stand"] * 5
     for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
         shared = min(rep.end_frame, end) - max(rep.start_frame, start) + 1
         assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)

@@ -2,6 +2,9 @@
 
 import sqlite3
 
+from app.hub import Hub
+from app.live import Live
+from app.sources import SourceSpec
 from app.store import MIGRATIONS, Store
 
 REP = {
@@ -49,3 +52,34 @@ def test_recordings_round_trip(tmp_path):
     store = Store(tmp_path / "db.sqlite3")
     take = {"fps": 30.0, "layout": "kinefit15", "frames": [[[0.0, 1.0, 2.0]] * 15] * 3}
     assert store.recording(store.add_recording(take)) == take
+
+
+def test_a_withdrawn_rep_is_deleted_and_the_later_ones_numbered_on(tmp_path):
+    """The live coach takes a rep back when the next one shows it was that rep's set-up."""
+    store = Store(tmp_path / "db.sqlite3")
+    session = store.start_session({"kind": "sim"})
+    store.add_rep(session, {**REP, "exercise": "deadlift", "start_frame": 52, "end_frame": 126})
+    store.add_rep(session, {**REP, "exercise": "unknown", "start_frame": 60, "end_frame": 100})
+    assert store.withdraw_rep(session, 52, 126)
+    assert not store.withdraw_rep(session, 52, 126)  # gone; nothing else is touched
+    assert not store.withdraw_rep(session + 1, 60, 100)  # another session's frames
+    store.add_rep(session, {**REP, "exercise": "sit_to_stand", "start_frame": 90, "end_frame": 177})
+    reps = store.reps(session)
+    assert [(r["number"], r["exercise"]) for r in reps] == [(1, "unknown"), (2, "sit_to_stand")]
+    assert store.session(session)["n_reps"] == 1
+
+
+def test_the_app_takes_back_a_withdrawn_rep_from_its_count_and_history(tmp_path):
+    """What the worker sends when the live coach took back its last rep (``withdraws``):
+    the stored rep goes, and the session's count stays that of the reps still standing."""
+    store = Store(tmp_path / "db.sqlite3")
+    live = Live(store=store, hub=Hub(), templates_dir=str(tmp_path), spec=SourceSpec())
+    live._new_session()
+    set_up = {**REP, "exercise": "deadlift", "start_frame": 52, "end_frame": 126}
+    live._handle({"type": "rep", "count": 1, **set_up})
+    frames = {"start_frame": 52, "end_frame": 126}
+    first = {**REP, "exercise": "sit_to_stand", "start_frame": 90, "end_frame": 177}
+    live._handle({"type": "rep", "count": 1, **first, "withdraws": frames})
+    assert live.count == 1 and live.last_rep["withdraws"] == frames
+    assert [r["exercise"] for r in store.reps(live.session_id)] == ["sit_to_stand"]
+    assert "withdraws" not in store.reps(live.session_id)[0]

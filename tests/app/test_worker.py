@@ -139,3 +139,26 @@ def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recogni
     first = reps[0]["end_frame"]
     assert all("ghost" not in m for m in messages[:first])
     assert messages[-1]["exercise"] == "deep_squat" and messages[-1]["angle_name"]
+
+
+def test_the_worker_tells_the_app_which_rep_the_next_one_took_back(templates):
+    """Sitting down before a sit-to-stand set is counted as a deadlift until the first rep
+    shows it was that rep's set-up; the rep message then names the frames taken back."""
+    from itertools import islice
+
+    from app.sources import open_source
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+
+    library = TemplateLibrary(templates)
+    spec = SourceSpec(kind="sim", exercise="sit_to_stand")
+    pipeline = Pipeline(spec, Coach(library), library, 30.0)
+    reps = []
+    for frame in islice(open_source(spec).frames, 200):
+        _, rep = pipeline.step(frame, 0.0)
+        reps += [] if rep is None else [rep]
+    set_up, first = reps
+    assert first["exercise"] == "sit_to_stand"
+    assert first["withdraws"] == {k: set_up[k] for k in ("start_frame", "end_frame")}
+    assert pipeline.live.count == 1

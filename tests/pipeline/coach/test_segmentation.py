@@ -335,6 +335,30 @@ def test_the_sets_tempo_survives_the_focus_being_dropped_and_found_again(library
     assert segmenter.detectors[segmenter.focus].tempo() == pytest.approx(np.median(lengths))
 
 
+def test_a_focus_set_by_a_rep_only_nearest_its_exercise_is_provisional_until_dropped(library):
+    """Recognition that only ever names the nearest exercise (never within its threshold,
+    as for an incorrect set): the focus is provisional; dropped by feedback, it is gone,
+    provisional with it, and the set is still counted."""
+    coach = Coach(library)
+    values = np.concatenate(_truth_reps("deep_squat", 13, reps=4))
+
+    def recognise(start: int, end: int, strict: bool) -> tuple[str | None, bool]:
+        return (None, False) if strict else coach.recognise(values[start : end + 1], strict=False)
+
+    segmenter = TemplateSegmenter(coach.motion_axes(), recognise, FPS)
+    spans = []
+    for row in values:
+        span = segmenter.push(row)
+        if span is not None:
+            spans.append(span)
+            if len(spans) == 1:
+                assert segmenter.provisional
+                segmenter.feedback("lateral_raise")
+                segmenter.feedback("lateral_raise")
+                assert segmenter.focus is None and not segmenter.provisional
+    assert len(spans) == 4 and {s.exercise for s in spans} == {"deep_squat"}
+
+
 def test_a_one_sided_rep_recognised_on_the_other_side_sets_the_focus_on_that_side(library):
     """Both sides' axes of a lunge or hurdle step see part of it; the templates tell the side
     the focus is found on (here recognition is told to name the recorded side of a set done
