@@ -1,6 +1,8 @@
 """Rep segmentation: the hysteresis, motion axes, the template-driven segmenter on simulated
 and real (UI-PRMD) streams, with jitter, idle, walking in and the other limb."""
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
 from pipeline.coach.segmentation import (
     Hysteresis,
+    RepSpan,
     SegmenterConfig,
     TemplateSegmenter,
     motion_axes,
@@ -310,6 +313,25 @@ def test_recognition_is_asked_only_until_a_focus_is_set(library):
     assert len(calls) <= 2
 
 
+def _spans_dropping_the_focus_after_the_first(
+    segmenter: TemplateSegmenter, values: np.ndarray, look: Callable[[], None] = lambda: None
+) -> list[RepSpan]:
+    """Every span of ``values``; after the first, two reps recognised as another exercise
+    drop the focus (``look`` is called just before and just after)."""
+    spans = []
+    for row in values:
+        span = segmenter.push(row)
+        if span is not None:
+            spans.append(span)
+            if len(spans) == 1:
+                look()
+                segmenter.feedback("lateral_raise")
+                segmenter.feedback("lateral_raise")
+                assert segmenter.focus is None
+                look()
+    return spans
+
+
 def test_the_sets_tempo_survives_the_focus_being_dropped_and_found_again(library):
     """Two reps of an incorrect set recognised as another exercise drop the focus; the set
     is still the set, and its tempo (what tells a part of a rep from a rep) stays known.
@@ -321,15 +343,7 @@ def test_the_sets_tempo_survives_the_focus_being_dropped_and_found_again(library
         lambda a, b, strict: coach.recognise(values[a : b + 1], strict=strict),
         FPS,
     )
-    spans = []
-    for row in values:
-        span = segmenter.push(row)
-        if span is not None:
-            spans.append(span)
-            if len(spans) == 1:
-                segmenter.feedback("lateral_raise")
-                segmenter.feedback("lateral_raise")
-                assert segmenter.focus is None
+    spans = _spans_dropping_the_focus_after_the_first(segmenter, values)
     assert len(spans) == 5 and segmenter.focus is not None
     lengths = [s.end - s.start + 1 for s in spans]
     assert segmenter.detectors[segmenter.focus].tempo() == pytest.approx(np.median(lengths))
@@ -346,16 +360,11 @@ def test_a_focus_set_by_a_rep_only_nearest_its_exercise_is_provisional_until_dro
         return (None, False) if strict else coach.recognise(values[start : end + 1], strict=False)
 
     segmenter = TemplateSegmenter(coach.motion_axes(), recognise, FPS)
-    spans = []
-    for row in values:
-        span = segmenter.push(row)
-        if span is not None:
-            spans.append(span)
-            if len(spans) == 1:
-                assert segmenter.provisional
-                segmenter.feedback("lateral_raise")
-                segmenter.feedback("lateral_raise")
-                assert segmenter.focus is None and not segmenter.provisional
+    provisional = []
+    spans = _spans_dropping_the_focus_after_the_first(
+        segmenter, values, lambda: provisional.append(segmenter.provisional)
+    )
+    assert provisional == [True, False]  # before and after the drop
     assert len(spans) == 4 and {s.exercise for s in spans} == {"deep_squat"}
 
 
