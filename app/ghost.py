@@ -44,6 +44,7 @@ BEHIND, AHEAD = 3, 10  # template frames searched around the last match
 REST_SHARE = 0.15  # within this share of the range from the start pose: at rest
 RESTART_SHARE = 0.05  # moving this share of the range away from rest again: a new rep
 TURN_SHARE = 0.1  # back this share of the range from the deepest: the user turned back
+TURN_FRAMES = 3  # ... for this many frames in a row (a one-frame dip is no turn)
 ANCHOR_SMOOTHING = 0.02  # per-frame EWMA of the user's spot (x, z) and floor (lowest foot)
 STEADY_FRAMES = 5  # the template's running median (a sixth of a second at 30 Hz)
 REST_SMOOTHING = 0.1  # per-frame EWMA of the held posture (about a third of a second)
@@ -157,6 +158,7 @@ class Ghost:
         self._k = 0
         self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
         self._deepest = 0.0  # the user's largest main-angle excursion on this rep's way out
+        self._turned = 0  # frames in a row the user has been back from their deepest
         self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
         self._refs: tuple[_Reference, ...] = ()  # the template as recorded [, mirrored]
         self._side = 0  # which of them is played
@@ -203,17 +205,21 @@ class Ghost:
     def _match(self, angle: float) -> int:
         """The template frame for the user's main angle: searched near the last match, on
         the template's way out until the user turns back (``TURN_SHARE`` of the range
-        below their deepest this rep), then on its way back. One window over both ways
-        let a ghost at the bottom of a squat walk back down its descent as the user rose
-        (it matched the same angles there) or sit at the bottom, 80 cm off, while the user
-        stood up."""
+        below their deepest this rep, for ``TURN_FRAMES`` frames in a row: the default
+        hurdle step's knee dips 14° for one frame on its way up, and the ghost jumped to its
+        way back there and stayed half a rep ahead), then on its way back. One window over
+        both ways let a ghost at the bottom of a squat walk back down its descent as the
+        user rose (it matched the same angles there) or sit at the bottom, 80 cm off, while
+        the user stood up."""
         k = self._k
         if not np.isfinite(angle):
             return k
         excursion = abs(angle - self._ref.curve[0])
         if k < self._ref.turn:
             self._deepest = max(self._deepest, excursion)
-            if self._deepest - excursion <= TURN_SHARE * self._ref.range:
+            back = self._deepest - excursion > TURN_SHARE * self._ref.range
+            self._turned = self._turned + 1 if back else 0
+            if self._turned < TURN_FRAMES:
                 lo, hi = max(0, k - BEHIND), min(self._ref.turn + 1, k + AHEAD + 1)
                 return lo + int(np.argmin(np.abs(self._ref.curve[lo:hi] - angle)))
             way_back = self._ref.curve[self._ref.turn : self._ref.back + 1]
@@ -227,7 +233,7 @@ class Ghost:
         self._settled = min(self._settled, excursion)
         if excursion <= self._settled + RESTART_SHARE * self._ref.range:
             return match
-        self._settled, self._deepest = np.inf, 0.0
+        self._settled, self._deepest, self._turned = np.inf, 0.0, 0
         return int(np.argmin(np.abs(self._ref.curve[: self._ref.turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
@@ -279,6 +285,7 @@ class Ghost:
     def _restart(self) -> None:
         """From the template's first frame, the user's rest not yet learnt."""
         self._k, self._settled, self._posture, self._deepest = 0, np.inf, None, 0.0
+        self._turned = 0  # frames in a row the user has been back from their deepest
 
     def _forget_person(self) -> None:
         self._anchor = None

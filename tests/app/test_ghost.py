@@ -192,3 +192,18 @@ def test_a_squats_ghost_never_switches_sides(templates):
     ghost = Ghost(library)
     names = {ghost.step("deep_squat", frame).angle_name for frame in mirror_positions(rep)}
     assert len(names) == 1
+
+
+def test_a_one_frame_dip_on_the_way_out_is_not_the_user_turning_back(templates):
+    """The default hurdle step's knee dips 14° for one frame on its way up: taken for the
+    user turning back, the ghost jumped to its way back and stayed half a rep ahead for
+    41 % of the rep. A user doing that rep is followed frame for frame."""
+    library = TemplateLibrary(templates)
+    template = next(t for t in library.templates("hurdle_step") if t.correct)
+    rep = median_filter(
+        library.sequence(template).to_kinefit15().positions, size=(5, 1, 1), mode="nearest"
+    )
+    ghost = Ghost(library)
+    last = len(rep) - 1  # where the template sets off again: the ghost starts over there
+    phases = np.array([ghost.step("hurdle_step", frame).phase for frame in rep[:last]])
+    assert np.abs(phases * last - np.arange(last)).max() <= 5
