@@ -155,11 +155,7 @@ class Ghost:
         self._version: float | None = None
         self._template: str | None = None
         self._anchor: np.ndarray | None = None
-        self._k = 0
-        self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
-        self._deepest = 0.0  # the user's largest main-angle excursion on this rep's way out
-        self._turned = 0  # frames in a row the user has been back from their deepest
-        self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
+        self._restart()
         self._refs: tuple[_Reference, ...] = ()  # the template as recorded [, mirrored]
         self._side = 0  # which of them is played
 
@@ -185,15 +181,15 @@ class Ghost:
     def _ref(self) -> _Reference:
         return self._refs[self._side]
 
-    def _follow_side(self, positions: np.ndarray) -> None:
+    def _follow_side(self, angles: np.ndarray) -> None:
         """Play the template mirrored when the user moves the other limb (a left-leg hurdle
         step against a right-leg template): that side's main angle is further from its rest
         than the template side's by ``SIDE_SWITCH_SHARE`` of the range. Before, the ghost
         stepped with the right leg while the user stepped with the left, its phase stuck under
-        0.12 (the user's right knee hardly moves) and the moving leg shown up to 47 cm off."""
+        0.12 (the user's right knee hardly moves) and the moving leg shown up to 47 cm off.
+        ``angles``: the user's (:func:`~app.angles.joint_angles`) this frame."""
         if len(self._refs) < 2:
             return
-        angles = joint_angles(positions)
         away = [abs(angles[r.index] - r.curve[0]) for r in self._refs]
         other = 1 - self._side
         if away[other] - away[self._side] > SIDE_SWITCH_SHARE * self._ref.range:
@@ -251,8 +247,9 @@ class Ghost:
             spot = np.array([root[0], np.nanmin(feet), root[2]])  # x, floor, z
             a = self._anchor
             self._anchor = spot if a is None else a + ANCHOR_SMOOTHING * (spot - a)
-        self._follow_side(positions)
-        angle = float(joint_angles(positions)[self._ref.index])
+        angles = joint_angles(positions)
+        self._follow_side(angles)
+        angle = float(angles[self._ref.index])
         self._k = self._match(angle)
         yaw = (_heading(positions) or self._ref.heading) - self._ref.heading
         c, s = np.cos(yaw), np.sin(yaw)
@@ -284,8 +281,11 @@ class Ghost:
 
     def _restart(self) -> None:
         """From the template's first frame, the user's rest not yet learnt."""
-        self._k, self._settled, self._posture, self._deepest = 0, np.inf, None, 0.0
+        self._k = 0
+        self._settled = np.inf  # the user's closest approach to rest since the ghost's rep ended
+        self._deepest = 0.0  # the user's largest main-angle excursion on this rep's way out
         self._turned = 0  # frames in a row the user has been back from their deepest
+        self._posture: np.ndarray | None = None  # (15, 3) user − ghost at rest
 
     def _forget_person(self) -> None:
         self._anchor = None

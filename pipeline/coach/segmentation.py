@@ -508,8 +508,7 @@ class TemplateSegmenter:
             if self._other_side(d, span):
                 self._set_focus(d)  # alternating sides: this rep was done with the other limb
                 return self._emit(d, span)
-            focus_peaks = self.peaks[self.focus]  # empty when recognition just chose the side
-            if (focus_peaks and span.peak <= float(np.median(focus_peaks))) or self._twin(d):
+            if self._below_focus(span) or self._twin(d):
                 return None
             self.better[d] = self.better.get(d, 0) + 1  # this axis sees more of the movement
             if self.better[d] < self.config.focus_patience:
@@ -562,10 +561,13 @@ class TemplateSegmenter:
             return False
         if self.axes[d].exercise == self.axes[self.focus].exercise:
             return False
+        return not self._below_focus(span) and self._confirmed(d, span)
+
+    def _below_focus(self, span: RepSpan) -> bool:
+        """``span`` rose no further along its axis than the focus's reps typically do along
+        theirs (the median of its last rises; none yet when recognition just chose the side)."""
         focus_peaks = self.peaks[self.focus]
-        if focus_peaks and span.peak <= float(np.median(focus_peaks)):
-            return False
-        return self._confirmed(d, span)
+        return bool(focus_peaks) and span.peak <= float(np.median(focus_peaks))
 
     def _other_side(self, d: int, span: RepSpan) -> bool:
         """Detector ``d`` is the focus exercise's other side (a one-sided exercise), its rep
