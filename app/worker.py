@@ -44,7 +44,7 @@ from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.frame import Frame
-from pipeline.fusion import Observation
+from pipeline.observation import Observation
 
 STATUS_EVERY_S = 1.0
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source

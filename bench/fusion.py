@@ -44,16 +44,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from pipeline.evaluation.accuracy import ABNORMAL_BONE_RATIO, ABNORMAL_JOINT_MM, skeleton_errors
-from pipeline.fusion import (
-    Fuser,
-    FusionConfig,
-    Observation,
-    fuse_sequence,
-    kinect_observation,
-    lift_observation,
-)
+from pipeline.fusion import Fuser, FusionConfig, fuse_sequence
 from pipeline.fusion_batch import fuse_batch
 from pipeline.io import read_sequence
+from pipeline.observation import Observation, kinect_observation, lift_observation
 from pipeline.sim.exercises import PAPER_EXERCISES
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession

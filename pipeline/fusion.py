@@ -39,19 +39,9 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   track (a glitch jumps; this is the fit running off, e.g. a fast hand extrapolated while
   the other source drops out) is followed again at once when no source agrees with the
   fit, not after ``outlier_frames``;
-- **calibrated bones**: lengths are fitted with the angles during a calibration window
-  (paper: in every frame), tied to and then held at the sources' own estimate; the held
-  lengths are re-estimated every ``length_update_frames`` from a longer window
-  (``length_window``) and stay constant in between. The estimate: per source and side,
-  the weighted median of its confidently seen bones; sides and then sources averaged by
-  their exposure (share of frames seen, times, for a camera-side source, how squarely
-  the bone faced the camera, and, for the SDK, its inverse noise scale), so a bone the
-  lift sees end-on or the SDK sees from far counts less; the trunk's bones lean on the
-  body's proportions, scaled by the trunk where it is seen and by the spine base to head
-  distance where it is not (side on). The pelvis shape (hip
-  directions) comes only from observations that see both hips confidently. The body is
-  re-calibrated when the person changes (the observed bones a quarter off for two
-  seconds, or nobody seen for two seconds);
+- **calibrated bones** (:mod:`pipeline.body_calibration`): lengths are fitted with the
+  angles during a calibration window (paper: in every frame), then held at the sources'
+  own robust estimate, re-estimated now and then, and started afresh for a new person;
 - **weighted alignment** of Po onto Pk over all shared joints, smoothed over time
   (:mod:`pipeline.align`), into a frame halfway between the sources.
 The fuser never raises on missing or NaN input: a frame without observations is bridged by
@@ -68,42 +58,27 @@ from typing import Literal
 import numpy as np
 
 from pipeline.align import root_xy_offset, weighted_offset
+from pipeline.body_calibration import BodyCalibration, measuring_geometry
 from pipeline.energy import FrameEnergy
 from pipeline.frame import Frame
 from pipeline.io.recording import Recording
-from pipeline.kinematics import (
-    DEFAULT_REST,
-    PARENT_ARRAY,
-    BodyModel,
-    Kinematics,
-    ball_joint_angles,
-    mirrored_angles,
-)
-from pipeline.lift import kinect_style_spine, lift_keypoints
+from pipeline.kinematics import BodyModel, Kinematics, ball_joint_angles, mirrored_angles
 from pipeline.lm import LMSettings
+from pipeline.observation import (
+    INFERRED_CONFIDENCE,
+    KINECT,
+    Observation,
+    body_frame,
+    eye_of,
+    kinect_observation,
+    lift_observation,
+    sdk_observation,
+)
 from pipeline.rotations import nearest_equivalent_angles, wrapped_to
 from pipeline.sequence import SkeletonSequence
-from pipeline.skeleton import BONES, JOINTS, KINEFIT15, MIRROR, get_layout, joint_index
+from pipeline.skeleton import JOINTS, KINEFIT15, MIRROR, joint_index
 from pipeline.visibility import visibility
 
-KINECT, LIFT = "kinect", "lift"
-HIPS = (joint_index("left_hip"), joint_index("right_hip"))
-SPINE = (joint_index("spine_base"), joint_index("spine_shoulder"))
-MIN_LENGTH_FRAMES = 5  # a source's bone needs this many confident frames to count
-INFERRED_CONFIDENCE = 0.5  # the SDK's "inferred" tracking state (pipeline.io.kinect_export)
-LENGTH_MIN_CONFIDENCE = 0.6  # above the SDK's "inferred" (0.5): a guessed joint's bone lies
-# bone lengths: each source misplaces a joint along its bone by a steady few centimetres
-# (the SDK by 50-100 mm against motion capture, ../shared/SENSORS.md; what differs between
-# the two ends is smaller); the bones hung on the trunk (head, girdle, pelvis) keep their
-# proportion to the trunk within about 7 % across people and datasets (UI-PRMD subjects
-# 1-5, the KIMORE sample), while the Kinect's limbs against its trunk differ by 10-25 %
-SOURCE_BIAS_M = 0.02
-PROPORTION_SPREAD = 0.07
-LIMB_PROPORTION_SPREAD = 0.2  # a limb's, for the scale only: the limbs keep what was seen
-TRUNK_NAMES = ("spine_shoulder", "head", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
-TRUNK_BONES = np.isin(np.arange(len(JOINTS)), [joint_index(j) for j in TRUNK_NAMES])
-"""By child joint: the trunk and the bones hung on it, which lean on the proportions."""
-AVERAGE_LENGTHS = BodyModel.average().lengths  # the proportions, at the average's height
 LIMB_PAIRS = tuple(
     np.array([joint_index(f"{side}_{j}") for side in ("left", "right") for j in limb])
     for limb in (("shoulder", "elbow", "hand"), ("hip", "knee", "foot"))
@@ -111,24 +86,6 @@ LIMB_PAIRS = tuple(
 """Both sides of the arms and of the legs: what a detector swaps, a whole limb pair at once."""
 SWAP_RATIO = 0.5  # swapped: the other side's prediction at most this share as far ...
 SWAP_MIN_M = 0.1  # ... and the joints' own this far on average (no swap within noise)
-CHAIN = (joint_index("spine_base"), joint_index("head"))
-AVERAGE_CHAIN = float(AVERAGE_LENGTHS[joint_index("spine_shoulder")] + AVERAGE_LENGTHS[CHAIN[1]])
-# spine base to head is the trunk plus the neck-head bone, nearly straight (its distance is
-# 1.00 of their sum in the simulator, 0.997 in UI-PRMD): of the proportions' spread only the
-# neck-head's share of it varies, so it tells the trunk's scale about 3× as precisely
-CHAIN_SPREAD = PROPORTION_SPREAD * AVERAGE_LENGTHS[CHAIN[1]] / AVERAGE_CHAIN
-
-
-@dataclass(frozen=True)
-class Observation:
-    """One source's kinefit15 skeleton in the depth camera's frame."""
-
-    source: str
-    positions: np.ndarray  # (15, 3) metres, NaN where missing
-    confidence: np.ndarray  # (15,) in [0, 1]
-    eye: np.ndarray | None = None  # the source camera's centre (3,); None: the depth camera's
-    rays: np.ndarray | None = None  # (15, 3) unit view rays of joints seen without a position
-    ray_confidence: np.ndarray | None = None  # (15,) their confidence; 0 where no ray
 
 
 @dataclass(frozen=True)
@@ -212,43 +169,6 @@ class FusionConfig:
         return replace(base, **changes)
 
 
-def kinect_observation(frame: Frame) -> Observation | None:
-    """The frame's sensor skeleton as a kinefit15 observation (None if absent)."""
-    skeleton = frame.skeleton
-    if skeleton is None:
-        return None
-    positions, confidence = get_layout(skeleton.layout).to_kinefit15(
-        skeleton.positions[None].astype(np.float64), skeleton.confidence[None]
-    )
-    return Observation(KINECT, positions[0], confidence[0])
-
-
-def lift_observation(frame: Frame) -> Observation | None:
-    """The frame's 2D keypoints lifted through its depth image, in the depth frame."""
-    if frame.keypoints is None or frame.depth is None:
-        return None
-    kp = frame.keypoints
-    pixels, confidence = get_layout(kp.layout).to_kinefit15(
-        kp.pixels[None].astype(np.float64), kp.confidence[None].astype(np.float64)
-    )
-    lifted = lift_keypoints(pixels[0], confidence[0], frame.depth, frame.camera)
-    positions, confidence = kinect_style_spine(
-        frame.camera.color_to_depth(lifted.positions), lifted.confidence
-    )
-    rays, ray_confidence = None, None
-    if lifted.rays is not None:  # directions: the extrinsic's rotation only
-        rays = lifted.rays @ frame.camera.T_color_depth[:3, :3]
-        ray_confidence = np.where(np.isin(np.arange(len(JOINTS)), SPINE), 0.0,
-                                  lifted.ray_confidence)  # fmt: skip
-    eye = frame.camera.color_to_depth(np.zeros(3))
-    return Observation(LIFT, positions, confidence, eye, rays, ray_confidence)
-
-
-def _sdk_observation(observations: list[Observation]) -> Observation | None:
-    """The SDK skeleton among a frame's observations, if there is one."""
-    return next((o for o in observations if o.source == KINECT), None)
-
-
 def _extrapolated(track: list[np.ndarray]) -> np.ndarray | None:
     """The next positions of a track at constant velocity (from its last two), its last
     positions when it has one, None when it is empty."""
@@ -257,95 +177,10 @@ def _extrapolated(track: list[np.ndarray]) -> np.ndarray | None:
     return track[-1] if track else None
 
 
-def _eye(obs: Observation) -> np.ndarray:
-    return np.zeros(3) if obs.eye is None else np.asarray(obs.eye, dtype=np.float64)
-
-
-def _body_frame(positions: np.ndarray) -> np.ndarray | None:
-    """Rotation (3, 3) whose columns are the person's left, up and forward axes, from the
-    hips and spine of an observed skeleton; None when they are not seen."""
-    left = positions[HIPS[0]] - positions[HIPS[1]]
-    up = positions[SPINE[1]] - positions[SPINE[0]]
-    if not (np.isfinite(left).all() and np.isfinite(up).all()):
-        return None
-    left = left / (np.linalg.norm(left) + 1e-12)
-    up = up - left * (left @ up)
-    up = up / (np.linalg.norm(up) + 1e-12)
-    return np.stack([left, up, np.cross(left, up)], axis=1)
-
-
 def _euler_from_matrix(rot: np.ndarray) -> np.ndarray:
     """(α, β, γ) with rot = Rz(γ)·Ry(β)·Rx(α)."""
     beta = -np.arcsin(np.clip(rot[2, 0], -1.0, 1.0))
     return np.array([np.arctan2(rot[2, 1], rot[2, 2]), beta, np.arctan2(rot[1, 0], rot[0, 0])])
-
-
-def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
-    order = np.argsort(values)
-    cumulative = np.cumsum(weights[order])
-    return float(values[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
-
-
-def view_weight(positions: np.ndarray) -> np.ndarray:
-    """(15,) by child joint: how squarely each bone faces a camera at the origin, 1 − cos²
-    of the angle between the bone and the view ray to its middle (NaN → 0).
-
-    A camera-side source places a joint precisely across the image (2D keypoints) but
-    only roughly along the ray (a surface depth plus a typical radius, the far one of two
-    joints often read off the nearer body): a bone seen end-on gets its length from two
-    depth errors, a bone square to the view from the precise 2D positions.
-    """
-    out = np.zeros(len(JOINTS))
-    parents, children = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
-    out[children] = _squareness(positions[parents], positions[children])
-    return out
-
-
-def _squareness(start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """(N,) (1 − cos²)² of the angle between each segment start→end (N, 3) and the view
-    ray from the origin to its middle; 0 where an end is missing."""
-    segment, middle = end - start, 0.5 * (start + end)
-    norm = np.linalg.norm(segment, axis=-1) * np.linalg.norm(middle, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = np.einsum("...i,...i->...", segment, middle) / norm
-    return np.nan_to_num(1 - cos**2, nan=0.0) ** 2
-
-
-def proportional_lengths(
-    lengths: np.ndarray,
-    weights: np.ndarray | None = None,
-    chain: tuple[float, float] | None = None,
-) -> np.ndarray:
-    """(15,) the average body's lengths scaled to the person by the weighted median ratio
-    of the bones known (finite, weight > 0) to the average's, and of the spine-base-to-head
-    distance ``chain`` = (length, weight) to the average's; the average body if none is
-    known."""
-    average = AVERAGE_LENGTHS
-    known = np.isfinite(lengths) & (average > 0)
-    if weights is not None:
-        known &= weights > 0
-    ratios = lengths[known] / average[known]
-    w = np.ones(known.sum()) if weights is None else weights[known]
-    if chain is not None and np.isfinite(chain[0]) and chain[1] > 0:
-        ratios, w = np.append(ratios, chain[0] / AVERAGE_CHAIN), np.append(w, chain[1])
-    if not len(ratios):
-        return average
-    return average * _weighted_median(ratios, w)
-
-
-def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
-    """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen)."""
-    out = np.full(len(JOINTS), np.nan)
-    for parent, child in BONES:
-        values, weights = [], []
-        for obs in observations:
-            c = min(obs.confidence[parent], obs.confidence[child])
-            if c >= min_confidence:
-                values.append(np.linalg.norm(obs.positions[child] - obs.positions[parent]))
-                weights.append(c)
-        if values:
-            out[child] = _weighted_median(np.array(values), np.array(weights))
-    return out
 
 
 class Fuser:
@@ -367,7 +202,6 @@ class Fuser:
 
     def reset(self) -> None:
         """Forget the person: the next frame starts a new calibration."""
-        self.body: BodyModel | None = None
         self.theta: np.ndarray | None = None
         self.theta_step: np.ndarray | None = None  # θ change over the last frame
         self.last_problem: tuple[FrameEnergy, np.ndarray] | None = None  # for benchmarks
@@ -380,15 +214,27 @@ class Fuser:
         self.outlier_jumped: dict[int, np.ndarray] = {}  # ... and off its own track since
         self.tracks: dict[str, list[np.ndarray]] = {}  # by source: its last two observations
         self.anchored = np.zeros(len(JOINTS), bool)  # last frame a source saw it, agreeing
+        self.calibration = BodyCalibration(
+            calibration_frames=self.config.calibration_frames,
+            length_window=self.config.length_window,
+            length_update_frames=self.config.length_update_frames,
+            hold_lengths=self.config.hold_lengths,
+            given=self.given_body,
+        )
 
-        self.calibration_frames_seen = 0
-        self.held_frames = 0  # frames since the lengths were last re-estimated
-        # by source: per frame its bone lengths, their weights and how squarely they were seen
-        self.seen_lengths: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-        self.seen_chains: dict[str, list[tuple[float, float, float]]] = {}  # the same, of CHAIN
-        self.pelvis: list[np.ndarray] = []
-        self.calibrated = False
-        self.mismatch_frames = 0
+    @property
+    def body(self) -> BodyModel | None:
+        """The person's body as held now (None before their first frame)."""
+        return self.calibration.body
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the bone lengths are held (the calibration window is over)."""
+        return self.calibration.calibrated
+
+    def session_body(self) -> BodyModel:
+        """The body as estimated from every sample kept so far."""
+        return self.calibration.session_body()
 
     # ---- per frame ---------------------------------------------------------------
     def step(self, frame: Frame, extra: tuple[Observation, ...] = ()) -> FusedSkeleton:
@@ -411,7 +257,8 @@ class Fuser:
         observations = self._align(observations)
         seen = self._seen(observations)
         observations = self._behind_occluders(observations, seen)
-        self._check_person(observations)
+        if self.calibration.person_changed(observations):
+            self.reset()
         if self.body is None:
             self._start(observations)
         measured = observations  # what the bone estimate may read: no ray-placed joints
@@ -419,9 +266,10 @@ class Fuser:
         weights, outliers = self._weights(observations, dt)
         prior, prior_weight, blind = self._visibility(observations, weights, seen)
         w_theta, theta_prior = self._angle_prior(observations, blind)
-        fit_lengths = not self.calibrated or not self.config.hold_lengths
-        if fit_lengths or self.config.length_update_frames > 0:
-            self._observe_lengths(measured, weights)
+        fit_lengths = self.calibration.fit_lengths
+        if self.calibration.samples_wanted:
+            geometry = measuring_geometry(measured, self.history[-1] if self.history else None)
+            self.calibration.observe(measured, weights, geometry, self._noise_scale)
         motion = self._motion_scale(observations)
         energy = FrameEnergy(
             self.kinematics,
@@ -437,7 +285,7 @@ class Fuser:
             w_theta=w_theta,
             theta_prior=theta_prior,
             w_length=self.config.w_length,
-            length_prior=self._estimated_lengths() if fit_lengths else None,
+            length_prior=self.calibration.estimated_lengths() if fit_lengths else None,
         )
         start = energy.pack(self._predicted_theta())
         self.last_problem = (energy, start)
@@ -452,7 +300,7 @@ class Fuser:
             return self._bridge(index, timestamp)
         self.theta_step = theta - self.theta if self.history else None
         self.theta = theta
-        self._learn_body(observations, body)
+        self.calibration.learn(observations, body)
         self.history = [*self.history[-1:], positions]
         self.last_seen = timestamp
         confidence = self._confidence(observations, weights)
@@ -547,7 +395,7 @@ class Fuser:
         surface-to-centre depths), so a frame between them halves their independent
         offsets instead of inheriting the SDK's whole (dev seeds 11-15, 60 sessions:
         MPJPE 35.7 mm at share 1, 33.4 at 0.5, 33.7-33.9 at 0.3 and 0.7)."""
-        kinect = _sdk_observation(observations)
+        kinect = sdk_observation(observations)
         out = []
         for obs in observations:
             if obs.source == KINECT:
@@ -586,7 +434,7 @@ class Fuser:
         prediction = self._prediction()
         if prediction is None or self.config.ray_weight <= 0:
             return observations
-        kinect = _sdk_observation(observations)
+        kinect = sdk_observation(observations)
         if kinect is not None:
             prediction = np.where((kinect.confidence > 0)[:, None], kinect.positions, prediction)
         out = []
@@ -598,7 +446,7 @@ class Fuser:
             if not use.any():
                 out.append(obs)
                 continue
-            eye = _eye(obs) + self.shifts.get(obs.source, np.zeros(3))
+            eye = eye_of(obs) + self.shifts.get(obs.source, np.zeros(3))
             with np.errstate(invalid="ignore"):
                 along = np.einsum("ij,ij->i", np.nan_to_num(prediction - eye), obs.rays)
             use &= along > 0  # never a point behind the camera
@@ -614,7 +462,7 @@ class Fuser:
         prediction = self._prediction()
         if prediction is None or not self.config.visibility:
             return None
-        return visibility(prediction, np.stack([_eye(o) for o in observations]))
+        return visibility(prediction, np.stack([eye_of(o) for o in observations]))
 
     def _behind_occluders(
         self, observations: list[Observation], seen: np.ndarray | None
@@ -631,13 +479,13 @@ class Fuser:
         prediction = self._prediction()
         if prediction is None or not np.isfinite(self.config.occluder_margin_m):
             return observations
-        sdk = _sdk_observation(observations)
+        sdk = sdk_observation(observations)
         out = []
         for s, obs in enumerate(observations):
             if obs.source == KINECT:
                 out.append(obs)
                 continue
-            eye = _eye(obs)
+            eye = eye_of(obs)
             margin = np.full(len(JOINTS), self.config.occluder_margin_m)
             if seen is not None:
                 hidden = seen[s] < 0.5
@@ -786,7 +634,7 @@ class Fuser:
         The mirrored angles are taken nearest the limb's own (by whole turns, and either
         Euler triplet of a ball joint): two fits of one pose may lie a turn apart."""
         weight = np.full(self.kinematics.n_params, self.config.w_theta)
-        sdk = _sdk_observation(observations)
+        sdk = sdk_observation(observations)
         if sdk is not None:
             blind = blind * (sdk.confidence <= INFERRED_CONFIDENCE)
         if self.theta is None or self.config.mirror_weight <= 0 or not blind.any():
@@ -811,226 +659,21 @@ class Fuser:
         per_source = np.clip(weights / max(self.config.w_ik, 1e-12), 0, 1)
         return 1 - np.prod(1 - per_source, axis=0)
 
-    # ---- the person's body ---------------------------------------------------------
-    def _observe_lengths(self, observations: list[Observation], weights: np.ndarray) -> None:
-        """Keep each source's confidently seen bone lengths, the fit's trust in them (the
-        weaker end's weight) and how much each source's steady bias is to be trusted: for a
-        camera-side source how squarely the bone faced the camera (:func:`view_weight`,
-        judged on the SDK's skeleton, else the last fused pose: a bone the lift shortens
-        along the ray looks square to the view in the lift itself), for the SDK the inverse
-        of its noise scale (its joint placement degrades with distance like its depth), for
-        :meth:`_estimated_lengths`."""
-        window = self.config.calibration_frames
-        if self.config.hold_lengths and self.config.length_update_frames > 0:
-            window = max(window, self.config.length_window)
-        kinect = _sdk_observation(observations)
-        geometry = kinect.positions if kinect is not None else None
-        if geometry is None:
-            geometry = self.history[-1] if self.history else observations[0].positions
-        for obs, w in zip(observations, weights, strict=True):
-            bone_weight = np.minimum(w, w[PARENT_ARRAY])
-            bone_weight[0] = 0.0
-            if obs.source == KINECT:  # its placement errors grow with its depth noise
-                view = np.full(len(JOINTS), 1.0 / self._noise_scale(obs))
-            else:
-                view = view_weight(geometry)
-            samples = self.seen_lengths.setdefault(obs.source, [])
-            lengths = observed_lengths([obs], LENGTH_MIN_CONFIDENCE)
-            samples.append((lengths, bone_weight * view, view))
-            del samples[:-window]
-            chains = self.seen_chains.setdefault(obs.source, [])
-            chains.append(self._chain_sample(obs, w, geometry))
-            del chains[:-window]
-
-    def _chain_sample(
-        self, obs: Observation, weights: np.ndarray, geometry: np.ndarray
-    ) -> tuple[float, float, float]:
-        """The spine base to head distance as a bone sample (length, weight, exposure):
-        side on the SDK only guesses the spine shoulder and the lift reads it off the far
-        shoulder, so no trunk bone is seen, while both ends of this one still are."""
-        base, head = CHAIN
-        if min(obs.confidence[base], obs.confidence[head]) < LENGTH_MIN_CONFIDENCE:
-            return np.nan, 0.0, 0.0
-        if obs.source == KINECT:
-            view = 1.0 / self._noise_scale(obs)
-        else:
-            view = float(_squareness(geometry[base], geometry[head]))
-        length = float(np.linalg.norm(obs.positions[head] - obs.positions[base]))
-        return length, min(weights[base], weights[head]) * view, view
-
-    def _estimated_lengths(self) -> np.ndarray:
-        """(15,) the person's bone lengths from what the sources saw so far.
-
-        Per source and side, the weighted median over the window of its confidently seen
-        lengths (robust to glitches and to a far limb's guessed joints). Over a long window
-        what is left is each source's steady bias (the SDK puts each joint too far up or
-        down its limb for a whole session, one hip differently from the other; the lift
-        reads a far joint off the nearer body, so bones along the view ray come out short),
-        and that bias is what the weights must judge, not the noise: each estimate counts by
-        its exposure, the share of frames it was seen times how squarely (for a camera-side
-        source) or its inverse noise scale (for the SDK). Left and right (independent biases
-        of one symmetric body) are averaged by exposure, then the sources by theirs.
-
-        For the trunk's bones that estimate is then combined with the average body's
-        proportions scaled to the person (:func:`proportional_lengths`), each by its
-        precision: the seen length's is its exposure over the sources' steady bias as a
-        share of the bone (``SOURCE_BIAS_M``: a few centimetres are most of a pelvis bone),
-        the proportions' how much people and datasets differ (``PROPORTION_SPREAD``). The
-        scale is read off every seen bone, each weighted by how precisely its ratio to the
-        average tells it: the trunk's bones when they are seen, else the spine base to head
-        distance (``CHAIN``, side on: the trunk plus the neck-head bone), the limbs (whose
-        proportion to the trunk differs by 10-25 % between people, datasets and the SDK's
-        placement, ``LIMB_PROPORTION_SPREAD``; the trunk is 0.41 of an arm plus a leg in
-        UI-PRMD, 0.37 in the average body, 0.33 in the simulator's) only when neither is
-        seen. The limbs themselves keep what was seen; a bone nobody saw takes the
-        proportions (before, it kept whatever the first frame's guesses made of it: a
-        side-on girdle, seen only as the SDK's "inferred" spine shoulder, held at twice its
-        length).
-        """
-        total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
-        for samples in self.seen_lengths.values():
-            median, share = _source_estimate(
-                *(np.array(column) for column in zip(*samples, strict=True))
-            )
-            sides = share + share[MIRROR]
-            symmetric = (median * share + median[MIRROR] * share[MIRROR]) / np.maximum(sides, 1e-12)
-            total += symmetric * sides
-            exposure += sides
-        if not (exposure > 0).any():
-            return self.body.lengths
-        estimate = np.where(exposure > 0, total / np.maximum(exposure, 1e-12), 0.0)
-        measured = exposure * (AVERAGE_LENGTHS / SOURCE_BIAS_M) ** 2
-        # each bone's ratio to the average tells the scale within its proportions' spread
-        # and its measurement's: the trunk's bones when seen, else spine base to head, else
-        # the limbs
-        spread = np.where(TRUNK_BONES, PROPORTION_SPREAD, LIMB_PROPORTION_SPREAD)
-        scale_weight = 1.0 / (spread**2 + 1.0 / np.maximum(measured, 1e-12))
-        chain, chain_exposure = self._chain_estimate()
-        chain_measured = chain_exposure * (AVERAGE_CHAIN / SOURCE_BIAS_M) ** 2
-        chain_weight = 1.0 / (CHAIN_SPREAD**2 + 1.0 / max(chain_measured, 1e-12))
-        prior = proportional_lengths(
-            estimate,
-            np.where(measured > 0, scale_weight, 0.0),
-            (chain, chain_weight if chain_measured > 0 else 0.0),
-        )
-        proportional = np.where(TRUNK_BONES, 1.0 / PROPORTION_SPREAD**2, 1e-9)
-        return (estimate * measured + prior * proportional) / (measured + proportional)
-
-    def _chain_estimate(self) -> tuple[float, float]:
-        """The spine base to head distance and its exposure, per source as for a bone in
-        :meth:`_estimated_lengths`, the sources averaged by exposure."""
-        total = exposure = 0.0
-        for samples in self.seen_chains.values():
-            median, share = _source_estimate(*np.array(samples, dtype=np.float64).T[..., None])
-            total += float(median[0] * share[0])
-            exposure += float(share[0])
-        return (total / exposure if exposure > 0 else np.nan), exposure
-
-    def session_body(self) -> BodyModel:
-        """The body as estimated from every sample kept so far (lengths over the whole
-        ``length_window``, pelvis shape over all its confident views)."""
-        rest = self.body.rest.copy()
-        if self.pelvis:
-            rest[list(HIPS)] = _symmetric_pelvis(self.pelvis)
-        return BodyModel(self._estimated_lengths(), rest)
-
     def _start(self, observations: list[Observation]) -> None:
+        """The person's first frame: a starting pose and a first body."""
         self.theta = self._initial_theta(observations)
-        if self.given_body is not None:
-            self.body, self.calibrated = self.given_body, True
-            return
-        lengths = observed_lengths(observations, LENGTH_MIN_CONFIDENCE)
-        lengths = np.where(np.isfinite(lengths), lengths, proportional_lengths(lengths))
-        rest = DEFAULT_REST.copy()
-        pelvis = self._pelvis_directions(observations)
-        if pelvis is not None:
-            rest[list(HIPS)] = pelvis
-        self.body = BodyModel(lengths, rest)
-        self.calibration_frames_seen, self.pelvis = 0, []
-        self.seen_lengths, self.seen_chains = {}, {}
-        self.calibrated = False
+        self.calibration.start(observations)
 
     def _initial_theta(self, observations: list[Observation]) -> np.ndarray:
         best = max(observations, key=lambda o: o.confidence.sum())
         root = best.positions[0] if best.confidence[0] > 0 else np.nanmean(best.positions, axis=0)
-        frame = _body_frame(best.positions)
+        frame = body_frame(best.positions)
         angles = np.zeros((len(JOINTS), 3))
         if frame is not None:
             angles[0] = _euler_from_matrix(frame)
         else:  # facing the sensor: left at −X, forward toward the sensor (−Z)
             angles[0] = (0.0, np.pi, 0.0)
         return self.kinematics.theta_from_angles(np.nan_to_num(root), angles)
-
-    @staticmethod
-    def _pelvis_directions(observations: list[Observation]) -> np.ndarray | None:
-        """Hip directions (2, 3) in the body frame, from the most confident observation
-        that sees both hips and the spine base confidently: a guessed far hip (the SDK's
-        "inferred", the lift's hip read off the near thigh) would set a pelvis shape that
-        then holds the far hip 10-20 cm off for the whole session."""
-        for obs in sorted(observations, key=lambda o: -o.confidence[list(HIPS)].min()):
-            frame = _body_frame(obs.positions)
-            seen = min(obs.confidence[list(HIPS)].min(), obs.confidence[0])
-            if frame is None or seen < LENGTH_MIN_CONFIDENCE:
-                continue
-            offsets = obs.positions[list(HIPS)] - obs.positions[0]
-            local = offsets @ frame
-            return local / np.linalg.norm(local, axis=1, keepdims=True)
-        return None
-
-    def _learn_body(self, observations: list[Observation], body: BodyModel) -> None:
-        if self.given_body is not None:
-            return
-        if not self.config.hold_lengths:
-            self.body = body
-            return
-        pelvis = self._pelvis_directions(observations)
-        if pelvis is not None:  # kept for a whole-session body (session_body)
-            self.pelvis.append(pelvis)
-            del self.pelvis[: -max(self.config.length_window, self.config.calibration_frames)]
-        if self.calibrated:
-            self.held_frames += 1
-            if 0 < self.config.length_update_frames <= self.held_frames:
-                self.body = self.body.with_lengths(self._estimated_lengths())
-                self.held_frames = 0
-            return
-        self.calibration_frames_seen += 1
-        self.body = body
-        if self.calibration_frames_seen >= self.config.calibration_frames:
-            rest = body.rest.copy()
-            if self.pelvis:
-                rest[list(HIPS)] = _symmetric_pelvis(self.pelvis)
-            self.body = BodyModel(self._estimated_lengths(), rest)
-            self.calibrated = True
-
-    def _check_person(self, observations: list[Observation]) -> None:
-        """A held body that no longer fits what is seen (bones a quarter off, for two
-        seconds) means a new person. Generous, because one source alone misjudges bones in
-        some poses (a lifted thigh pointing at the camera looks short)."""
-        if not self.calibrated or self.body is None or self.given_body is not None:
-            return
-        seen = observed_lengths(observations)
-        ok = np.isfinite(seen) & (self.body.lengths > 0)
-        if ok.sum() < 6:
-            return
-        ratio = np.median(np.abs(seen[ok] / self.body.lengths[ok] - 1))
-        self.mismatch_frames = self.mismatch_frames + 1 if ratio > 0.25 else 0
-        if self.mismatch_frames > 60:
-            self.reset()
-
-
-def _source_estimate(
-    lengths: np.ndarray, weights: np.ndarray, views: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """One source's samples (frames, K) of K lengths, their weights and exposures → per
-    column the weighted median of the seen ones and its exposure (the mean over frames of
-    seen × exposure); both 0 for a column seen in fewer than ``MIN_LENGTH_FRAMES``."""
-    weights = np.where(np.isfinite(lengths), weights, 0.0)
-    seen = weights > 0
-    ok = (seen.sum(axis=0) >= min(MIN_LENGTH_FRAMES, len(lengths))) & seen.any(axis=0)
-    median = np.zeros(lengths.shape[1])
-    for j in np.flatnonzero(ok):
-        median[j] = _weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
-    return median, np.where(ok, (seen * views).mean(axis=0), 0.0)
 
 
 def _reorder(obs: Observation, order: np.ndarray) -> Observation:
@@ -1044,13 +687,6 @@ def _reorder(obs: Observation, order: np.ndarray) -> Observation:
         rays=rays,
         ray_confidence=ray_confidence,
     )
-
-
-def _symmetric_pelvis(samples: list[np.ndarray]) -> np.ndarray:
-    """(2, 3) unit hip directions: the median of the samples, made left-right symmetric."""
-    median = np.median(samples, axis=0)
-    median = 0.5 * (median + median[::-1] * np.array([-1.0, 1.0, 1.0]))
-    return median / np.linalg.norm(median, axis=1, keepdims=True)
 
 
 def _as_sequence(fused: list[FusedSkeleton], fps: float, metadata: dict) -> SkeletonSequence:

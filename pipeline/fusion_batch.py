@@ -35,8 +35,9 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from pipeline.energy import FrameEnergy
-from pipeline.fusion import FusedSkeleton, Fuser, FusionConfig, Observation
+from pipeline.fusion import FusedSkeleton, Fuser, FusionConfig
 from pipeline.kinematics import N_JOINTS, BodyModel
+from pipeline.observation import Observation
 
 # local quadratic window: 0.3-0.5 s are within 0.04 mm on dev seeds, 0.7 s is worse, 1 s
 # much worse (a rep's turn gets flattened)
@@ -53,8 +54,9 @@ class _SessionFuser(Fuser):
         super().__init__(config)
 
     def reset(self) -> None:
-        if getattr(self, "body", None) is not None:
-            self.bodies.append(self.session_body() if self.calibrated else None)
+        calibration = getattr(self, "calibration", None)  # None: the first reset, in __init__
+        if calibration is not None and calibration.body is not None:
+            self.bodies.append(calibration.session_body() if calibration.calibrated else None)
         super().reset()
 
     def _start(self, observations: list[Observation]) -> None:

@@ -22,8 +22,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pipeline.energy import FrameEnergy
-from pipeline.fusion import Fuser, FusionConfig, Observation
+from pipeline.fusion import Fuser, FusionConfig
 from pipeline.lm import levenberg_marquardt
+from pipeline.observation import Observation
 
 DT = 1 / 30
 

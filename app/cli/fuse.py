@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     write_sequence(fused, Path(args.output))
     message = f"wrote {args.output}: {fused.n_frames} frames, kinefit15"
     if recording is not None and recording.truth is not None:
-        from pipeline.fusion import kinect_observation, lift_observation
+        from pipeline.observation import kinect_observation, lift_observation
 
         frames = list(recording.frames())
         kinect = np.stack([kinect_observation(f).positions for f in frames])

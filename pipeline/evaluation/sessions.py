@@ -29,8 +29,9 @@ from pipeline.coach.features import compute_features
 from pipeline.coach.travel import floor_places
 from pipeline.evaluation.accuracy import skeleton_errors
 from pipeline.evaluation.design import SessionJob
-from pipeline.fusion import Fuser, FusionConfig, kinect_observation, lift_observation
+from pipeline.fusion import Fuser, FusionConfig
 from pipeline.fusion_batch import fuse_batch
+from pipeline.observation import kinect_observation, lift_observation
 from pipeline.sim.session import SimulatedSession
 
 SOURCES = ("truth", "kinect", "lift", "paper", "kinefit")

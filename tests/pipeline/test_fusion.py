@@ -5,20 +5,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pipeline.energy import FrameEnergy
-from pipeline.fusion import (
-    INFERRED_CONFIDENCE,
-    Fuser,
-    FusionConfig,
-    Observation,
-    fuse_recording,
-    fuse_sequence,
-    kinect_observation,
-    lift_observation,
-    proportional_lengths,
-    view_weight,
-)
+from pipeline.fusion import Fuser, FusionConfig, fuse_recording, fuse_sequence
 from pipeline.fusion_batch import fuse_batch
 from pipeline.kinematics import BodyModel, Kinematics
+from pipeline.observation import (
+    INFERRED_CONFIDENCE,
+    Observation,
+    kinect_observation,
+    lift_observation,
+)
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import MIRROR, bone_lengths, joint_index
@@ -100,22 +95,6 @@ def test_lengths_are_re_estimated_from_the_longer_window(session):
     assert final[0] > 1.08 and final[0] - 1 > 2 * abs(final[15] - 1)
 
 
-def test_proportional_lengths_scale_the_average_body_by_the_weighted_ratio():
-    average = BodyModel.average().lengths
-    known = np.full(15, np.nan)
-    known[[1, 2]] = 1.1 * average[[1, 2]]  # trunk and neck-head 10 % longer
-    known[[4, 5]] = 0.8 * average[[4, 5]]  # a short upper arm and forearm
-    trunk_trusted = np.where(np.isin(np.arange(15), [1, 2]), 10.0, 1.0)
-    np.testing.assert_allclose(proportional_lengths(known, trunk_trusted), 1.1 * average)
-    trunk_unseen = np.where(np.isin(np.arange(15), [1, 2]), 0.0, 1.0)
-    np.testing.assert_allclose(proportional_lengths(known, trunk_unseen), 0.8 * average)
-    np.testing.assert_allclose(proportional_lengths(np.full(15, np.nan)), average)
-    chain = 0.95 * (average[1] + average[2])  # spine base to head, trusted above the limbs
-    np.testing.assert_allclose(
-        proportional_lengths(known, trunk_unseen, (chain, 10.0)), 0.95 * average
-    )
-
-
 def test_a_bone_seen_only_as_a_guess_takes_the_bodys_proportions(session):
     """The SDK guesses the spine shoulder 15 cm off for a whole session (side on, it is
     "inferred"): the girdle bones are never seen confidently, so they come from the body's
@@ -195,30 +174,6 @@ def test_a_short_bone_leans_on_the_proportions_a_long_one_on_what_is_seen(sessio
     hips = fuser.body.lengths[[9, 12]] / true_lengths[[8, 11]]
     thighs = fuser.body.lengths[[10, 13]] / true_lengths[[9, 12]]
     assert np.all(hips < 1.12) and np.all(thighs > 1.15)
-
-
-def test_view_weight_favours_bones_square_to_the_camera():
-    positions = np.zeros((15, 3))
-    positions[:, 2] = 3.0
-    positions[4] = (0.0, 0.0, 3.0)
-    positions[5] = (0.25, 0.0, 3.0)  # forearm across the view
-    positions[7] = (0.0, 0.0, 3.0)
-    positions[8] = (0.0, 0.0, 3.25)  # forearm along the view ray
-    positions[13] = np.nan
-    weight = view_weight(positions)
-    assert weight[5] > 0.99 and weight[8] < 0.01
-    assert weight[13] == 0.0 and weight[14] == 0.0  # a missing end: no weight
-
-
-def test_a_guessed_hip_does_not_set_the_pelvis_shape(session):
-    truth = session.truth[0]
-    guessed = truth.copy()
-    guessed[12] += (0.0, -0.15, 0.1)
-    confidence = np.ones(15)
-    confidence[12] = 0.5  # the SDK's "inferred" far hip
-    assert Fuser._pelvis_directions([Observation("kinect", guessed, confidence)]) is None
-    directions = Fuser._pelvis_directions([Observation("kinect", truth, np.ones(15))])
-    assert directions is not None and np.isfinite(directions).all()
 
 
 @pytest.mark.parametrize("use", [(0,), (1,)])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import pipeline.fusion_batch as fusion_batch
-from pipeline.fusion import kinect_observation, lift_observation
+from pipeline.observation import kinect_observation, lift_observation
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import bone_lengths

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.camera import CameraRig
-from pipeline.fusion import Fuser, Observation
+from pipeline.fusion import Fuser
+from pipeline.observation import Observation
 from pipeline.pose2d.pose import Pose2D
 from pipeline.pose2d.webcam3d import SOURCE, camera_positions, webcam_intrinsics, webcam_skeleton
 from tests.pipeline.pose2d.reference import case_image, reference_cases
