@@ -32,13 +32,8 @@ import numpy as np
 
 from pipeline.coach.coach import UNKNOWN, Coach, RepResult
 from pipeline.coach.features import Features, compute_features
-from pipeline.coach.segmentation import (
-    MotionAxis,
-    RepSegmenter,
-    RepSpan,
-    SegmenterConfig,
-    TemplateSegmenter,
-)
+from pipeline.coach.hysteresis import RepSpan, SegmenterConfig
+from pipeline.coach.segmentation import MotionAxis, RepSegmenter, TemplateSegmenter
 from pipeline.coach.travel import floor_places, walked
 
 MAX_REP_SECONDS = 12.0

@@ -17,9 +17,10 @@ import numpy as np
 
 from pipeline.coach.coach import Coach, RepResult
 from pipeline.coach.features import compute_features
+from pipeline.coach.hysteresis import RepSpan, SegmenterConfig
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.rest_search import split_by_rest
-from pipeline.coach.segmentation import RepSpan, SegmenterConfig, segment
+from pipeline.coach.segmentation import segment
 from pipeline.coach.templates import Template
 from pipeline.coach.travel import floor_places, walked
 from pipeline.sequence import SkeletonSequence

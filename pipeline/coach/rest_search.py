@@ -19,12 +19,8 @@ import numpy as np
 from scipy.ndimage import median_filter
 
 from pipeline.coach.features import SEGMENT_COLUMNS
-from pipeline.coach.segmentation import (
-    Hysteresis,
-    RepSpan,
-    SegmenterConfig,
-    rotation_activity,
-)
+from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
+from pipeline.coach.segmentation import rotation_activity
 
 SLOW_QUANTILE = 0.3  # rest candidates: the slowest 30 % of frames
 CANDIDATES = 40  # at most this many rest poses tried, spread over the file

@@ -9,15 +9,10 @@ import pytest
 from pipeline.coach.coach import Coach
 from pipeline.coach.evaluation import _coach, load_uiprmd
 from pipeline.coach.features import DIRECTION_COLUMNS, Features, compute_features
+from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
-from pipeline.coach.segmentation import (
-    Hysteresis,
-    RepSpan,
-    SegmenterConfig,
-    TemplateSegmenter,
-    motion_axes,
-)
+from pipeline.coach.segmentation import TemplateSegmenter, motion_axes
 from pipeline.coach.sides import one_side
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.sequence import SkeletonSequence
