@@ -23,7 +23,7 @@ $(DEV_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet --editable '.[dev]'
 	touch $@ $(APP_STAMP)
 
-# the web app on the simulator; the paper's five exercises are enrolled at the first start.
+# the web app on the simulator; every simulator exercise is enrolled at the first start.
 # HOST other than loopback needs KINEFIT_TOKEN (docker/Dockerfile runs this with HOST=0.0.0.0)
 DATA ?= kinefit-data
 HOST ?= 127.0.0.1
