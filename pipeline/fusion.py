@@ -232,10 +232,6 @@ class Fuser:
         """Whether the bone lengths are held (the calibration window is over)."""
         return self.calibration.calibrated
 
-    def session_body(self) -> BodyModel:
-        """The body as estimated from every sample kept so far."""
-        return self.calibration.session_body()
-
     # ---- per frame ---------------------------------------------------------------
     def step(self, frame: Frame, extra: tuple[Observation, ...] = ()) -> FusedSkeleton:
         """Fuse the frame's own sources (SDK skeleton, depth lift) and any ``extra`` ones
