@@ -24,8 +24,17 @@ function showRep(rep) {
     $("cues").appendChild(li);
   });
   $("tempo").textContent = `${rep.tempo_s.toFixed(1)} s`;
-  const rom = Object.entries(rep.rom_deg || {})[0];
-  $("rom").textContent = rom ? `${prettyName(rom[0])} ${Math.round(rom[1])}°` : "–";
+  $("rom").textContent = romText(rep.rom_deg || {}, trace.name);
+}
+
+// The rep's range of motion for the joint the plot shows, when it is among the rep's most
+// moved joints (a squat moves both hips alike: which one leads the list is noise, and the
+// plot's "right hip" beside the range's "left hip" reads as a contradiction); else the
+// joint that moved most.
+function romText(romDeg, plotted) {
+  const entries = Object.entries(romDeg);
+  const rom = entries.find(([joint]) => joint === plotted.replace(" ", "_")) || entries[0];
+  return rom ? `${prettyName(rom[0])} ${Math.round(rom[1])}°` : "–";
 }
 
 function onFrame(frame) {

@@ -43,8 +43,19 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
         .endswith(("live", "no one in view"))
     )
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
+    _range_names_the_plotted_joint(page)
     _exports_from_the_history(server, page)
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
+
+
+def _range_names_the_plotted_joint(page) -> None:
+    """The last rep's range is of the joint the plot shows when the rep moved it among its
+    most (a squat's two hips), else of the joint that moved most."""
+    squat = "{left_hip: 130.2, right_hip: 128.7, left_knee: 120.0}"
+    assert page.evaluate(f"romText({squat}, 'right hip')") == "right hip 129°"
+    assert page.evaluate(f"romText({squat}, 'right elbow')") == "left hip 130°"
+    assert page.evaluate("romText({}, 'right hip')") == "–"
+    assert page.locator("#rom").text_content().endswith("°")  # the last rep's, as shown
 
 
 def _exports_from_the_history(server, page) -> None:
