@@ -23,8 +23,21 @@ function showRep(rep) {
     if (!rep.cues.length) li.className = "none";
     $("cues").appendChild(li);
   });
+  if (rep.exercise === "unknown") $("cues").appendChild(enrolHint());
   $("tempo").textContent = `${rep.tempo_s.toFixed(1)} s`;
   $("rom").textContent = romText(rep.rom_deg || {}, trace.name);
+}
+
+// A movement no template is like: the way to teach it (the default templates are the
+// simulator's forms of eight moves; a camera user's own squat may be none of them).
+function enrolHint() {
+  const li = document.createElement("li");
+  li.className = "hint";
+  const link = document.createElement("a");
+  link.href = "/coach";
+  link.textContent = "record it as a template on the Coach page";
+  li.append("New move? ", link, ".");
+  return li;
 }
 
 // The rep's range of motion for the joint the plot shows, when it is among the rep's most

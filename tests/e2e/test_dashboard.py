@@ -44,6 +44,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     )
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
     _range_names_the_plotted_joint(page)
+    _an_unknown_rep_points_to_the_coach_page(page)
     _exports_from_the_history(server, page)
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
 
@@ -56,6 +57,25 @@ def _range_names_the_plotted_joint(page) -> None:
     assert page.evaluate(f"romText({squat}, 'right elbow')") == "left hip 130°"
     assert page.evaluate("romText({}, 'right hip')") == "–"
     assert page.locator("#rom").text_content().endswith("°")  # the last rep's, as shown
+
+
+def _an_unknown_rep_points_to_the_coach_page(page) -> None:
+    """Shown and read back in one call: the live reps keep coming and redraw the panel."""
+    unknown = {
+        "count": 1, "exercise": "unknown", "score": 0, "standard": False, "tempo_s": 2.0,
+        "cues": ["not like any enrolled exercise"], "rom_deg": {},
+    }  # fmt: skip
+    shown = """(rep) => {
+        showRep(rep);
+        const items = [...document.querySelectorAll("#cues li")];
+        const link = (li) => li.querySelector("a")?.getAttribute("href");
+        return items.map((li) => [li.className, li.textContent, link(li)]);
+    }"""
+    cues = page.evaluate(shown, unknown)
+    assert cues[0] == ["", "not like any enrolled exercise", None]
+    assert cues[-1][0] == "hint" and cues[-1][2] == "/coach", cues
+    cues = page.evaluate(shown, {**unknown, "exercise": "deep_squat", "cues": []})
+    assert [c[0] for c in cues] == ["none"]  # a recognised rep: no hint
 
 
 def _exports_from_the_history(server, page) -> None:
