@@ -54,10 +54,6 @@ MOVEMENTS: dict[int, str] = {
 _NAME = re.compile(r"m(\d+)_s(\d+)_e(\d+)_(positions|angles)(_inc)?\.txt(\.gz)?$")
 
 
-def is_uiprmd_name(path: Path) -> bool:
-    return _NAME.search(Path(path).name) is not None
-
-
 def angles_path_for(positions_path: Path) -> Path:
     """The Angles file that belongs to a Positions file (same name, sibling folder)."""
     path = Path(positions_path)
