@@ -145,5 +145,4 @@ function drawPlot(canvas, series, { markers = [], label = "", yUnit = "°" } = {
   if (label) { ctx.fillStyle = "#94a3b8"; ctx.fillText(label, left + 6, height - 5); }
 }
 
-function timeOf(seconds) { return new Date(seconds * 1000).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", second: "2-digit" }); }
 function dateOf(seconds) { return new Date(seconds * 1000).toLocaleString([], { month: "short", day: "numeric", hour: "2-digit", minute: "2-digit" }); }
