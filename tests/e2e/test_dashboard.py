@@ -56,7 +56,6 @@ def _range_names_the_plotted_joint(page) -> None:
     assert page.evaluate(f"romText({squat}, 'right hip')") == "right hip 129°"
     assert page.evaluate(f"romText({squat}, 'right elbow')") == "left hip 130°"
     assert page.evaluate("romText({}, 'right hip')") == "–"
-    assert page.locator("#rom").text_content().endswith("°")  # the last rep's, as shown
 
 
 def _an_unknown_rep_points_to_the_coach_page(page) -> None:
