@@ -207,30 +207,30 @@ class Ghost:
         both ways let a ghost at the bottom of a squat walk back down its descent as the
         user rose (it matched the same angles there) or sit at the bottom, 80 cm off, while
         the user stood up."""
-        k = self._k
+        k, ref = self._k, self._ref
         if not np.isfinite(angle):
             return k
-        excursion = abs(angle - self._ref.curve[0])
-        if k < self._ref.turn:
+        excursion = abs(angle - ref.curve[0])
+        if k < ref.turn:
             self._deepest = max(self._deepest, excursion)
-            back = self._deepest - excursion > TURN_SHARE * self._ref.range
+            back = self._deepest - excursion > TURN_SHARE * ref.range
             self._turned = self._turned + 1 if back else 0
             if self._turned < TURN_FRAMES:
-                lo, hi = max(0, k - BEHIND), min(self._ref.turn + 1, k + AHEAD + 1)
-                return lo + int(np.argmin(np.abs(self._ref.curve[lo:hi] - angle)))
-            way_back = self._ref.curve[self._ref.turn : self._ref.back + 1]
-            return self._ref.turn + int(np.argmin(np.abs(way_back - angle)))
-        lo, hi = max(self._ref.turn, k - BEHIND), min(len(self._ref.curve), k + AHEAD + 1)
-        match = lo + int(np.argmin(np.abs(self._ref.curve[lo:hi] - angle)))
-        if match < self._ref.back:
+                lo, hi = max(0, k - BEHIND), min(ref.turn + 1, k + AHEAD + 1)
+                return lo + int(np.argmin(np.abs(ref.curve[lo:hi] - angle)))
+            way_back = ref.curve[ref.turn : ref.back + 1]
+            return ref.turn + int(np.argmin(np.abs(way_back - angle)))
+        lo, hi = max(ref.turn, k - BEHIND), min(len(ref.curve), k + AHEAD + 1)
+        match = lo + int(np.argmin(np.abs(ref.curve[lo:hi] - angle)))
+        if match < ref.back:
             return match
         # the template's rep is over: hold it (shown at rest as it began or as it ended,
         # see step) until the user sets off again (moves away from the rest they came back to)
         self._settled = min(self._settled, excursion)
-        if excursion <= self._settled + RESTART_SHARE * self._ref.range:
+        if excursion <= self._settled + RESTART_SHARE * ref.range:
             return match
         self._settled, self._deepest, self._turned = np.inf, 0.0, 0
-        return int(np.argmin(np.abs(self._ref.curve[: self._ref.turn + 1] - angle)))
+        return int(np.argmin(np.abs(ref.curve[: ref.turn + 1] - angle)))
 
     def step(self, exercise: str | None, positions: np.ndarray) -> GhostFrame | None:
         """The ghost for this frame, or None when the exercise has no correct template or
@@ -249,33 +249,34 @@ class Ghost:
             self._anchor = spot if a is None else a + ANCHOR_SMOOTHING * (spot - a)
         angles = joint_angles(positions)
         self._follow_side(angles)
-        angle = float(angles[self._ref.index])
+        ref = self._ref
+        angle = float(angles[ref.index])
         self._k = self._match(angle)
-        yaw = (_heading(positions) or self._ref.heading) - self._ref.heading
+        yaw = (_heading(positions) or ref.heading) - ref.heading
         c, s = np.cos(yaw), np.sin(yaw)
         turn = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-        scale = _scale(bone_lengths(positions), self._ref.bones)
+        scale = _scale(bone_lengths(positions), ref.bones)
         local = (positions - root) @ turn / scale  # the user in the template's frame and size
-        at_rest = abs(angle - self._ref.curve[0]) < REST_SHARE * self._ref.range
+        at_rest = abs(angle - ref.curve[0]) < REST_SHARE * ref.range
         shown = self._k
-        if at_rest and self._k >= self._ref.back:  # it rests as it began or as it ended
+        if at_rest and self._k >= ref.back:  # it rests as it began or as it ended
             shown = min((self._k, 0), key=lambda frame: _mean(self._deviation(local, frame)))
-        if at_rest and shown <= self._ref.set_off:
+        if at_rest and shown <= ref.set_off:
             self._learn_posture(self._difference(local, shown))
         deviation = self._deviation(local, shown) * scale
-        pose = self._ref.positions[shown]
+        pose = ref.positions[shown]
         centred = (pose - pose[ROOT]) @ turn.T * scale
-        placed = centred + (pose[ROOT] - self._ref.positions[0][ROOT]) @ turn.T * scale
+        placed = centred + (pose[ROOT] - ref.positions[0][ROOT]) @ turn.T * scale
         if self._anchor is not None:  # over the user's spot, its feet on their floor
             placed[:, [0, 2]] += self._anchor[[0, 2]]
             placed[:, 1] += self._anchor[1] - np.nanmin(placed[FEET, 1])
         return GhostFrame(
             placed,
             deviation,
-            angle_name(self._ref.index),
+            angle_name(ref.index),
             angle,
-            float(self._ref.curve[shown]),
-            shown / max(len(self._ref.curve) - 1, 1),
+            float(ref.curve[shown]),
+            shown / max(len(ref.curve) - 1, 1),
             self._template,
         )
 

@@ -310,11 +310,7 @@ class BodyCalibration:
         self.calibration_frames_seen += 1
         self.body = fitted
         if self.calibration_frames_seen >= self.calibration_frames:
-            rest = fitted.rest.copy()
-            if self.pelvis:
-                rest[list(HIPS)] = _symmetric_pelvis(self.pelvis)
-            self.body = BodyModel(self.estimated_lengths(), rest)
-            self.calibrated = True
+            self.body, self.calibrated = self.session_body(), True
 
     def person_changed(self, observations: list[Observation]) -> bool:
         """Whether a held body no longer fits what is seen (bones a quarter off, for two
