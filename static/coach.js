@@ -4,29 +4,63 @@
 const $ = (id) => document.getElementById(id);
 let take = null, recording = false;
 
+// One line per exercise in the filter, with how many references and mistakes it holds:
+// a library soon holds dozens of templates, and a coach looks for one exercise's.
+function fillFilter(templates) {
+  const filter = $("template-filter"), chosen = filter.value;
+  const counts = new Map();
+  for (const t of templates) {
+    const count = counts.get(t.exercise) || { references: 0, mistakes: 0 };
+    count[t.correct ? "references" : "mistakes"] += 1;
+    counts.set(t.exercise, count);
+  }
+  filter.replaceChildren(new Option(`every exercise (${templates.length})`, ""));
+  for (const [exercise, count] of [...counts].sort(([a], [b]) => a.localeCompare(b))) {
+    const mistakes = count.mistakes ? `, ${count.mistakes} mistake${count.mistakes > 1 ? "s" : ""}` : "";
+    filter.add(new Option(`${prettyName(exercise)} (${count.references} ref.${mistakes})`, exercise));
+  }
+  filter.value = counts.has(chosen) ? chosen : "";
+}
+
+function templateRow(t) {
+  const tr = document.createElement("tr");
+  tr.dataset.id = t.id;
+  const name = cell(prettyName(t.exercise));
+  const id = document.createElement("small");
+  id.textContent = t.id;
+  name.appendChild(id);
+  const kind = t.correct ? cell("reference", "color:var(--accent)") : cell(t.error || "mistake", "color:var(--warn)");
+  const source = cell(t.source);
+  source.className = "muted source";
+  tr.append(name, kind, cell(t.n_frames), source);
+  const actions = document.createElement("td");
+  const button = document.createElement("button");
+  button.className = "danger"; button.textContent = "Delete";
+  button.onclick = async () => {
+    if (!confirm(`Delete template ${t.id}?`)) return;
+    try {
+      await api(`/api/templates/${t.id}`, { method: "DELETE" });
+    } catch (e) { $("upload-error").textContent = `delete ${t.id}: ${e.message}`; }
+    loadTemplates();
+  };
+  actions.appendChild(button); tr.appendChild(actions);
+  return tr;
+}
+
 async function loadTemplates() {
   const templates = await api("/api/templates");
-  const body = $("templates").querySelector("tbody");
-  body.innerHTML = "";
-  for (const t of templates) {
-    const tr = document.createElement("tr");
-    tr.dataset.id = t.id;
-    const kind = t.correct ? cell("reference", "color:var(--accent)") : cell(t.error || "mistake", "color:var(--warn)");
-    const source = cell(t.source);
-    source.className = "muted";
-    tr.append(cell(t.id), cell(prettyName(t.exercise)), kind, cell(t.n_frames), source);
-    const actions = document.createElement("td");
-    const button = document.createElement("button");
-    button.className = "danger"; button.textContent = "Delete";
-    button.onclick = async () => {
-      if (!confirm(`Delete template ${t.id}?`)) return;
-      try {
-        await api(`/api/templates/${t.id}`, { method: "DELETE" });
-      } catch (e) { $("upload-error").textContent = `delete ${t.id}: ${e.message}`; }
-      loadTemplates();
-    };
-    actions.appendChild(button); tr.appendChild(actions); body.appendChild(tr);
-  }
+  fillFilter(templates);
+  const shown = $("template-filter").value;
+  $("templates").querySelector("tbody").replaceChildren(
+    ...templates.filter((t) => !shown || t.exercise === shown).map(templateRow),
+  );
+}
+
+// A mistake's name means something only for an example of a mistake.
+function linkKind(kind, mistake, isMistake) {
+  const update = () => { mistake.disabled = !isMistake(kind.value); };
+  kind.onchange = update;
+  update();
 }
 
 function drawTrim() {
@@ -102,6 +136,9 @@ async function start() {
   $("save-take").onclick = saveTake;
   $("trim-start").oninput = drawTrim; $("trim-end").oninput = drawTrim;
   $("upload").onsubmit = upload;
+  $("template-filter").onchange = loadTemplates;
+  linkKind($("rec-kind"), $("rec-error"), (value) => value === "error");
+  linkKind($("upload-kind"), $("upload-error-name"), (value) => value === "false");
   let frames = 0;
   connectLive({
     frame: () => { if (recording) $("rec-frames").textContent = ++frames; },

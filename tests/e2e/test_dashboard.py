@@ -158,9 +158,42 @@ def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
     row = page.locator("#templates tr", has_text="Label check").first
     row.wait_for(timeout=TIMEOUT_MS)
     assert row.locator("img").count() == 0 and page.title() != "owned"
-    assert "<img" in row.locator("td").nth(4).text_content()
+    assert "<img" in row.locator("td.source").text_content()
     for template in added.json():
         httpx.delete(f"{server}/api/templates/{template['id']}")
+
+
+def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exercise(
+    server, page, tmp_path
+):
+    """The page offers what ``kinefit enroll --incorrect --error`` does; its template list,
+    dozens long, filters by exercise and fits a laptop's screen (the Delete button was cut
+    off at 1400 px)."""
+    first = httpx.get(f"{server}/api/templates").json()[0]
+    take = tmp_path / "squat_knees_in.json"
+    take.write_text(json.dumps(httpx.get(f"{server}/api/templates/{first['id']}").json()["sequence"]))
+    page.set_viewport_size({"width": 1280, "height": 900})
+    page.goto(f"{server}/coach")
+    page.locator("#templates tbody tr").first.wait_for(timeout=TIMEOUT_MS)
+    assert page.is_disabled("#upload-error-name")  # a correct reference has no mistake
+    page.set_input_files("#upload input[type=file]", str(take))
+    page.fill("#upload input[name=exercise]", "ui_upload")
+    page.select_option("#upload-kind", "false")
+    page.fill("#upload-error-name", "knees_caving")
+    page.click("#upload button[type=submit]")
+    page.locator("#upload-error", has_text="added 1 template").wait_for(timeout=TIMEOUT_MS)
+    added = httpx.get(f"{server}/api/templates", params={"exercise": "ui_upload"}).json()
+    assert [(t["correct"], t["error"]) for t in added] == [(False, "knees_caving")]
+    option = page.locator("#template-filter option[value=ui_upload]")
+    assert option.text_content() == "ui upload (0 ref., 1 mistake)"
+    page.select_option("#template-filter", "ui_upload")
+    rows = page.locator("#templates tbody tr")
+    page.wait_for_function("document.querySelectorAll('#templates tbody tr').length === 1")
+    assert rows.first.locator("td").nth(1).text_content() == "knees_caving"
+    listing = page.locator("#templates").locator("xpath=..")
+    assert listing.evaluate("e => e.scrollWidth <= e.clientWidth"), "the list scrolls sideways"
+    screenshot(page, "coach-upload-mistake")
+    httpx.delete(f"{server}/api/templates/{added[0]['id']}").raise_for_status()
 
 
 def test_api_docs_and_the_viser_client_load_offline(server, page):
