@@ -171,7 +171,9 @@ def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exer
     off at 1400 px)."""
     first = httpx.get(f"{server}/api/templates").json()[0]
     take = tmp_path / "squat_knees_in.json"
-    take.write_text(json.dumps(httpx.get(f"{server}/api/templates/{first['id']}").json()["sequence"]))
+    take.write_text(
+        json.dumps(httpx.get(f"{server}/api/templates/{first['id']}").json()["sequence"])
+    )
     page.set_viewport_size({"width": 1280, "height": 900})
     page.goto(f"{server}/coach")
     page.locator("#templates tbody tr").first.wait_for(timeout=TIMEOUT_MS)
