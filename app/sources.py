@@ -187,13 +187,17 @@ def _replay(spec: SourceSpec) -> Source:
 
 
 def _color_frames(images: Iterator, fps: float) -> Iterator[Frame]:
+    """Ordinary images as frames: flipped into the Kinect's mirror image (the intrinsics are
+    centred, so they stay as they are)."""
     from pipeline.pose2d.webcam3d import webcam_intrinsics
 
     rig = None
     for i, bgr in enumerate(images):
         if rig is None:
             rig = CameraRig(color=webcam_intrinsics(bgr.shape[1], bgr.shape[0]))
-        yield Frame(index=i, timestamp=i / fps, camera=rig, color=bgr)
+        yield Frame(
+            index=i, timestamp=i / fps, camera=rig, color=np.ascontiguousarray(bgr[:, ::-1])
+        )
 
 
 def _video(spec: SourceSpec) -> Source:

@@ -84,7 +84,8 @@ class Pipeline:
     def _pose(self, frame: Frame):
         """The 2D pose of the colour image: the plug-in model (``--pose-model``) when the
         frame has depth to lift its keypoints, else BlazePose, whose world landmarks give
-        webcam-only 3D."""
+        webcam-only 3D. The model sees the ordinary image, the frame's mirrored back (see
+        :meth:`~pipeline.pose2d.pose.Pose2D.mirrored`)."""
         plugin = self.pose_model is not None and frame.depth is not None
         if plugin not in self._pose2d:
             if plugin:
@@ -95,7 +96,9 @@ class Pipeline:
                 from pipeline.pose2d import BlazePose
 
                 self._pose2d[plugin] = BlazePose()
-        return self._pose2d[plugin].estimate(frame.color, frame.timestamp)
+        ordinary = np.ascontiguousarray(frame.color[:, ::-1])
+        pose = self._pose2d[plugin].estimate(ordinary, frame.timestamp)
+        return None if pose is None else pose.mirrored(frame.color.shape[1])
 
     def fuse(self, frame: Frame):
         if frame.color is None or frame.keypoints is not None:

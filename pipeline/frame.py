@@ -50,7 +50,11 @@ class SensorSkeleton:
 
 @dataclass(frozen=True)
 class Frame:
-    """One capture instant. ``timestamp`` in seconds since the source started."""
+    """One capture instant. ``timestamp`` in seconds since the source started.
+
+    Images are mirror images, as the Kinect v2 delivers them (:mod:`pipeline.camera`): a
+    source of ordinary images (a webcam, a video file) flips them left to right.
+    """
 
     index: int
     timestamp: float

@@ -75,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
                 confidence.append(np.zeros(33))
                 pixels.append(np.full((33, 2), np.nan))
             elif args.out:
-                positions.append(camera_positions(pose, webcam_intrinsics(*size, args.hfov)))
+                camera = webcam_intrinsics(*size, args.hfov)  # centred: the same mirrored
+                positions.append(camera_positions(pose.mirrored(size[0]), camera))
                 confidence.append(pose.confidence)
                 pixels.append(pose.pixels)
             if args.draw:

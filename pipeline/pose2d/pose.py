@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,6 +34,21 @@ class Pose2D:
             raise ValueError(f"Pose2D {self.layout}: pixels {self.pixels.shape}, need ({n}, 2)")
         if self.world is not None and self.world.shape != (n, 3):
             raise ValueError(f"Pose2D {self.layout}: world {self.world.shape}, need ({n}, 3)")
+
+    def mirrored(self, width: int) -> Pose2D:
+        """The same pose in the image flipped left to right (``width`` pixels wide): pixels
+        u → width − 1 − u and world x → −x, the names kept.
+
+        Why: a 2D model names the person's left and right as they are only in an ordinary
+        image, and the pipeline's images are mirror images, as the Kinect v2 delivers them
+        (:mod:`pipeline.camera`). So the model is run on the ordinary image and its answer
+        mirrored; its world landmarks then have the mirror image's axes, and the body they
+        give in camera space is the person's, not their mirror twin (whose forward would
+        point backwards in every body-frame feature)."""
+        pixels = self.pixels.copy()
+        pixels[:, 0] = (width - 1) - pixels[:, 0]
+        world = None if self.world is None else self.world * np.array([-1.0, 1.0, 1.0])
+        return replace(self, pixels=pixels, world=world)
 
     def keypoints(self) -> Keypoints2D:
         """As a :class:`~pipeline.frame.Keypoints2D`, for a :class:`~pipeline.frame.Frame`."""

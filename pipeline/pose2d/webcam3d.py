@@ -1,7 +1,8 @@
 """Webcam-only 3D: a metric kinefit15 skeleton from BlazePose's world landmarks and the image.
 
 BlazePose's world landmarks are metric but centred on the hips; where the person stands is
-lost. Their axes are the image's (x right, y down, z away), i.e. the camera's up to the
+lost. Their axes are the image's (x right, y down, z away); for a pose in the pipeline's
+mirror image (:meth:`~pipeline.pose2d.pose.Pose2D.mirrored`) that is the camera's up to the
 sign of y, so the body only needs a translation ``t`` to sit in camera space (Kinect v2
 convention: +X with u, +Y up, +Z away). ``t`` makes the skeleton project onto the 2D
 keypoints: for each joint with world point P and pixel (u, v), ``u − cx = fx·(Px + tx)/(Pz

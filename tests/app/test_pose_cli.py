@@ -7,7 +7,9 @@ import numpy as np
 
 from app.cli import main
 from pipeline.io import read_sequence
+from pipeline.skeleton import JOINTS
 from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
+from tests.pipeline.pose2d.test_webcam3d import facing
 
 
 def test_pose_on_a_photo_writes_the_skeleton_and_the_drawing(tmp_path, capsys):
@@ -22,6 +24,8 @@ def test_pose_on_a_photo_writes_the_skeleton_and_the_drawing(tmp_path, capsys):
     pixels = np.array(seq.metadata["pixels"][0], dtype=float)
     assert np.linalg.norm(pixels - case["pixels"], axis=1).mean() < 0.2  # PNG is lossless
     assert 0.5 < np.nanmedian(seq.positions[0, :, 2]) < 4.0
+    body = seq.to_kinefit15().positions[0]  # the person, facing the camera: not mirrored
+    assert facing(body)[2] < -0.8 and body[JOINTS.index("left_shoulder"), 0] < 0.0
     picture = cv2.imread(str(drawn))
     assert picture.shape == (512, 512, 3) and (picture != case_image(case)).any()
 

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 
 from app.sources import SourceSpec
+from pipeline.coach.features import heading_frames
 from tests.app.running import Running, kinds
 from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
 
@@ -44,6 +45,10 @@ def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_p
     assert np.isfinite(upper).all()
     assert 0.2 < np.linalg.norm(upper[2] - upper[3]) < 0.7  # shoulders a body's width apart
     assert 0.3 < np.median(upper[:, 2]) < 6.0  # in front of the camera
+    body = np.array(frames[-1]["positions"], dtype=float)
+    assert body[3, 0] < body[6, 0]  # the person's left at −X, as the Kinect puts it
+    forward = heading_frames(np.nan_to_num(body)[None])[0][:, 2]
+    assert forward[2] < -0.5  # facing the camera, as the astronaut does: not a mirror twin
     status = [s for s in messages if _running(s)]
     assert status and status[-1]["source"]["kind"] == "video"
 
