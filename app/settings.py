@@ -37,8 +37,8 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)  # 0: any free port
     viser_port: int = Field(8081, ge=0, le=65535)  # taken → viser picks the next free one
     data_dir: Path = Path("kinefit-data")
-    source: str = "sim"  # the first source: sim | replay | video | webcam (see app/sources.py)
-    source_arg: str | None = None  # replay/video file, webcam device number
+    source: str = "sim"  # the first source: sim|replay|video|webcam|realsense (app/sources.py)
+    source_arg: str | None = None  # replay/video/realsense file, webcam device number
     exercise: str = "deep_squat"  # the simulator's exercise at start
     pose_model: Path | None = None  # a plug-in 2D model's TOML file (RGB-D sources), else BlazePose
     enroll_defaults: bool = True  # enrol every simulator exercise on first start

@@ -8,14 +8,17 @@ What a frame carries decides the path through the pipeline (:mod:`app.worker`):
 - ``replay``: a session recording (the same as the simulator's) or any skeleton file
   (its skeleton as the sensor skeleton, the fuser acting as a kinematic filter); looped.
 - ``video`` / ``webcam``: colour images only → BlazePose → webcam-only 3D → fusion.
+- ``realsense``: a RealSense camera or recording (:mod:`app.realsense`): colour + depth →
+  the 2D model → lift through depth → fusion.
 
 Any kind may carry a ``fault`` (:mod:`app.faults`): the same source, misbehaving on purpose.
 Images whose size no longer matches the camera description (a camera that renegotiated its
 resolution) are met by :func:`sanitised`, which scales the intrinsics to them.
 
-An RGB-D camera plugs in as one more kind here: a generator of frames with ``color`` and
-``depth`` (and ``skeleton`` if its SDK has one); the worker runs the 2D model on the colour
-image and lifts the keypoints through the depth like the simulator's.
+Another RGB-D camera plugs in as one more kind here, as ``realsense`` does: a generator of
+frames with ``color`` and ``depth`` (and ``skeleton`` if its SDK has one) in the pipeline's
+conventions; the worker runs the 2D model on the colour image and lifts the keypoints
+through the depth like the simulator's.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from app.faults import FaultSpec, check_plugged, faulty
 from pipeline.camera import CameraRig, Intrinsics
 from pipeline.frame import Frame, Keypoints2D, SensorSkeleton
 
-Kind = Literal["sim", "replay", "video", "webcam"]
+Kind = Literal["sim", "replay", "video", "webcam", "realsense"]
 
 
 class SourceSpec(BaseModel):
@@ -48,7 +51,9 @@ class SourceSpec(BaseModel):
     side: Literal["right", "left"] = Field(
         "right", description="simulator: the working limb of a one-sided exercise"
     )
-    path: str | None = Field(None, description="replay / video: the file")
+    path: str | None = Field(
+        None, description="replay / video: the file; realsense: a recording (none: the camera)"
+    )
     device: int = Field(0, ge=0, description="webcam: OpenCV device number")
     fault: FaultSpec | None = Field(None, description="testing: make the source misbehave")
 
@@ -68,6 +73,8 @@ class SourceSpec(BaseModel):
                 raise ValueError(f"source {self.kind} needs a file path")
             if not Path(self.path).is_file():
                 raise ValueError(f"{self.path}: no such file")
+        elif self.kind == "realsense" and self.path and not Path(self.path).is_file():
+            raise ValueError(f"{self.path}: no such file")
         return self
 
     def label(self) -> str:
@@ -78,6 +85,8 @@ class SourceSpec(BaseModel):
             return f"simulator: {self.exercise}{error}{side}{fault}"
         if self.kind == "webcam":
             return f"webcam {self.device}{fault}"
+        if self.kind == "realsense" and not self.path:
+            return f"realsense camera{fault}"
         return f"{self.kind}: {Path(self.path or '').name}{fault}"
 
 
@@ -94,7 +103,8 @@ def open_source(spec: SourceSpec) -> Source:
     """Open ``spec``'s source; errors (bad file, no camera) raise here or while iterating."""
     if spec.fault is not None:
         check_plugged(spec.fault)
-    source = {"sim": _sim, "replay": _replay, "video": _video, "webcam": _webcam}[spec.kind](spec)
+    kinds = {"sim": _sim, "replay": _replay, "video": _video, "webcam": _webcam}
+    source = {**kinds, "realsense": _realsense}[spec.kind](spec)
     if spec.fault is not None:
         source.frames = faulty(source.frames, spec.fault)
     return source
@@ -232,3 +242,18 @@ def _webcam(spec: SourceSpec) -> Source:
             capture.release()
 
     return Source(_color_frames(images(), fps), fps, paced=True)
+
+
+def _realsense(spec: SourceSpec) -> Source:
+    """A RealSense camera (paced by itself) or a recording of one (looped)."""
+    from app.realsense import RealSenseStream
+
+    first = RealSenseStream(spec.path)  # fails here, naming the file or the camera
+    if spec.path is None:
+        return Source(first.frames(), first.fps, paced=True)
+    opened = iter([first])
+
+    def frames() -> Iterator[Frame]:
+        return (next(opened, None) or RealSenseStream(spec.path)).frames()
+
+    return Source(_looped(frames), first.fps)

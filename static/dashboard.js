@@ -147,7 +147,8 @@ async function loadReps(sessionId) {
 function updatePicker() {
   const kind = $("kind").value;
   document.querySelectorAll(".sim-only").forEach((e) => e.classList.toggle("hidden", kind !== "sim"));
-  document.querySelectorAll(".file-only").forEach((e) => e.classList.toggle("hidden", !["replay", "video"].includes(kind)));
+  document.querySelectorAll(".file-only").forEach((e) => e.classList.toggle("hidden", !["replay", "video", "realsense"].includes(kind)));
+  $("path").placeholder = kind === "realsense" ? "empty: the camera; or /path/to/take.bag" : "/path/to/session.npz";
   document.querySelectorAll(".cam-only").forEach((e) => e.classList.toggle("hidden", kind !== "webcam"));
   const chosen = exercises.find((e) => e.name === $("exercise-select").value);
   const errors = $("form-error");
@@ -180,7 +181,7 @@ async function switchSource(event) {
   if (spec.kind === "sim") {
     Object.assign(spec, { exercise: form.get("exercise"), seed: Number(form.get("seed") || 0), form_error: form.get("form_error") || null, side: form.get("side") || "right" });
   } else if (spec.kind === "webcam") spec.device = Number(form.get("device") || 0);
-  else spec.path = form.get("path");
+  else spec.path = form.get("path") || null;  // realsense without a file: the camera
   $("picker-error").textContent = "";
   try {
     await postJSON("/api/source", spec);

@@ -1,5 +1,5 @@
-"""``kinefit serve [--source sim|replay FILE|video FILE|webcam N] [--pose-model TOML]``: the
-web app.
+"""``kinefit serve [--source sim|replay FILE|video FILE|webcam N|realsense [FILE]]
+[--pose-model TOML]``: the web app.
 
 The token comes from the environment (``KINEFIT_TOKEN`` or ``KINEFIT_TOKEN_FILE``), never
 from an argument, which any user of the machine could read in the process list.
@@ -26,7 +26,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         nargs="+",
         default=["sim"],
         metavar="KIND [ARG]",
-        help="sim [EXERCISE] (default), replay FILE, video FILE or webcam N",
+        help="sim [EXERCISE] (default), replay FILE, video FILE, webcam N, or realsense [FILE]"
+        " (a RealSense camera, or a recording of one; needs the realsense extra)",
     )
     parser.add_argument(
         "--host",
@@ -54,9 +55,10 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.errors import KinefitError
 
     kind, *rest = args.source
-    if kind not in ("sim", "replay", "video", "webcam") or len(rest) > 1:
+    if kind not in ("sim", "replay", "video", "webcam", "realsense") or len(rest) > 1:
         raise KinefitError(
-            f"--source {' '.join(args.source)}: expected sim|replay FILE|video FILE|webcam N"
+            f"--source {' '.join(args.source)}: expected"
+            " sim|replay FILE|video FILE|webcam N|realsense [FILE]"
         )
     options = (
         {"exercise": rest[0]}

@@ -6,9 +6,16 @@ import cv2
 import numpy as np
 
 from app.sources import SourceSpec
+from pipeline.camera import CameraRig
 from pipeline.coach.features import heading_frames
+from pipeline.pose2d.webcam3d import webcam_intrinsics
 from tests.app.running import Running, kinds
-from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
+from tests.pipeline.pose2d.reference import (
+    cached_models,
+    case_image,
+    mirrored_pixel,
+    reference_cases,
+)
 
 
 def _video(path, image: np.ndarray, n: int = 24) -> str:
@@ -49,6 +56,10 @@ def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_p
     assert body[3, 0] < body[6, 0]  # the person's left at −X, as the Kinect puts it
     forward = heading_frames(np.nan_to_num(body)[None])[0][:, 2]
     assert forward[2] < -0.5  # facing the camera, as the astronaut does: not a mirror twin
+    rig = CameraRig(color=webcam_intrinsics(512, 512))
+    for joint, keypoint in ((3, 11), (6, 12)):  # left, right shoulder: on the person's own
+        pixel = rig.color.project(rig.depth_to_color(body[joint]))
+        assert np.linalg.norm(pixel - mirrored_pixel(reference_cases()[0], keypoint)) < 40
     status = [s for s in messages if _running(s)]
     assert status and status[-1]["source"]["kind"] == "video"
 

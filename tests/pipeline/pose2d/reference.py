@@ -40,3 +40,11 @@ def case_image(case: dict) -> np.ndarray:
         top, bottom, left, right = case["crop"]
         picture = picture[top:bottom, left:right]
     return np.ascontiguousarray(picture[:, :, ::-1])
+
+
+def mirrored_pixel(case: dict, index: int) -> np.ndarray:
+    """Where MediaPipe found BlazePose keypoint ``index`` in the case's image, in that image
+    flipped left to right (the pipeline's mirror image): the pixel a fused joint of that
+    name must project to, if the pipeline kept the person's left and right."""
+    u, v = case["pixels"][index]
+    return np.array([case["width"] - 1 - u, v])

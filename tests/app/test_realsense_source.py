@@ -1,0 +1,136 @@
+"""The ``realsense`` source: librealsense's camera conventions turned into the pipeline's
+(checked against librealsense's own projection and transform), recordings written by
+librealsense played back, and one played through the worker: BlazePose on a real photo,
+its keypoints lifted through the recording's depth. No camera is attached here."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pyrealsense2 as rs
+import pytest
+from pydantic import ValidationError
+from scipy.spatial.transform import Rotation
+
+from app.realsense import TURN, RealSenseStream, rig_from
+from app.sources import SourceSpec, open_source
+from pipeline.errors import KinefitError
+from tests.app.realsense_recording import extrinsics, intrinsics, write_recording
+from tests.app.running import Running, kinds
+from tests.pipeline.pose2d.reference import (
+    cached_models,
+    case_image,
+    mirrored_pixel,
+    reference_cases,
+)
+from tests.pipeline.pose2d.test_webcam3d import facing
+
+COLOR = intrinsics(640, 480, 615.3, 318.2, 241.7)
+DEPTH = intrinsics(640, 480, 385.1, 321.4, 238.9)
+TILTED = extrinsics(
+    Rotation.from_euler("xyz", [1.5, -2.0, 0.7], degrees=True).as_matrix(),
+    [0.0148, 0.0003, -0.0002],
+)
+
+
+def test_the_rig_projects_and_transforms_as_librealsense_does_in_the_mirror_image():
+    rig = rig_from(DEPTH, COLOR, TILTED)
+    points = np.random.default_rng(0).uniform([-0.8, -0.9, 1.0], [0.8, 0.9, 4.0], (20, 3))
+    for point in points:  # librealsense's axes: x right, y down, z forward
+        in_color = np.array(rs.rs2_transform_point_to_point(TILTED, point.tolist()))
+        np.testing.assert_allclose(rig.depth_to_color(TURN @ point), TURN @ in_color, atol=1e-5)
+        u, v = rs.rs2_project_point_to_pixel(COLOR, in_color.tolist())
+        np.testing.assert_allclose(rig.color.project(TURN @ in_color), [639 - u, v], atol=1e-3)
+        u, v = rs.rs2_project_point_to_pixel(DEPTH, point.tolist())
+        np.testing.assert_allclose(rig.depth.project(TURN @ point), [639 - u, v], atol=1e-3)
+        back = rig.depth.backproject(np.array([639 - u, v]), np.array(point[2]))
+        np.testing.assert_allclose(back, TURN @ point, atol=1e-5)
+
+
+@pytest.mark.parametrize("color_format", [rs.format.bgr8, rs.format.rgb8])
+def test_a_recording_plays_as_mirror_images_with_depth_in_millimetres(tmp_path, color_format):
+    rng = np.random.default_rng(1)
+    colors = [rng.integers(0, 256, (48, 64, 3), dtype=np.uint8) for _ in range(10)]
+    ramp = np.arange(64, dtype=np.uint16) * 100  # left to right, so a flip shows
+    depths = [np.broadcast_to(20000 + ramp + 10 * i, (48, 64)).copy() for i in range(10)]
+    small = intrinsics(64, 48, 60.0, 31.2, 23.9)
+    path = write_recording(
+        tmp_path / "take.db3", colors, depths, small, small, TILTED,
+        depth_scale=0.0001, color_format=color_format,
+    )  # fmt: skip
+    stream = RealSenseStream(str(path))
+    frames = list(stream.frames())
+    # librealsense's pipeline may drop a first frameset or two while its syncer pairs the
+    # streams (3-5 of 5 kept, measured); after that, with playback not in real time, every
+    # frame comes however slow the reader
+    assert stream.fps == 30.0 and len(frames) >= 7
+    recorded = [int(frame.depth[0, -1]) - 2000 for frame in frames]  # which frame it is
+    assert recorded == list(range(recorded[0], 10))
+    for i, frame in zip(recorded, frames, strict=True):
+        bgr = colors[i] if color_format == rs.format.bgr8 else colors[i][:, :, ::-1]
+        np.testing.assert_array_equal(frame.color, bgr[:, ::-1])  # the same instant's colour
+        np.testing.assert_array_equal(frame.depth, np.rint(depths[i][:, ::-1] / 10))
+        assert frame.depth.dtype == np.uint16
+        assert frame.timestamp == pytest.approx((i - recorded[0]) / 30)
+    assert frames[0].camera.color.cx == pytest.approx(64 - 1 - 31.2)
+
+
+def test_a_file_that_is_no_recording_is_named(tmp_path):
+    bad = tmp_path / "notes.db3"
+    bad.write_text("hello")
+    with pytest.raises(KinefitError, match=r"notes\.db3"):
+        open_source(SourceSpec(kind="realsense", path=str(bad)))
+    with pytest.raises(ValidationError, match="no such file"):
+        SourceSpec(kind="realsense", path=str(tmp_path / "missing.db3"))
+
+
+def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_path):
+    """The astronaut photo as the colour stream, a wall 2 m away as the depth: the person is
+    placed at the depth's 2 m (the webcam-only guess from the photo says 0.7 m), and is
+    the person, facing the camera, not their mirror twin."""
+    cached_models()
+    photo = case_image(reference_cases()[0])  # 512 × 512, BGR
+    colors = [
+        cv2.warpAffine(photo, np.float32([[1, 0, 2 * np.sin(i / 3)], [0, 1, 0]]), (512, 512))
+        for i in range(20)
+    ]
+    depths = [np.full((512, 512), 2000, np.uint16)] * 20
+    camera = intrinsics(512, 512, 500.0, 255.5, 255.5)
+    aligned = extrinsics(np.eye(3), [0.015, 0.0, 0.0])
+    path = write_recording(tmp_path / "wall.db3", colors, depths, camera, camera, aligned)
+    run = Running(templates, SourceSpec(kind="realsense", path=str(path)))
+    try:
+        messages = run.until(
+            lambda ms: sum(map(_seen, ms)) >= 10 and any(map(_running, ms)), timeout=90
+        )
+    finally:
+        run.stop()
+    body = np.array([m["positions"] for m in kinds(messages, "frame") if _seen(m)][-1])
+    upper = body[[1, 2, 3, 6]]  # spine shoulder, head, both shoulders
+    assert np.isfinite(upper).all()
+    assert 1.85 < np.median(upper[:, 2]) < 2.3  # on the wall's depth, not the photo's guess
+    assert body[3, 0] < body[6, 0] and facing(np.nan_to_num(body))[2] < -0.5
+    rig = rig_from(camera, camera, aligned)
+    for joint, keypoint in ((3, 11), (6, 12)):  # left, right shoulder: on the person's own
+        pixel = rig.color.project(rig.depth_to_color(body[joint]))
+        assert np.linalg.norm(pixel - mirrored_pixel(reference_cases()[0], keypoint)) < 40
+    status = [s for s in messages if _running(s)]
+    assert status[-1]["source"]["kind"] == "realsense"
+
+
+def _seen(message: dict) -> bool:
+    if message["type"] != "frame":
+        return False
+    return np.isfinite(np.array(message["positions"], dtype=float)).all(axis=1).sum() >= 6
+
+
+def _running(message: dict) -> bool:
+    return message["type"] == "status" and message["state"] == "running"
+
+
+def test_no_camera_is_said_at_once():
+    """The live path, as far as it runs without a camera (none is attached here)."""
+    if len(rs.context().query_devices()):
+        pytest.skip("a RealSense camera is attached: this checks the message without one")
+    with pytest.raises(KinefitError, match="realsense camera: none connected"):
+        open_source(SourceSpec(kind="realsense"))
