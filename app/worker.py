@@ -30,7 +30,6 @@ import multiprocessing as mp
 import queue
 import time
 from collections import deque
-from dataclasses import replace
 from multiprocessing.queues import Queue
 from typing import Any
 
@@ -44,7 +43,6 @@ from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.frame import Frame
-from pipeline.observation import Observation
 
 STATUS_EVERY_S = 1.0
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
@@ -81,11 +79,10 @@ class Pipeline:
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
 
-    def _pose(self, frame: Frame):
-        """The 2D pose of the colour image: the plug-in model (``--pose-model``) when the
+    def _model(self, frame: Frame):
+        """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
         frame has depth to lift its keypoints, else BlazePose, whose world landmarks give
-        webcam-only 3D. The model sees the ordinary image, the frame's mirrored back (see
-        :meth:`~pipeline.pose2d.pose.Pose2D.mirrored`)."""
+        webcam-only 3D."""
         plugin = self.pose_model is not None and frame.depth is not None
         if plugin not in self._pose2d:
             if plugin:
@@ -96,22 +93,14 @@ class Pipeline:
                 from pipeline.pose2d import BlazePose
 
                 self._pose2d[plugin] = BlazePose()
-        ordinary = np.ascontiguousarray(frame.color[:, ::-1])
-        pose = self._pose2d[plugin].estimate(ordinary, frame.timestamp)
-        return None if pose is None else pose.mirrored(frame.color.shape[1])
+        return self._pose2d[plugin]
 
     def fuse(self, frame: Frame):
         if frame.color is None or frame.keypoints is not None:
             return self.fuser.step(frame)
-        pose = self._pose(frame)
-        if frame.depth is not None:  # RGB-D: lift the 2D keypoints through the depth
-            keypoints = pose.keypoints() if pose is not None else None
-            return self.fuser.step(replace(frame, keypoints=keypoints))
-        from pipeline.pose2d.webcam3d import SOURCE, webcam_skeleton
+        from pipeline.pose2d.frames import observations_of
 
-        observations = []
-        if pose is not None:
-            observations.append(Observation(SOURCE, *webcam_skeleton(pose, frame.camera)))
+        observations = observations_of(frame, self._model(frame).estimate)
         return self.fuser.step_observations(observations, frame.timestamp, frame.index)
 
     def step(self, frame: Frame, captured: float) -> tuple[dict, dict | None]:

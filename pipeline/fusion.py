@@ -738,6 +738,23 @@ def fuse_recording(
     return _as_sequence(fused, recording.fps, recording.metadata)
 
 
+def fuse_observed(
+    frames: list[list[Observation]],
+    timestamps: np.ndarray,
+    fps: float,
+    config: FusionConfig | None = None,
+    *,
+    batch: bool = False,
+    metadata: dict | None = None,
+) -> SkeletonSequence:
+    """Fusion of observations made frame by frame elsewhere (e.g. a RealSense recording's,
+    by :func:`pipeline.pose2d.frames.observations_of`); ``batch`` as in
+    :func:`fuse_recording`."""
+    indices = np.arange(len(frames))
+    fused = _fuse_frames(frames, np.asarray(timestamps, dtype=np.float64), indices, config, batch)
+    return _as_sequence(fused, fps, metadata or {})
+
+
 def fuse_sequence(
     seq: SkeletonSequence, config: FusionConfig | None = None, *, batch: bool = False
 ) -> SkeletonSequence:

@@ -12,7 +12,9 @@ def register(commands: argparse._SubParsersAction) -> None:
         "fuse",
         help="fuse a recording (or filter a skeleton file) into a kinefit15 sequence",
         description="A session recording (kinefit simulate's NPZ) is fused from its SDK"
-        " skeleton and its 2D keypoints lifted through the depth images; any other skeleton"
+        " skeleton and its 2D keypoints lifted through the depth images; a RealSense"
+        " recording (.bag, .db3; the realsense extra) from its colour images through"
+        " BlazePose (or --pose-model), lifted through its depth; any other skeleton"
         " file is run through the same kinematic fit as a single source (a filter: rigid"
         " bones, no glitches). OUT is JSON, CSV or NPZ by extension. With ground truth in the"
         " recording, MPJPE of the raw sources and of the result is printed.",
@@ -34,12 +36,59 @@ def register(commands: argparse._SubParsersAction) -> None:
         " worker fuses",
     )
     parser.add_argument(
+        "--pose-model",
+        metavar="TOML",
+        help="a RealSense recording: your own ONNX 2D model (pipeline/pose2d/plugin.py)"
+        " instead of BlazePose",
+    )
+    parser.add_argument(
         "--calibrate",
         action="store_true",
         help="run the paper's coefficient calibration on IN's ground truth (or IN itself,"
         " taken as accurate) and print ωIK, ωS, ωD as JSON",
     )
     parser.set_defaults(run=run)
+
+
+REALSENSE_SUFFIXES = (".bag", ".db3")
+
+
+def _fuse_realsense(args: argparse.Namespace) -> int:
+    """Every frame of the recording through the 2D model and the fuser, as the live worker
+    would take them (but every frame, however long the model takes)."""
+    from app.realsense import RealSenseStream
+    from pipeline.errors import KinefitError
+    from pipeline.fusion import FusionConfig, fuse_observed
+    from pipeline.io import write_sequence
+    from pipeline.pose2d.frames import observations_of
+
+    if args.output is None or args.calibrate:
+        raise KinefitError(f"{args.input}: a RealSense recording has no truth: give OUT")
+    if args.sources == "kinect":
+        raise KinefitError(f"{args.input}: a RealSense recording has no sensor skeleton")
+    if args.pose_model:
+        from pipeline.pose2d.topdown import load_topdown
+
+        model = load_topdown(args.pose_model)
+    else:
+        from pipeline.pose2d import BlazePose
+
+        model = BlazePose()
+    stream = RealSenseStream(args.input)
+    observed, timestamps = [], []
+    for frame in stream.frames():
+        observed.append(observations_of(frame, model.estimate) if frame.color is not None else [])
+        timestamps.append(frame.timestamp)
+    if not observed:
+        raise KinefitError(f"{args.input}: no frames")
+    config = FusionConfig.paper() if args.paper else FusionConfig()
+    metadata = {"source": str(args.input), "sensor": "realsense"}
+    fused = fuse_observed(observed, timestamps, stream.fps, config, batch=args.batch,
+                          metadata=metadata)  # fmt: skip
+    write_sequence(fused, Path(args.output))
+    seen = sum(bool(o) for o in observed)
+    print(f"wrote {args.output}: {fused.n_frames} frames, kinefit15; a person in {seen}")
+    return 0
 
 
 def _mpjpe(estimate, truth) -> float:
@@ -56,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.io import read_recording, write_sequence
     from pipeline.io.formats import read_sequence_and_format
 
+    if Path(args.input).suffix.lower() in REALSENSE_SUFFIXES:
+        return _fuse_realsense(args)
     seq, fmt = read_sequence_and_format(args.input)
     recording = read_recording(args.input) if fmt == "recording" else None
     if args.calibrate:

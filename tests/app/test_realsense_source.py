@@ -5,6 +5,8 @@ its keypoints lifted through the recording's depth. No camera is attached here."
 
 from __future__ import annotations
 
+import json
+
 import cv2
 import numpy as np
 import pyrealsense2 as rs
@@ -12,9 +14,11 @@ import pytest
 from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
+from app.cli import main
 from app.realsense import TURN, RealSenseStream, rig_from
 from app.sources import SourceSpec, open_source
 from pipeline.errors import KinefitError
+from pipeline.io import read_sequence
 from tests.app.realsense_recording import extrinsics, intrinsics, write_recording
 from tests.app.running import Running, kinds
 from tests.pipeline.pose2d.reference import (
@@ -84,20 +88,28 @@ def test_a_file_that_is_no_recording_is_named(tmp_path):
         SourceSpec(kind="realsense", path=str(tmp_path / "missing.db3"))
 
 
-def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_path):
-    """The astronaut photo as the colour stream, a wall 2 m away as the depth: the person is
-    placed at the depth's 2 m (the webcam-only guess from the photo says 0.7 m), and is
-    the person, facing the camera, not their mirror twin."""
-    cached_models()
+CAMERA = intrinsics(512, 512, 1150.0, 255.5, 255.5)  # the photo life-sized at 2 m
+ALIGNED = extrinsics(np.eye(3), [0.015, 0.0, 0.0])
+
+
+def wall_recording(path, frames: int):
+    """The astronaut photo, swaying a few pixels, as the colour stream; a wall 2 m away as
+    the depth."""
     photo = case_image(reference_cases()[0])  # 512 × 512, BGR
     colors = [
         cv2.warpAffine(photo, np.float32([[1, 0, 2 * np.sin(i / 3)], [0, 1, 0]]), (512, 512))
-        for i in range(20)
+        for i in range(frames)
     ]
-    depths = [np.full((512, 512), 2000, np.uint16)] * 20
-    camera = intrinsics(512, 512, 500.0, 255.5, 255.5)
-    aligned = extrinsics(np.eye(3), [0.015, 0.0, 0.0])
-    path = write_recording(tmp_path / "wall.db3", colors, depths, camera, camera, aligned)
+    depths = [np.full((512, 512), 2000, np.uint16)] * frames
+    return write_recording(path, colors, depths, CAMERA, CAMERA, ALIGNED)
+
+
+def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_path):
+    """Through the worker: the person is placed at the depth's 2 m (the webcam-only guess
+    from the photo says 0.7 m), and is the person, facing the camera, not their mirror
+    twin."""
+    cached_models()
+    path = wall_recording(tmp_path / "wall.db3", 20)
     run = Running(templates, SourceSpec(kind="realsense", path=str(path)))
     try:
         messages = run.until(
@@ -110,7 +122,7 @@ def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_p
     assert np.isfinite(upper).all()
     assert 1.85 < np.median(upper[:, 2]) < 2.3  # on the wall's depth, not the photo's guess
     assert body[3, 0] < body[6, 0] and facing(np.nan_to_num(body))[2] < -0.5
-    rig = rig_from(camera, camera, aligned)
+    rig = rig_from(CAMERA, CAMERA, ALIGNED)
     for joint, keypoint in ((3, 11), (6, 12)):  # left, right shoulder: on the person's own
         pixel = rig.color.project(rig.depth_to_color(body[joint]))
         assert np.linalg.norm(pixel - mirrored_pixel(reference_cases()[0], keypoint)) < 40
@@ -134,3 +146,23 @@ def test_no_camera_is_said_at_once():
         pytest.skip("a RealSense camera is attached: this checks the message without one")
     with pytest.raises(KinefitError, match="realsense camera: none connected"):
         open_source(SourceSpec(kind="realsense"))
+
+
+def test_kinefit_fuse_makes_a_skeleton_file_of_a_recording_that_score_reads(
+    templates, tmp_path, capsys
+):
+    cached_models()
+    path = wall_recording(tmp_path / "wall.db3", 12)
+    out = tmp_path / "wall.json"
+    assert main(["fuse", str(path), str(out)]) == 0
+    assert "a person in" in capsys.readouterr().out
+    seq = read_sequence(out)
+    assert seq.layout == "kinefit15" and 10 <= seq.n_frames <= 12 and seq.fps == 30.0
+    shoulders = seq.positions[:, [3, 6]]
+    assert 1.85 < np.nanmedian(shoulders[..., 2]) < 2.3
+    width = np.linalg.norm(shoulders[:, 0] - shoulders[:, 1], axis=-1)
+    assert 0.25 < np.median(width) < 0.5  # life-sized: a body's width apart
+    assert main(["score", str(out), "--templates", templates, "--json", "--whole"]) == 0
+    assert json.loads(capsys.readouterr().out)["file"] == str(out)
+    assert main(["fuse", str(path), str(out), "--sources", "kinect"]) == 1
+    assert "no sensor skeleton" in capsys.readouterr().err
