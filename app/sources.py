@@ -103,8 +103,11 @@ def open_source(spec: SourceSpec) -> Source:
     """Open ``spec``'s source; errors (bad file, no camera) raise here or while iterating."""
     if spec.fault is not None:
         check_plugged(spec.fault)
-    kinds = {"sim": _sim, "replay": _replay, "video": _video, "webcam": _webcam}
-    source = {**kinds, "realsense": _realsense}[spec.kind](spec)
+    openers = {
+        "sim": _sim, "replay": _replay, "video": _video, "webcam": _webcam,
+        "realsense": _realsense,
+    }  # fmt: skip
+    source = openers[spec.kind](spec)
     if spec.fault is not None:
         source.frames = faulty(source.frames, spec.fault)
     return source
