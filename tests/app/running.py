@@ -39,9 +39,5 @@ class Running:
         self.thread.join(timeout=5)
 
 
-def _kinds(messages, kind):
-    return [m for m in messages if m["type"] == kind]
-
-
 def kinds(messages: list[dict], kind: str) -> list[dict]:
     return [m for m in messages if m["type"] == kind]
