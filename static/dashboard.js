@@ -21,6 +21,7 @@ function showRep(rep) {
     const li = document.createElement("li");
     li.textContent = cue;
     if (!rep.cues.length) li.className = "none";
+    else if (rep.standard) li.className = "ok"; // advice on a good rep, not a warning
     $("cues").appendChild(li);
   });
   if (rep.exercise === "unknown") $("cues").appendChild(enrolHint());
@@ -94,8 +95,52 @@ async function pollHealth() {
   } catch (_) { onStatus({ ...lastStatus, state: "offline" }); }
 }
 
+// Spoken cues: a person mid-squat three metres from the screen cannot read it. Off until
+// asked (browsers speak only after a click), remembered; only reps done while the page is
+// open are spoken, not the last one the server repeats on connect.
+const SPEAK_KEY = "kinefit-speak";
+
+function speechText(rep) {
+  if (rep.exercise === "unknown") return `Rep ${rep.count}: not recognised.`;
+  const cue = rep.cues.length ? rep.cues[0] : "good rep";
+  return `Rep ${rep.count}, ${Math.round(rep.score)}. ${cue}.`.replaceAll("°", " degrees");
+}
+
+function speak(rep) {
+  if (rep.earlier || localStorage.getItem(SPEAK_KEY) !== "on") return;
+  if (navigator.userActivation && !navigator.userActivation.hasBeenActive) {
+    $("spoken").textContent = "click the page once: browsers speak only after a click";
+    return; // remembered "on" after a reload, but nothing clicked yet
+  }
+  const text = speechText(rep);
+  $("spoken").textContent = `said: “${text}”`;
+  window.speechSynthesis.cancel(); // the newest rep, not a queue of old ones
+  window.speechSynthesis.speak(new SpeechSynthesisUtterance(text));
+}
+
+function setUpSpeech() {
+  const button = $("speak");
+  if (!("speechSynthesis" in window)) {
+    button.disabled = true;
+    button.title = "this browser cannot speak";
+    return;
+  }
+  const show = () => {
+    const on = localStorage.getItem(SPEAK_KEY) === "on";
+    button.setAttribute("aria-pressed", String(on));
+    button.textContent = on ? "Speak cues: on" : "Speak cues: off";
+    if (!on) $("spoken").textContent = "";
+  };
+  button.onclick = () => {
+    localStorage.setItem(SPEAK_KEY, localStorage.getItem(SPEAK_KEY) === "on" ? "off" : "on");
+    show();
+  };
+  show();
+}
+
 function onRep(rep) {
   showRep(rep);
+  speak(rep);
   if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
   trace.marks.push({ at: trace.live.length - 1, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
   if (selectedSession === rep.session || selectedSession == null) loadReps(rep.session);
@@ -203,6 +248,7 @@ async function start() {
   $("picker").onsubmit = switchSource;
   selectedSession = status.session;
   loadSessions(); loadReps(status.session);
+  setUpSpeech();
   connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => onStatus({ ...lastStatus, state: "offline" }) });
   pollHealth(); setInterval(pollHealth, 5000);
   requestAnimationFrame(render);

@@ -45,6 +45,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
     _range_names_the_plotted_joint(page)
     _an_unknown_rep_points_to_the_coach_page(page)
+    _cues_are_spoken_when_asked(page)
     _exports_from_the_history(server, page)
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
 
@@ -75,6 +76,41 @@ def _an_unknown_rep_points_to_the_coach_page(page) -> None:
     assert cues[-1][0] == "hint" and cues[-1][2] == "/coach", cues
     cues = page.evaluate(shown, {**unknown, "exercise": "deep_squat", "cues": []})
     assert [c[0] for c in cues] == ["none"]  # a recognised rep: no hint
+    advice = {**unknown, "exercise": "deep_squat", "cues": ["left knee: go about 5° deeper"]}
+    assert [c[0] for c in page.evaluate(shown, {**advice, "standard": True})] == ["ok"]
+    assert [c[0] for c in page.evaluate(shown, advice)] == [""]  # needs correction: a warning
+
+
+def _cues_are_spoken_when_asked(page) -> None:
+    """Off until clicked; then each new rep is said (the rep count, the score, the first
+    cue, "°" read as degrees); the last rep the server repeats to a new connection is marked
+    as earlier and not said again."""
+    assert page.get_attribute("#speak", "aria-pressed") == "false"
+    page.click("#speak")
+    assert page.get_attribute("#speak", "aria-pressed") == "true"
+    page.wait_for_function(
+        "document.getElementById('spoken').textContent !== ''", timeout=TIMEOUT_MS
+    )
+    said, count = page.evaluate("[$('spoken').textContent, $('count').textContent]")
+    assert said.startswith(f"said: “Rep {count}, ") and "°" not in said, said
+    first_rep = """() => new Promise((resolve) => {
+        const socket = new WebSocket(`ws://${location.host}/ws/live`);
+        socket.onmessage = (event) => {
+            const message = JSON.parse(event.data);
+            if (message.type === "rep") { socket.close(); resolve(message); }
+        };
+    })"""
+    repeated = page.evaluate(first_rep)
+    assert repeated["earlier"] is True
+    assert (
+        page.evaluate(
+            "(rep) => { $('spoken').textContent = ''; speak(rep); return $('spoken').textContent }",
+            repeated,
+        )
+        == ""
+    )
+    page.click("#speak")  # and off again
+    assert page.get_attribute("#speak", "aria-pressed") == "false"
 
 
 def _exports_from_the_history(server, page) -> None:

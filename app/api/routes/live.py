@@ -58,8 +58,8 @@ async def live_stream(websocket: WebSocket) -> None:
     try:
         if live is not None:
             await websocket.send_text(event_message({**live.status(), "type": "status"}))
-            if live.last_rep is not None:
-                await websocket.send_text(event_message(live.last_rep))
+            if live.last_rep is not None:  # marked, so a page does not announce it anew
+                await websocket.send_text(event_message({**live.last_rep, "earlier": True}))
         receiver = asyncio.create_task(_receive(websocket, flow))
         while not receiver.done():
             getter = asyncio.create_task(subscription.get_item())
