@@ -62,6 +62,11 @@ class TemplateCreate(BaseModel):
     exercise: str = Field(description=NAME_RULE)
     correct: bool = True
     error: str | None = Field(None, description="the mistake's name, for an error example")
+    person: str | None = Field(
+        None,
+        description="who did the move (a name or number, as the exercise's rule): one"
+        " person's references are one group, and λ is calibrated across groups",
+    )
     recording: Trim | None = None
     sequence: dict[str, Any] | None = Field(None, description="DESIGN.md's skeleton JSON")
 

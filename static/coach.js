@@ -32,6 +32,11 @@ function templateRow(t) {
   const kind = t.correct ? cell("reference", "color:var(--accent)") : cell(t.error || "mistake", "color:var(--warn)");
   const source = cell(t.source);
   source.className = "muted source";
+  if (t.group.startsWith("person-")) {
+    const person = document.createElement("small");
+    person.textContent = t.group.slice("person-".length);
+    source.appendChild(person);
+  }
   tr.append(name, kind, cell(t.n_frames), source);
   const actions = document.createElement("td");
   const button = document.createElement("button");
@@ -102,6 +107,7 @@ async function saveTake() {
     exercise: $("rec-exercise").value.trim(),
     correct: !error,
     error: error ? ($("rec-error").value.trim() || null) : null,
+    person: $("rec-person").value.trim() || null,
     recording: { recording_id: take.recording_id, start: Number($("trim-start").value), end: Number($("trim-end").value) },
   };
   try {

@@ -67,8 +67,25 @@ def test_upload_a_file_cut_into_reps(client, tmp_path):
     )
     assert response.status_code == 201, response.text
     assert len(response.json()) == 2
+    assert {t["group"] for t in response.json()} == {"squats.json"}  # one person's set
     for t in response.json():
         client.delete(f"/api/templates/{t['id']}")
+
+
+def test_an_upload_names_whose_move_it_is(client):
+    """References grouped by person: λ is calibrated across the groups (coach/form.py)."""
+    data = json.dumps(sequence_to_dict(_squats(1)))
+    files = {"file": ("take.json", data, "application/json")}
+    named = client.post(
+        "/api/templates/upload", files=files, data={"exercise": "anna_squat", "person": "anna"}
+    )
+    assert named.status_code == 201, named.text
+    assert [t["group"] for t in named.json()] == ["person-anna"]
+    client.delete(f"/api/templates/{named.json()[0]['id']}")
+    bad = client.post(
+        "/api/templates/upload", files=files, data={"exercise": "x", "person": "<b>anna</b>"}
+    )
+    assert bad.status_code == 422 and "person" in bad.json()["detail"]
 
 
 @pytest.mark.parametrize(

@@ -167,11 +167,15 @@ def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.locator("#trim").wait_for(state="visible")
     page.fill("#trim-start", "5")
     page.fill("#rec-exercise", "browser_move")
+    page.fill("#rec-person", "bea")
     page.click("#save-take")
     page.locator("#templates td", has_text="browser_move").first.wait_for(timeout=TIMEOUT_MS)
     screenshot(page, "coach")
     listed = httpx.get(f"{server}/api/templates", params={"exercise": "browser_move"}).json()
     assert len(listed) == 1 and listed[0]["n_frames"] >= 40
+    assert listed[0]["group"] == "person-bea"
+    row = page.locator(f"#templates tr[data-id='{listed[0]['id']}']")
+    assert row.locator("td.source small").text_content() == "bea"
     page.once("dialog", lambda dialog: dialog.accept())  # "Delete template …?"
     page.locator(f"#templates tr[data-id='{listed[0]['id']}'] button", has_text="Delete").click()
     page.locator(f"#templates tr[data-id='{listed[0]['id']}']").wait_for(state="detached")

@@ -46,6 +46,8 @@ def _check(body: TemplateCreate) -> None:
         check_name("exercise", body.exercise)
         if body.error:
             check_name("error", body.error)
+        if body.person:
+            check_name("person", body.person)
     except TemplateError as exc:
         raise HTTPException(422, str(exc)) from None
 
@@ -56,8 +58,14 @@ def _add_all(
     takes: list[tuple[SkeletonSequence, str]],
     body: TemplateCreate,
     max_frames: int,
+    group: str,
 ) -> list[TemplatePublic]:
-    """Add each (sequence, source) as a template of ``body``'s kind: all of them or none."""
+    """Add each (sequence, source) as a template of ``body``'s kind: all of them or none.
+
+    They share one group (whose move it is, for λ's calibration across persons): the
+    person named in ``body``, else ``group``, the take or file they came from, as
+    ``kinefit enroll`` groups a file's reps."""
+    group = f"person-{body.person}" if body.person else group
     _check(body)
     for seq, source in takes:
         check_sequence(source, seq, max_frames)
@@ -67,7 +75,7 @@ def _add_all(
     try:
         for seq, source in takes:
             kind = {"correct": body.correct, "error": body.error}
-            added.append(library.add(seq, body.exercise, **kind, source=source, group=source))
+            added.append(library.add(seq, body.exercise, **kind, source=source, group=group))
     except BaseException as exc:  # take back what was added, whatever stopped us
         for template in added:
             with contextlib.suppress(TemplateError, OSError):
@@ -106,6 +114,7 @@ def create_template(
             )
         seq = seq.slice(trim.start, end + 1)
         source = f"recording {trim.recording_id}:{trim.start}-{end}"
+        group = f"recording {trim.recording_id}"
     else:
         if json_depth(body.sequence) > MAX_JSON_DEPTH:
             raise HTTPException(422, f"sequence: nested deeper than {MAX_JSON_DEPTH} levels")
@@ -113,8 +122,8 @@ def create_template(
             seq = sequence_from_dict(body.sequence)
         except (SequenceFormatError, ValueError) as exc:
             raise HTTPException(422, f"sequence: {exc}") from None
-        source = "api"
-    return _add_all(store, library, [(seq, source)], body, settings.max_template_frames)[0]
+        source = group = "api"
+    return _add_all(store, library, [(seq, source)], body, settings.max_template_frames, group)[0]
 
 
 @router.post("/upload", status_code=201)
@@ -127,10 +136,13 @@ async def upload_template(
     correct: bool = Form(True),
     error: str | None = Form(None),
     split: bool = Form(False, description="cut a file with several reps into reps"),
+    person: str | None = Form(None, description="who did the move (see TemplateCreate)"),
 ) -> list[TemplatePublic]:
     """A skeleton file (any format Kinefit reads) as one template, or one per rep."""
     name = label(file.filename)
-    body = TemplateCreate(exercise=exercise, correct=correct, error=error or None)
+    body = TemplateCreate(
+        exercise=exercise, correct=correct, error=error or None, person=person or None
+    )
     _check(body)  # before reading: a bad name costs no parsing
     limits = {"max_bytes": settings.max_upload_bytes, "max_frames": settings.max_frames}
     seq = await run_in_threadpool(read_upload, name, await file.read(), **limits)
@@ -138,7 +150,9 @@ async def upload_template(
     if not spans:
         raise HTTPException(422, f"{name}: no rep found to cut (send it whole: split=false)")
     takes = [(seq.slice(a, b + 1), f"{name}:{a}-{b}") for a, b in spans]
-    return _add_all(store, library, takes, body, settings.max_template_frames)
+    subject = seq.metadata.get("subject")
+    group = f"subject-{subject}" if subject is not None else name
+    return _add_all(store, library, takes, body, settings.max_template_frames, group)
 
 
 @router.post("/record")
