@@ -183,10 +183,46 @@ async function loadReps(sessionId) {
   body.innerHTML = "";
   for (const r of [...session.reps].reverse()) {
     const tr = document.createElement("tr");
+    tr.className = "clickable";
+    tr.dataset.number = r.number;
     tr.append(cell(r.number), cell(prettyName(r.exercise)),
       cell(Math.round(r.score), `color:${scoreColour(r.score, r.standard)}`), cell(r.cues[0] || ""));
+    const key = `${sessionId}:${r.number}`;
+    tr.onclick = () => { openReps.has(key) ? openReps.delete(key) : openReps.add(key); toggleRepDetail(tr, r); };
     body.appendChild(tr);
+    if (openReps.has(key)) toggleRepDetail(tr, r); // stays open as new reps redraw the list
   }
+}
+
+const openReps = new Set(); // "session:number" of the reps whose details are shown
+
+const SIDES = { as_template: "as the template", mirrored: "the other limb than the template", both: "both sides" };
+
+// Everything the coach said of one rep, under its row: a session's review needs more than
+// the first cue (the rest of them, the tempo, every main joint's range, the side used).
+function toggleRepDetail(row, rep) {
+  const open = row.nextElementSibling;
+  if (open && open.classList.contains("rep-detail")) { open.remove(); return; }
+  const detail = document.createElement("tr");
+  detail.className = "rep-detail";
+  const td = document.createElement("td");
+  td.colSpan = 4;
+  const cues = document.createElement("ul");
+  for (const cue of rep.cues.length ? rep.cues : ["good rep"]) {
+    const li = document.createElement("li");
+    li.textContent = cue;
+    cues.appendChild(li);
+  }
+  const ranges = Object.entries(rep.rom_deg || {}).map(([joint, deg]) => `${prettyName(joint)} ${Math.round(deg)}°`);
+  const facts = [
+    `${rep.standard ? "good form" : "needs correction"} · tempo ${rep.tempo_s.toFixed(1)} s`,
+    `range: ${ranges.join(", ") || "–"}`,
+    `side: ${SIDES[rep.side] || rep.side} · nearest template ${rep.template || "–"} (DTW ${rep.distance < 0 ? "–" : rep.distance.toFixed(3)})`,
+    `frames ${rep.start_frame}–${rep.end_frame}`,
+  ];
+  td.append(cues, ...facts.map((text) => Object.assign(document.createElement("div"), { textContent: text, className: "muted" })));
+  detail.appendChild(td);
+  row.after(detail);
 }
 
 function updatePicker() {

@@ -46,6 +46,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     _range_names_the_plotted_joint(page)
     _an_unknown_rep_points_to_the_coach_page(page)
     _cues_are_spoken_when_asked(page)
+    _a_rep_row_opens_to_everything_the_coach_said(server, page)
     _exports_from_the_history(server, page)
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
 
@@ -111,6 +112,30 @@ def _cues_are_spoken_when_asked(page) -> None:
     )
     page.click("#speak")  # and off again
     assert page.get_attribute("#speak", "aria-pressed") == "false"
+
+
+def _a_rep_row_opens_to_everything_the_coach_said(server, page) -> None:
+    """Every cue, tempo, ranges, side and template under the row; still open after the next
+    live rep redraws the list; closed by a second click."""
+    row = page.locator("#reps tbody tr.clickable").last  # the session's first rep
+    number = int(row.get_attribute("data-number"))
+    session = httpx.get(f"{server}/api/sessions").json()[0]["id"]
+    rep = next(
+        r for r in httpx.get(f"{server}/api/sessions/{session}").json()["reps"]
+        if r["number"] == number
+    )  # fmt: skip
+    row.click()
+    detail = page.locator(f"#reps tr[data-number='{number}'] + tr.rep-detail")
+    detail.wait_for(timeout=TIMEOUT_MS)
+    assert detail.locator("li").all_text_contents() == (rep["cues"] or ["good rep"])
+    text = detail.text_content()
+    assert f"tempo {rep['tempo_s']:.1f} s" in text and "range: " in text and "side: " in text
+    count = int(page.text_content("#count"))
+    page.wait_for_function(f"Number($('count').textContent) > {count}", timeout=TIMEOUT_MS)
+    page.wait_for_timeout(500)  # the list is fetched again after the rep
+    detail.wait_for(timeout=TIMEOUT_MS)
+    page.locator(f"#reps tr[data-number='{number}']").click()
+    detail.wait_for(state="detached", timeout=TIMEOUT_MS)
 
 
 def _exports_from_the_history(server, page) -> None:
