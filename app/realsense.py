@@ -121,6 +121,7 @@ class RealSenseStream:
         color = streams[rs.stream.color]
         self.fps = float(color.fps())
         depth = streams.get(rs.stream.depth)
+        self.has_depth = depth is not None
         self.depth_scale = device.first_depth_sensor().get_depth_scale() if depth else 0.0
         if depth is not None:
             extrinsics = depth.get_extrinsics_to(color)

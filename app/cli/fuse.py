@@ -62,8 +62,10 @@ def _fuse_realsense(args: argparse.Namespace) -> int:
     from pipeline.io import write_sequence
     from pipeline.pose2d.frames import observations_of
 
-    if args.output is None or args.calibrate:
-        raise KinefitError(f"{args.input}: a RealSense recording has no truth: give OUT")
+    if args.calibrate:
+        raise KinefitError(f"{args.input}: --calibrate needs ground truth, which it has not")
+    if args.output is None:
+        raise KinefitError("OUT is required (unless --calibrate)")
     if args.sources == "kinect":
         raise KinefitError(f"{args.input}: a RealSense recording has no sensor skeleton")
     if args.pose_model:
@@ -75,6 +77,8 @@ def _fuse_realsense(args: argparse.Namespace) -> int:
 
         model = BlazePose()
     stream = RealSenseStream(args.input)
+    if args.pose_model and not stream.has_depth:
+        raise KinefitError(f"{args.input}: no depth stream to lift a plug-in model's keypoints")
     observed, timestamps = [], []
     for frame in stream.frames():
         observed.append(observations_of(frame, model.estimate) if frame.color is not None else [])

@@ -123,9 +123,11 @@ def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_p
     assert 1.85 < np.median(upper[:, 2]) < 2.3  # on the wall's depth, not the photo's guess
     assert body[3, 0] < body[6, 0] and facing(np.nan_to_num(body))[2] < -0.5
     rig = rig_from(CAMERA, CAMERA, ALIGNED)
-    for joint, keypoint in ((3, 11), (6, 12)):  # left, right shoulder: on the person's own
+    case = reference_cases()[0]
+    for joint, own, other in ((3, 11, 12), (6, 12, 11)):  # left, right shoulder
         pixel = rig.color.project(rig.depth_to_color(body[joint]))
-        assert np.linalg.norm(pixel - mirrored_pixel(reference_cases()[0], keypoint)) < 40
+        near = np.linalg.norm(pixel - mirrored_pixel(case, own))
+        assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other))  # its own side
     status = [s for s in messages if _running(s)]
     assert status[-1]["source"]["kind"] == "realsense"
 

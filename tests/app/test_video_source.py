@@ -57,9 +57,11 @@ def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_p
     forward = heading_frames(np.nan_to_num(body)[None])[0][:, 2]
     assert forward[2] < -0.5  # facing the camera, as the astronaut does: not a mirror twin
     rig = CameraRig(color=webcam_intrinsics(512, 512))
-    for joint, keypoint in ((3, 11), (6, 12)):  # left, right shoulder: on the person's own
+    case = reference_cases()[0]
+    for joint, own, other in ((3, 11, 12), (6, 12, 11)):  # left, right shoulder
         pixel = rig.color.project(rig.depth_to_color(body[joint]))
-        assert np.linalg.norm(pixel - mirrored_pixel(reference_cases()[0], keypoint)) < 40
+        near = np.linalg.norm(pixel - mirrored_pixel(case, own))
+        assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other))  # its own side
     status = [s for s in messages if _running(s)]
     assert status and status[-1]["source"]["kind"] == "video"
 

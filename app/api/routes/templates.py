@@ -65,8 +65,8 @@ def _add_all(
     They share one group (whose move it is, for λ's calibration across persons): the
     person named in ``body``, else ``group``, the take or file they came from, as
     ``kinefit enroll`` groups a file's reps."""
-    group = f"person-{body.person}" if body.person else group
     _check(body)
+    group = f"person-{body.person}" if body.person else group
     for seq, source in takes:
         check_sequence(source, seq, max_frames)
         if seq.n_frames < 2:
