@@ -1,12 +1,13 @@
 """``kinefit eval uiprmd DIR [--json]``: measure the coach (leave-one-subject-out);
-``kinefit eval sim [--quick] [--json] [--report DIR]``: the paper's experiments on the
-simulator, with an HTML report."""
+``kinefit eval sim [--quick] [--json] [--report DIR] [--exercises NAMES]``: the paper's
+experiments on the simulator, with an HTML report."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -42,6 +43,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="output of `kinefit eval uiprmd --json`, for the report's real-data section",
     )
     sim.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    sim.add_argument(
+        "--exercises",
+        metavar="NAME[,NAME...]",
+        help="only these of the paper's five exercises (a quicker look at one or two)",
+    )
     sim.set_defaults(run=run_sim)
 
 
@@ -69,6 +75,20 @@ def _read_uiprmd(path: Path) -> dict:
     return data
 
 
+def _exercises(names: str) -> tuple[str, ...]:
+    from pipeline.errors import KinefitError
+    from pipeline.sim.exercises import PAPER_EXERCISES
+
+    chosen = tuple(dict.fromkeys(n.strip() for n in names.split(",") if n.strip()))
+    unknown = [n for n in chosen if n not in PAPER_EXERCISES]
+    if unknown or not chosen:
+        raise KinefitError(
+            f"--exercises {names}: expected some of {', '.join(PAPER_EXERCISES)}"
+            + (f" (not {', '.join(unknown)})" if unknown else "")
+        )
+    return chosen
+
+
 def run_sim(args: argparse.Namespace) -> int:
     from pipeline.evaluation.design import full_plan, quick_plan
     from pipeline.evaluation.report import fmt, write_report
@@ -76,6 +96,8 @@ def run_sim(args: argparse.Namespace) -> int:
 
     uiprmd = _read_uiprmd(args.uiprmd_json) if args.uiprmd_json else None  # fail before running
     plan = quick_plan() if args.quick else full_plan()
+    if args.exercises:
+        plan = replace(plan, exercises=_exercises(args.exercises))
     result = run_plan(
         plan, workers=max(1, args.workers), progress=lambda m: print(m, file=sys.stderr)
     )

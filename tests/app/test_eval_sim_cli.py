@@ -39,7 +39,9 @@ def test_quick_report_structure(tmp_path, capsys):
     uiprmd = tmp_path / "uiprmd.json"
     uiprmd.write_text(json.dumps(UIPRMD))
     report = tmp_path / "report"
-    args = ["eval", "sim", "--quick", "--json", "--report", str(report)]
+    # two of the five exercises: the report's structure is the same, at 40 % of the time
+    args = ["eval", "sim", "--quick", "--exercises", "deep_squat,lateral_raise", "--json"]
+    args += ["--report", str(report)]
     assert main([*args, "--uiprmd-json", str(uiprmd)]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["kind"] == "kinefit-eval-sim" and result["plan"]["name"] == "quick"
@@ -49,7 +51,7 @@ def test_quick_report_structure(tmp_path, capsys):
         keys = {c["key"] for c in table["columns"]}
         assert all(keys <= set(row) for row in table["rows"]), table["title"]
     exercises = [r["exercise"] for r in result["tables"]["recognition_by_exercise"]["rows"]]
-    assert exercises[-1] == "mean" and len(exercises) == 6
+    assert exercises == ["deep_squat", "lateral_raise", "mean"]
     for row in result["tables"]["recognition_by_exercise"]["rows"]:
         for source in ("kinect", "lift", "paper", "kinefit"):
             assert row[source] is None or 0.0 <= row[source] <= 1.0
@@ -104,3 +106,8 @@ def test_report_route_serves_the_folder_only(tmp_path):
     assert client.get("/report").text == "<h1>report</h1>"  # redirected to /report/
     assert client.get("/report/index.html").status_code == 200
     assert client.get("/report/..%2Fsecret.txt").status_code == 404
+
+
+def test_exercises_outside_the_papers_five_are_refused(capsys):
+    assert main(["eval", "sim", "--quick", "--exercises", "deep_squat,hurdle_step"]) == 1
+    assert "not hurdle_step" in capsys.readouterr().err
