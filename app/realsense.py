@@ -34,6 +34,7 @@ from pipeline.errors import KinefitError
 from pipeline.frame import Frame
 
 TURN = np.diag([-1.0, -1.0, 1.0])  # librealsense camera axes → the Kinect's
+RECORDING_SUFFIXES = (".bag", ".db3")  # librealsense's recordings: ROS 1 bag, ROS 2 (2.56+)
 LIVE_SIZE, LIVE_FPS = (640, 480), 30
 WAIT_MS = 5000  # a live camera that sends nothing this long has stopped
 POLL_MS = 100  # how often a recording is asked whether it has ended
@@ -128,6 +129,20 @@ class RealSenseStream:
             self.rig = rig_from(depth.get_intrinsics(), color.get_intrinsics(), extrinsics)
         else:  # colour only: the worker takes the webcam-only 3D path
             self.rig = CameraRig(color=mirrored_intrinsics(color.get_intrinsics()))
+
+    def describe(self) -> dict:
+        """What the recording holds (it is played through to count its frames)."""
+        frames = list(self.frames())
+        color = frames[0].camera.color if frames else None
+        return {
+            "format": "realsense",
+            "frames": len(frames),
+            "fps": self.fps,
+            "duration_s": round(frames[-1].timestamp + 1 / self.fps, 3) if frames else 0.0,
+            "color": [color.width, color.height] if color else None,
+            "depth": [self.rig.depth.width, self.rig.depth.height] if self.has_depth else None,
+            "depth_unit_mm": round(self.depth_scale * 1000, 6) if self.has_depth else None,
+        }
 
     def frames(self) -> Iterator[Frame]:
         rs, start, index = self.rs, None, 0

@@ -50,9 +50,6 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-REALSENSE_SUFFIXES = (".bag", ".db3")
-
-
 def _fuse_realsense(args: argparse.Namespace) -> int:
     """Every frame of the recording through the 2D model and the fuser, as the live worker
     would take them (but every frame, however long the model takes)."""
@@ -104,12 +101,13 @@ def _mpjpe(estimate, truth) -> float:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from app.realsense import RECORDING_SUFFIXES
     from pipeline.errors import KinefitError
     from pipeline.fusion import FusionConfig, fuse_recording, fuse_sequence
     from pipeline.io import read_recording, write_sequence
     from pipeline.io.formats import read_sequence_and_format
 
-    if Path(args.input).suffix.lower() in REALSENSE_SUFFIXES:
+    if Path(args.input).suffix.lower() in RECORDING_SUFFIXES:
         return _fuse_realsense(args)
     seq, fmt = read_sequence_and_format(args.input)
     recording = read_recording(args.input) if fmt == "recording" else None

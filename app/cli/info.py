@@ -1,4 +1,5 @@
-"""``kinefit info FILE...``: what a skeleton file holds (layout, length, gaps, bone lengths)."""
+"""``kinefit info FILE...``: what a skeleton file holds (layout, length, gaps, bone lengths),
+or a RealSense recording (streams, length)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import argparse
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 from pipeline.io import read_sequence_and_format
 from pipeline.summary import SequenceSummary, summarize
@@ -68,8 +70,32 @@ def _as_text(path: str, fmt: str, s: SequenceSummary) -> str:
     return "\n".join(lines)
 
 
+def _realsense(path: str, as_json: bool) -> str:
+    """A RealSense recording: its streams and length (a skeleton comes of `kinefit fuse`)."""
+    from app.realsense import RealSenseStream
+
+    facts = RealSenseStream(path).describe()
+    if as_json:
+        return json.dumps({"file": path, **facts})
+    depth = facts["depth"]
+    return "\n".join([
+        f"file       {path}",
+        "format     realsense recording",
+        f"frames     {facts['frames']} at {facts['fps']:g} fps = {facts['duration_s']:.2f} s",
+        "colour     " + ("×".join(map(str, facts["color"])) if facts["color"] else "none"),
+        "depth      " + (f"{depth[0]}×{depth[1]}, unit {facts['depth_unit_mm']:g} mm"
+                         if depth else "none"),
+        f"skeleton   none yet: kinefit fuse {path} OUT.json",
+    ])  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
+    from app.realsense import RECORDING_SUFFIXES
+
     for i, path in enumerate(args.files):
+        if Path(path).suffix.lower() in RECORDING_SUFFIXES:
+            print(("\n" if i and not args.json else "") + _realsense(path, args.json))
+            continue
         seq, fmt = read_sequence_and_format(path)
         summary = summarize(seq)
         if args.json:

@@ -150,11 +150,15 @@ def test_no_camera_is_said_at_once():
         open_source(SourceSpec(kind="realsense"))
 
 
-def test_kinefit_fuse_makes_a_skeleton_file_of_a_recording_that_score_reads(
+def test_kinefit_info_and_fuse_read_a_recording_and_score_reads_the_skeleton(
     templates, tmp_path, capsys
 ):
     cached_models()
     path = wall_recording(tmp_path / "wall.db3", 12)
+    assert main(["info", str(path), "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    assert facts["format"] == "realsense" and 10 <= facts["frames"] <= 12
+    assert facts["color"] == facts["depth"] == [512, 512] and facts["depth_unit_mm"] == 1.0
     out = tmp_path / "wall.json"
     assert main(["fuse", str(path), str(out)]) == 0
     assert "a person in" in capsys.readouterr().out
