@@ -127,6 +127,26 @@ async function upload(event) {
   } catch (e) { $("upload-error").textContent = e.message; }
 }
 
+// What `kinefit score` says of a file, on the page: a coach checks a client's recorded set
+// (or a take before saving it as a template) against the library as it is now.
+async function scoreFile(event) {
+  event.preventDefault();
+  $("score-error").textContent = "";
+  const body = $("scored").querySelector("tbody");
+  try {
+    const whole = $("score-whole").value === "true";
+    const result = await api(`/api/score?whole=${whole}`, { method: "POST", body: new FormData($("score")) });
+    body.replaceChildren(...result.reps.map((rep) => {
+      const tr = document.createElement("tr");
+      const score = cell(Math.round(rep.score), `color:${scoreColour(rep.score, rep.standard)}`);
+      tr.append(cell(`${rep.start_frame}–${rep.end_frame}`), cell(prettyName(rep.exercise)), score, cell(rep.cues.join("; ")));
+      return tr;
+    }));
+    $("scored").classList.remove("hidden");
+    if (!result.reps.length) $("score-error").textContent = `${result.file}: no rep of an enrolled exercise found`;
+  } catch (e) { $("score-error").textContent = e.message; }
+}
+
 function showState(status) {
   const [text, colour] = describeState(status);
   $("state").textContent = text; $("state").className = `pill ${colour}`;
@@ -142,6 +162,7 @@ async function start() {
   $("save-take").onclick = saveTake;
   $("trim-start").oninput = drawTrim; $("trim-end").oninput = drawTrim;
   $("upload").onsubmit = upload;
+  $("score").onsubmit = scoreFile;
   $("template-filter").onchange = loadTemplates;
   linkKind($("rec-kind"), $("rec-error"), (value) => value === "error");
   linkKind($("upload-kind"), $("upload-error-name"), (value) => value === "false");

@@ -10,6 +10,10 @@ from pathlib import Path
 
 import httpx2 as httpx
 
+from pipeline.io import write_sequence
+from pipeline.sequence import SkeletonSequence
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import SimulatedSession
 from tests.e2e.conftest import screenshot
 
 TIMEOUT_MS = 90_000
@@ -261,6 +265,26 @@ def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exer
     assert listing.evaluate("e => e.scrollWidth <= e.clientWidth"), "the list scrolls sideways"
     screenshot(page, "coach-upload-mistake")
     httpx.delete(f"{server}/api/templates/{added[0]['id']}").raise_for_status()
+
+
+def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
+    """What ``kinefit score`` says of a file, on the page: two simulated squats, two rows."""
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=9))
+    squats = tmp_path / "two_squats.json"
+    write_sequence(SkeletonSequence(30.0, "kinefit15", session.truth), squats)
+    page.goto(f"{server}/coach")
+    page.set_input_files("#score input[type=file]", str(squats))
+    page.click("#score button[type=submit]")
+    rows = page.locator("#scored tbody tr")
+    page.wait_for_function(
+        "document.querySelectorAll('#scored tbody tr').length === 2", timeout=TIMEOUT_MS
+    )
+    assert [rows.nth(i).locator("td").nth(1).text_content() for i in range(2)] == [
+        "deep squat",
+        "deep squat",
+    ]
+    screenshot(page, "coach-score")
+    assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 
 def test_api_docs_and_the_viser_client_load_offline(server, page):
