@@ -229,7 +229,7 @@ function updatePicker() {
   const kind = $("kind").value;
   document.querySelectorAll(".sim-only").forEach((e) => e.classList.toggle("hidden", kind !== "sim"));
   document.querySelectorAll(".file-only").forEach((e) => e.classList.toggle("hidden", !["replay", "video", "realsense"].includes(kind)));
-  $("path").placeholder = kind === "realsense" ? "empty: the camera; or /path/to/take.bag" : "/path/to/session.npz";
+  $("path").placeholder = kind === "realsense" ? "empty: the camera, or take.bag" : "/path/to/session.npz";
   document.querySelectorAll(".cam-only").forEach((e) => e.classList.toggle("hidden", kind !== "webcam"));
   const chosen = exercises.find((e) => e.name === $("exercise-select").value);
   const errors = $("form-error");
