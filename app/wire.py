@@ -3,11 +3,14 @@
 Skeletons go as flat lists of whole millimetres (45 numbers for 15 joints, ``null`` where a
 joint is missing) and confidences as hundredths: about 0.6 kB per frame with the ghost,
 small enough for ten clients at 30 fps on a loopback or a gym's Wi-Fi, and readable in the
-browser's devtools. The schema is in the README ("Live stream").
+browser's devtools. A source with colour images adds the camera's picture to a frame at most
+ten times a second (``img``, a 320-pixel-wide JPEG in base64, ~10-20 kB). The schema is in
+the README ("Live stream").
 """
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 from typing import Any
@@ -49,6 +52,7 @@ def frame_message(frame: dict[str, Any]) -> str:
             "ph": _number(frame.get("phase"), 2),
             "ex": frame.get("exercise"),
             "n": frame["count"],
+            **({"img": base64.b64encode(frame["jpeg"]).decode()} if frame.get("jpeg") else {}),
         },
         separators=(",", ":"),
     )

@@ -45,6 +45,8 @@ from pipeline.coach.templates import TemplateLibrary
 from pipeline.frame import Frame
 
 STATUS_EVERY_S = 1.0
+PICTURE_EVERY_S = 0.1  # the camera's picture goes to the pages at most this often
+PICTURE_WIDTH = 320  # pixels: a corner of the dashboard, ~10 kB as JPEG
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
 MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of catching up
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
@@ -78,6 +80,7 @@ class Pipeline:
         self.ghost = Ghost(library)
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
+        self._pictured = -math.inf  # source time of the last picture sent
 
     def _model(self, frame: Frame):
         """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
@@ -127,6 +130,9 @@ class Pipeline:
             "count": self.live.count,
             "exercise": self.exercise,
         }
+        if frame.color is not None and frame.timestamp - self._pictured >= PICTURE_EVERY_S:
+            self._pictured = frame.timestamp
+            message["jpeg"] = picture(frame.color)
         if ghost is not None:
             message.update(
                 ghost=ghost.positions.astype(np.float32),
@@ -148,6 +154,20 @@ class Pipeline:
     def _any_exercise(self) -> str | None:
         exercises = self.ghost.library.exercises()
         return exercises[0] if exercises else None
+
+
+def picture(color: np.ndarray) -> bytes:
+    """The colour image, :data:`PICTURE_WIDTH` wide, as JPEG: the person sees themselves
+    as in a mirror (the frame's image already is one, as the Kinect's)."""
+    import cv2
+
+    height, width = color.shape[:2]
+    small = cv2.resize(
+        color, (PICTURE_WIDTH, max(1, round(height * PICTURE_WIDTH / width))),
+        interpolation=cv2.INTER_AREA,
+    )  # fmt: skip
+    ok, data = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 70])
+    return data.tobytes() if ok else b""
 
 
 class Worker:

@@ -51,7 +51,33 @@ function romText(romDeg, plotted) {
   return rom ? `${prettyName(rom[0])} ${Math.round(rom[1])}°` : "–";
 }
 
+// The camera's picture (sources with colour images send one with a frame up to 10 times a
+// second): shown in the avatar's corner unless hidden, gone when pictures stop coming.
+const CAMERA_KEY = "kinefit-camera";
+let lastPicture = 0;
+
+function showPicture(frame) {
+  if (frame.img) {
+    lastPicture = Date.now();
+    if (localStorage.getItem(CAMERA_KEY) !== "hidden") $("camera").src = `data:image/jpeg;base64,${frame.img}`;
+  }
+  const coming = Date.now() - lastPicture < 2000;
+  $("camera-toggle").classList.toggle("hidden", !coming);
+  $("camera").classList.toggle("hidden", !coming || localStorage.getItem(CAMERA_KEY) === "hidden");
+}
+
+function setUpCamera() {
+  const show = () => { $("camera-toggle").textContent = localStorage.getItem(CAMERA_KEY) === "hidden" ? "show camera" : "hide camera"; };
+  $("camera-toggle").onclick = () => {
+    localStorage.setItem(CAMERA_KEY, localStorage.getItem(CAMERA_KEY) === "hidden" ? "shown" : "hidden");
+    show();
+    showPicture({});
+  };
+  show();
+}
+
 function onFrame(frame) {
+  showPicture(frame);
   latencies.push(Date.now() / 1000 - frame.t);
   if (latencies.length > 60) latencies.shift();
   trace.live.push(frame.a[0]); trace.ghost.push(frame.a[1]); trace.frames += 1;
@@ -285,6 +311,7 @@ async function start() {
   selectedSession = status.session;
   loadSessions(); loadReps(status.session);
   setUpSpeech();
+  setUpCamera();
   connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => onStatus({ ...lastStatus, state: "offline" }) });
   pollHealth(); setInterval(pollHealth, 5000);
   requestAnimationFrame(render);

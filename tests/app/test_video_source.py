@@ -64,6 +64,11 @@ def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_p
         assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other))  # its own side
     status = [s for s in messages if _running(s)]
     assert status and status[-1]["source"]["kind"] == "video"
+    pictured = [m for m in kinds(messages, "frame") if "jpeg" in m]
+    picture = cv2.imdecode(np.frombuffer(pictured[-1]["jpeg"], np.uint8), cv2.IMREAD_COLOR)
+    assert picture.shape == (320, 320, 3)  # the 512-pixel video, 320 wide
+    times = [m["timestamp"] for m in pictured]
+    assert min(np.diff(times)) >= 0.1 - 1e-9  # at most ten pictures a second (15 fps video)
 
 
 def _running(message: dict) -> bool:

@@ -287,6 +287,39 @@ def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
     assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 
+def test_a_source_with_a_camera_shows_its_picture_and_the_simulator_none(server, page, tmp_path):
+    """The astronaut photo as a video: its picture in the avatar's corner, mirrored, until
+    hidden; the simulator has no camera, so no picture."""
+    import cv2
+
+    from tests.pipeline.pose2d.reference import case_image, reference_cases
+
+    video = tmp_path / "astronaut.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 15.0, (512, 512))
+    for _ in range(30):
+        writer.write(case_image(reference_cases()[0]))
+    writer.release()
+    page.goto(server)
+    httpx.post(
+        f"{server}/api/source", json={"kind": "video", "path": str(video)}
+    ).raise_for_status()
+    try:
+        page.wait_for_function(
+            "() => !$('camera').classList.contains('hidden') && $('camera').naturalWidth === 320",
+            timeout=TIMEOUT_MS,
+        )
+        page.wait_for_timeout(500)
+        screenshot(page, "dashboard-camera")
+        page.click("#camera-toggle")
+        assert page.evaluate("$('camera').classList.contains('hidden')")
+        assert page.text_content("#camera-toggle") == "show camera"
+        page.click("#camera-toggle")
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+    page.wait_for_function("() => $('camera').classList.contains('hidden')", timeout=TIMEOUT_MS)
+    assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
+
+
 def test_api_docs_and_the_viser_client_load_offline(server, page):
     page.goto(f"{server}/docs")
     page.locator(".opblock").first.wait_for(timeout=TIMEOUT_MS)
