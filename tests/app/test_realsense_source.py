@@ -22,9 +22,9 @@ from pipeline.io import read_sequence
 from tests.app.realsense_recording import extrinsics, intrinsics, write_recording
 from tests.app.running import Running, kinds
 from tests.pipeline.pose2d.reference import (
+    assert_shoulders_on_their_own_side,
     cached_models,
     case_image,
-    mirrored_pixel,
     reference_cases,
 )
 from tests.pipeline.pose2d.test_webcam3d import facing
@@ -122,12 +122,9 @@ def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_p
     assert np.isfinite(upper).all()
     assert 1.85 < np.median(upper[:, 2]) < 2.3  # on the wall's depth, not the photo's guess
     assert body[3, 0] < body[6, 0] and facing(np.nan_to_num(body))[2] < -0.5
-    rig = rig_from(CAMERA, CAMERA, ALIGNED)
-    case = reference_cases()[0]
-    for joint, own, other in ((3, 11, 12), (6, 12, 11)):  # left, right shoulder
-        pixel = rig.color.project(rig.depth_to_color(body[joint]))
-        near = np.linalg.norm(pixel - mirrored_pixel(case, own))
-        assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other))  # its own side
+    assert_shoulders_on_their_own_side(
+        body, rig_from(CAMERA, CAMERA, ALIGNED), reference_cases()[0]
+    )
     status = [s for s in messages if _running(s)]
     assert status[-1]["source"]["kind"] == "realsense"
 

@@ -11,9 +11,9 @@ from pipeline.coach.features import heading_frames
 from pipeline.pose2d.webcam3d import webcam_intrinsics
 from tests.app.running import Running, kinds
 from tests.pipeline.pose2d.reference import (
+    assert_shoulders_on_their_own_side,
     cached_models,
     case_image,
-    mirrored_pixel,
     reference_cases,
 )
 
@@ -56,12 +56,9 @@ def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_p
     assert body[3, 0] < body[6, 0]  # the person's left at −X, as the Kinect puts it
     forward = heading_frames(np.nan_to_num(body)[None])[0][:, 2]
     assert forward[2] < -0.5  # facing the camera, as the astronaut does: not a mirror twin
-    rig = CameraRig(color=webcam_intrinsics(512, 512))
-    case = reference_cases()[0]
-    for joint, own, other in ((3, 11, 12), (6, 12, 11)):  # left, right shoulder
-        pixel = rig.color.project(rig.depth_to_color(body[joint]))
-        near = np.linalg.norm(pixel - mirrored_pixel(case, own))
-        assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other))  # its own side
+    assert_shoulders_on_their_own_side(
+        body, CameraRig(color=webcam_intrinsics(512, 512)), reference_cases()[0]
+    )
     status = [s for s in messages if _running(s)]
     assert status and status[-1]["source"]["kind"] == "video"
     pictured = [m for m in kinds(messages, "frame") if "jpeg" in m]

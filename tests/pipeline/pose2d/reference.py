@@ -44,7 +44,16 @@ def case_image(case: dict) -> np.ndarray:
 
 def mirrored_pixel(case: dict, index: int) -> np.ndarray:
     """Where MediaPipe found BlazePose keypoint ``index`` in the case's image, in that image
-    flipped left to right (the pipeline's mirror image): the pixel a fused joint of that
-    name must project to, if the pipeline kept the person's left and right."""
+    flipped left to right (the pipeline's mirror image)."""
     u, v = case["pixels"][index]
     return np.array([case["width"] - 1 - u, v])
+
+
+def assert_shoulders_on_their_own_side(body: np.ndarray, rig, case: dict) -> None:
+    """A fused kinefit15 ``body`` (in ``rig``'s depth frame) of the person in ``case``'s
+    photo keeps their left and right: each shoulder projects nearer the photo's shoulder of
+    its name than half its distance to the other (a swapped skeleton is 90-115 px off)."""
+    for joint, own, other in ((3, 11, 12), (6, 12, 11)):  # left, right shoulder
+        pixel = rig.color.project(rig.depth_to_color(body[joint]))
+        near = np.linalg.norm(pixel - mirrored_pixel(case, own))
+        assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other)), (joint, near)
