@@ -199,7 +199,7 @@ def _replay(spec: SourceSpec) -> Source:
     return Source(_looped(frames), seq.fps)
 
 
-def _color_frames(images: Iterator, fps: float) -> Iterator[Frame]:
+def color_frames(images: Iterator, fps: float) -> Iterator[Frame]:
     """Ordinary images as frames: flipped into the Kinect's mirror image (the intrinsics are
     centred, so they stay as they are)."""
     from pipeline.pose2d.webcam3d import webcam_intrinsics
@@ -219,7 +219,7 @@ def _video(spec: SourceSpec) -> Source:
     fps, _ = read_video(spec.path)  # fails here, with the file named, if unreadable
 
     def frames() -> Iterator[Frame]:
-        return _color_frames(read_video(spec.path)[1], fps)
+        return color_frames(read_video(spec.path)[1], fps)
 
     return Source(_looped(frames), fps)
 
@@ -244,7 +244,7 @@ def _webcam(spec: SourceSpec) -> Source:
         finally:
             capture.release()
 
-    return Source(_color_frames(images(), fps), fps, paced=True)
+    return Source(color_frames(images(), fps), fps, paced=True)
 
 
 def _realsense(spec: SourceSpec) -> Source:

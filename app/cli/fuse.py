@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pipeline.frame import Frame
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -14,7 +19,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         description="A session recording (kinefit simulate's NPZ) is fused from its SDK"
         " skeleton and its 2D keypoints lifted through the depth images; a RealSense"
         " recording (.bag, .db3; the realsense extra) from its colour images through"
-        " BlazePose (or --pose-model), lifted through its depth; any other skeleton"
+        " BlazePose (or --pose-model), lifted through its depth; a video through BlazePose"
+        " (webcam-only 3D), as the live worker fuses them; any other skeleton"
         " file is run through the same kinematic fit as a single source (a filter: rigid"
         " bones, no glitches). OUT is JSON, CSV or NPZ by extension. With ground truth in the"
         " recording, MPJPE of the raw sources and of the result is printed.",
@@ -50,10 +56,23 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def _fuse_realsense(args: argparse.Namespace) -> int:
-    """Every frame of the recording through the 2D model and the fuser, as the live worker
-    would take them (but every frame, however long the model takes)."""
-    from app.realsense import RealSenseStream
+def _camera_frames(path: str) -> tuple[Iterator[Frame], float, bool]:
+    """(frames, fps, has depth) of a RealSense recording or a video file, as the live
+    sources give them."""
+    from app.realsense import RECORDING_SUFFIXES, RealSenseStream
+    from app.sources import color_frames
+    from pipeline.pose2d.media import read_video
+
+    if Path(path).suffix.lower() in RECORDING_SUFFIXES:
+        stream = RealSenseStream(path)
+        return stream.frames(), stream.fps, stream.has_depth
+    fps, images = read_video(path)
+    return color_frames(images, fps), fps, False
+
+
+def _fuse_camera_file(args: argparse.Namespace) -> int:
+    """Every frame of a RealSense recording or a video through the 2D model and the fuser,
+    as the live worker would take them (but every frame, however long the model takes)."""
     from pipeline.errors import KinefitError
     from pipeline.fusion import FusionConfig, fuse_observed
     from pipeline.io import write_sequence
@@ -64,7 +83,10 @@ def _fuse_realsense(args: argparse.Namespace) -> int:
     if args.output is None:
         raise KinefitError("OUT is required (unless --calibrate)")
     if args.sources == "kinect":
-        raise KinefitError(f"{args.input}: a RealSense recording has no sensor skeleton")
+        raise KinefitError(f"{args.input}: a camera's file has no sensor skeleton")
+    frames, fps, has_depth = _camera_frames(args.input)
+    if args.pose_model and not has_depth:
+        raise KinefitError(f"{args.input}: no depth to lift a plug-in model's keypoints")
     if args.pose_model:
         from pipeline.pose2d.topdown import load_topdown
 
@@ -73,18 +95,15 @@ def _fuse_realsense(args: argparse.Namespace) -> int:
         from pipeline.pose2d import BlazePose
 
         model = BlazePose()
-    stream = RealSenseStream(args.input)
-    if args.pose_model and not stream.has_depth:
-        raise KinefitError(f"{args.input}: no depth stream to lift a plug-in model's keypoints")
     observed, timestamps = [], []
-    for frame in stream.frames():
+    for frame in frames:
         observed.append(observations_of(frame, model.estimate) if frame.color is not None else [])
         timestamps.append(frame.timestamp)
     if not observed:
         raise KinefitError(f"{args.input}: no frames")
     config = FusionConfig.paper() if args.paper else FusionConfig()
-    metadata = {"source": str(args.input), "sensor": "realsense"}
-    fused = fuse_observed(observed, timestamps, stream.fps, config, batch=args.batch,
+    metadata = {"source": str(args.input), "sensor": "depth camera" if has_depth else "camera"}
+    fused = fuse_observed(observed, timestamps, fps, config, batch=args.batch,
                           metadata=metadata)  # fmt: skip
     write_sequence(fused, Path(args.output))
     seen = sum(bool(o) for o in observed)
@@ -106,9 +125,10 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fusion import FusionConfig, fuse_recording, fuse_sequence
     from pipeline.io import read_recording, write_sequence
     from pipeline.io.formats import read_sequence_and_format
+    from pipeline.pose2d.media import is_video
 
-    if Path(args.input).suffix.lower() in RECORDING_SUFFIXES:
-        return _fuse_realsense(args)
+    if Path(args.input).suffix.lower() in RECORDING_SUFFIXES or is_video(args.input):
+        return _fuse_camera_file(args)
     seq, fmt = read_sequence_and_format(args.input)
     recording = read_recording(args.input) if fmt == "recording" else None
     if args.calibrate:

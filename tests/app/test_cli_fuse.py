@@ -66,3 +66,31 @@ def test_bad_requests(tmp_path, capsys):
     assert main(["fuse", str(rec), str(tmp_path / "o.json"), "--sources", "kinect"]) == 0
     assert main(["fuse", str(rec)]) == 1
     assert "OUT is required" in capsys.readouterr().err
+
+
+def test_fuse_a_video_as_the_live_worker_would(templates, tmp_path, capsys):
+    """A video through BlazePose and the webcam-only 3D: a kinefit15 file of the person, who
+    faces the camera (not their mirror twin), that ``kinefit score`` reads."""
+    import cv2
+    import numpy as np
+
+    from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
+    from tests.pipeline.pose2d.test_webcam3d import facing
+
+    cached_models()
+    video = tmp_path / "astronaut.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 15.0, (512, 512))
+    for _ in range(8):
+        writer.write(case_image(reference_cases()[0]))
+    writer.release()
+    out = tmp_path / "astronaut.json"
+    assert main(["fuse", str(video), str(out)]) == 0
+    assert "8 frames, kinefit15; a person in 8" in capsys.readouterr().out
+    seq = read_sequence(out)
+    assert seq.layout == "kinefit15" and seq.fps == 15.0
+    assert facing(np.nan_to_num(seq.positions[-1]))[2] < -0.5
+    assert seq.positions[-1, 3, 0] < seq.positions[-1, 6, 0]  # the left shoulder at −X
+    assert main(["score", str(out), "--templates", templates, "--whole", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["file"] == str(out)
+    assert main(["fuse", str(video), str(out), "--sources", "kinect"]) == 1
+    assert "no sensor skeleton" in capsys.readouterr().err
