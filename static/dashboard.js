@@ -312,7 +312,7 @@ async function start() {
   loadSessions(); loadReps(status.session);
   setUpSpeech();
   setUpCamera();
-  connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => onStatus({ ...lastStatus, state: "offline" }) });
+  connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => { lastPicture = 0; showPicture({}); onStatus({ ...lastStatus, state: "offline" }); } });
   pollHealth(); setInterval(pollHealth, 5000);
   requestAnimationFrame(render);
 }
