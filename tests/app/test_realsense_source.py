@@ -6,6 +6,7 @@ its keypoints lifted through the recording's depth. No camera is attached here."
 from __future__ import annotations
 
 import json
+import sys
 
 import cv2
 import numpy as np
@@ -169,3 +170,10 @@ def test_kinefit_info_and_fuse_read_a_recording_and_score_reads_the_skeleton(
     assert json.loads(capsys.readouterr().out)["file"] == str(out)
     assert main(["fuse", str(path), str(out), "--sources", "kinect"]) == 1
     assert "no sensor skeleton" in capsys.readouterr().err
+
+
+def test_without_librealsense_the_error_says_what_to_install(monkeypatch):
+    """``make run`` installs the app without the realsense extra."""
+    monkeypatch.setitem(sys.modules, "pyrealsense2", None)  # as if not installed
+    with pytest.raises(KinefitError, match=r"pip install -e '\.\[realsense\]'"):
+        open_source(SourceSpec(kind="realsense"))
