@@ -766,6 +766,6 @@ def fuse_sequence(
         [Observation(KINECT, p, c)]
         for p, c in zip(canonical.positions, canonical.confidence, strict=True)
     ]
-    n = len(frames)
-    fused = _fuse_frames(frames, np.arange(n) / seq.fps, np.arange(n), config, batch)
-    return _as_sequence(fused, seq.fps, canonical.metadata)
+    timestamps = np.arange(len(frames)) / seq.fps
+    return fuse_observed(frames, timestamps, seq.fps, config, batch=batch,
+                         metadata=canonical.metadata)  # fmt: skip

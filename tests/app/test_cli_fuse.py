@@ -71,18 +71,13 @@ def test_bad_requests(tmp_path, capsys):
 def test_fuse_a_video_as_the_live_worker_would(templates, tmp_path, capsys):
     """A video through BlazePose and the webcam-only 3D: a kinefit15 file of the person, who
     faces the camera (not their mirror twin), that ``kinefit score`` reads."""
-    import cv2
     import numpy as np
 
-    from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
+    from tests.pipeline.pose2d.reference import astronaut_video, cached_models
     from tests.pipeline.pose2d.test_webcam3d import facing
 
     cached_models()
-    video = tmp_path / "astronaut.mp4"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 15.0, (512, 512))
-    for _ in range(8):
-        writer.write(case_image(reference_cases()[0]))
-    writer.release()
+    video = astronaut_video(tmp_path / "astronaut.mp4", 8)
     out = tmp_path / "astronaut.json"
     assert main(["fuse", str(video), str(out)]) == 0
     assert "8 frames, kinefit15; a person in 8" in capsys.readouterr().out

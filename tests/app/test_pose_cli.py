@@ -8,7 +8,12 @@ import numpy as np
 from app.cli import main
 from pipeline.io import read_sequence
 from pipeline.skeleton import JOINTS
-from tests.pipeline.pose2d.reference import cached_models, case_image, reference_cases
+from tests.pipeline.pose2d.reference import (
+    astronaut_video,
+    cached_models,
+    case_image,
+    reference_cases,
+)
 from tests.pipeline.pose2d.test_webcam3d import facing
 
 
@@ -32,11 +37,7 @@ def test_pose_on_a_photo_writes_the_skeleton_and_the_drawing(tmp_path, capsys):
 
 def test_pose_on_a_video_tracks_and_draws(tmp_path):
     cached_models()
-    video = tmp_path / "clip.mp4"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10, (512, 512))
-    for _ in range(3):
-        writer.write(case_image(reference_cases()[0]))
-    writer.release()
+    video = astronaut_video(tmp_path / "clip.mp4", 3, fps=10)
     out = tmp_path / "clip.npz"
     assert main(["pose", str(video), "--out", str(out), "--draw", str(tmp_path / "o.mp4")]) == 0
     seq = read_sequence(out)

@@ -12,22 +12,10 @@ from pipeline.pose2d.webcam3d import webcam_intrinsics
 from tests.app.running import Running, kinds
 from tests.pipeline.pose2d.reference import (
     assert_shoulders_on_their_own_side,
+    astronaut_video,
     cached_models,
-    case_image,
     reference_cases,
 )
-
-
-def _video(path, image: np.ndarray, n: int = 24) -> str:
-    """``n`` frames of ``image``, swaying a few pixels (a person standing still)."""
-    height, width = image.shape[:2]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 15.0, (width, height))
-    assert writer.isOpened()
-    for i in range(n):
-        shift = np.float32([[1, 0, 3 * np.sin(i / 3)], [0, 1, 0]])
-        writer.write(cv2.warpAffine(image, shift, (width, height), borderMode=cv2.BORDER_REPLICATE))
-    writer.release()
-    return str(path)
 
 
 def seen(message: dict) -> bool:
@@ -39,7 +27,7 @@ def seen(message: dict) -> bool:
 
 def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_path):
     cached_models()
-    path = _video(tmp_path / "astronaut.mp4", case_image(reference_cases()[0]))
+    path = str(astronaut_video(tmp_path / "astronaut.mp4", 24, sway=3.0))
     run = Running(templates, SourceSpec(kind="video", path=path))
     try:
         messages = run.until(  # status comes about once a second: wait for one too

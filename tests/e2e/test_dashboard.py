@@ -290,15 +290,9 @@ def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
 def test_a_source_with_a_camera_shows_its_picture_and_the_simulator_none(server, page, tmp_path):
     """The astronaut photo as a video: its picture in the avatar's corner, mirrored, until
     hidden; the simulator has no camera, so no picture."""
-    import cv2
+    from tests.pipeline.pose2d.reference import astronaut_video
 
-    from tests.pipeline.pose2d.reference import case_image, reference_cases
-
-    video = tmp_path / "astronaut.mp4"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 15.0, (512, 512))
-    for _ in range(30):
-        writer.write(case_image(reference_cases()[0]))
-    writer.release()
+    video = astronaut_video(tmp_path / "astronaut.mp4", 30)
     page.goto(server)
     httpx.post(
         f"{server}/api/source", json={"kind": "video", "path": str(video)}

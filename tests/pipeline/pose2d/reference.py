@@ -57,3 +57,23 @@ def assert_shoulders_on_their_own_side(body: np.ndarray, rig, case: dict) -> Non
         pixel = rig.color.project(rig.depth_to_color(body[joint]))
         near = np.linalg.norm(pixel - mirrored_pixel(case, own))
         assert near < 0.5 * np.linalg.norm(pixel - mirrored_pixel(case, other)), (joint, near)
+
+
+def astronaut_video(path: Path, frames: int, fps: float = 15.0, sway: float = 0.0) -> Path:
+    """The first reference case's photo (an astronaut facing the camera) as an mp4 of
+    ``frames`` frames, moved up to ``sway`` pixels side to side (a person standing still)."""
+    import cv2
+
+    image = case_image(reference_cases()[0])
+    height, width = image.shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
+    assert writer.isOpened()
+    for i in range(frames):
+        if sway:
+            shift = np.float32([[1, 0, sway * np.sin(i / 3)], [0, 1, 0]])
+            frame = cv2.warpAffine(image, shift, (width, height), borderMode=cv2.BORDER_REPLICATE)
+        else:
+            frame = image
+        writer.write(frame)
+    writer.release()
+    return path
