@@ -24,6 +24,7 @@ through the depth like the simulator's.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -199,17 +200,30 @@ def _replay(spec: SourceSpec) -> Source:
     return Source(_looped(frames), seq.fps)
 
 
-def color_frames(images: Iterator, fps: float) -> Iterator[Frame]:
+def color_frames(
+    images: Iterator, fps: float, clock: Callable[[], float] | None = None
+) -> Iterator[Frame]:
     """Ordinary images as frames: flipped into the Kinect's mirror image (the intrinsics are
-    centred, so they stay as they are)."""
+    centred, so they stay as they are). Timestamps are ``i / fps`` for a file's frames; a
+    camera's are read off ``clock`` as each image arrives, since the frames a slow worker
+    had no time for are missing from the count."""
     from pipeline.pose2d.webcam3d import webcam_intrinsics
 
-    rig = None
+    rig, start = None, None
     for i, bgr in enumerate(images):
+        if clock is None:
+            timestamp = i / fps
+        else:
+            now = clock()
+            start = now if start is None else start
+            timestamp = now - start
         if rig is None:
             rig = CameraRig(color=webcam_intrinsics(bgr.shape[1], bgr.shape[0]))
         yield Frame(
-            index=i, timestamp=i / fps, camera=rig, color=np.ascontiguousarray(bgr[:, ::-1])
+            index=i,
+            timestamp=timestamp,
+            camera=rig,
+            color=np.ascontiguousarray(bgr[:, ::-1]),
         )
 
 
@@ -244,7 +258,7 @@ def _webcam(spec: SourceSpec) -> Source:
         finally:
             capture.release()
 
-    return Source(color_frames(images(), fps), fps, paced=True)
+    return Source(color_frames(images(), fps, clock=time.monotonic), fps, paced=True)
 
 
 def _realsense(spec: SourceSpec) -> Source:

@@ -5,7 +5,7 @@ stall the web server's event loop or viser's thread. Per frame, in DESIGN.md's o
 
     source (app.sources) ─Frame─▶ [pose2d: BlazePose, only for colour-only or RGB-D frames]
       ─▶ Fuser.step (SDK skeleton + lift through depth) / step_observations (webcam-only 3D)
-      ─▶ LiveCoach.push (reps, scores, cues) ─▶ Ghost (template at the user's phase)
+      ─▶ LiveCoach.push_timed (reps, scores, cues) ─▶ Ghost (template at the user's phase)
       ─▶ out queue: {"type": "frame" | "rep" | "status", ...}
 
 The out queue is bounded: a frame that does not fit is dropped (the web side is behind and
@@ -63,20 +63,24 @@ class SourceStalled(Exception):
 
 
 class Pipeline:
-    """One source's per-frame state: fuser, live coach, ghost, 2D model if needed."""
+    """One source's per-frame state: fuser, live coach, ghost, 2D model if needed.
+
+    The live coach runs on its own 30 Hz grid, the templates' rate, whatever the source's
+    rate: frames are placed on it by their timestamps (:mod:`pipeline.coach.regrid`), so a
+    camera whose frames the worker could not all take, or a 60 Hz one, is coached in the
+    world's time."""
 
     def __init__(
         self,
         spec: SourceSpec,
         coach: Coach,
         library: TemplateLibrary,
-        fps: float,
         pose_model: str | None = None,
     ):
         self.spec = spec
         self.pose_model = pose_model
         self.fuser = Fuser()
-        self.live = LiveCoach(coach, fps)
+        self.live = LiveCoach(coach)
         self.ghost = Ghost(library)
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
@@ -106,19 +110,19 @@ class Pipeline:
         observations = observations_of(frame, self._model(frame).estimate)
         return self.fuser.step_observations(observations, frame.timestamp, frame.index)
 
-    def step(self, frame: Frame, captured: float) -> tuple[dict, dict | None]:
+    def step(self, frame: Frame, captured: float) -> tuple[dict, list[dict]]:
+        """The frame's message for the app, and the reps (or ``unknown`` results) it ends."""
         fused = self.fuse(frame)
         positions = np.asarray(fused.positions, dtype=np.float64)
         confidence = np.nan_to_num(np.asarray(fused.confidence, dtype=np.float64))
-        result = self.live.push(positions, confidence)
-        rep = None
-        if result is not None:
+        reps = []
+        for result, set_up in self.live.push_timed(positions, confidence, frame.timestamp):
             rep = result.to_json()
-            set_up = self.live.withdrawn  # the rep counted last was this one's set-up
-            if set_up is not None:
+            if set_up is not None:  # the rep counted last was this one's set-up
                 rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
             if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
+            reps.append(rep)
         ghost = self.ghost.step(self.exercise or self._any_exercise(), positions)
         message = {
             "type": "frame",
@@ -143,7 +147,7 @@ class Pipeline:
                 phase=ghost.phase,
                 template=ghost.template,
             )
-        return message, rep
+        return message, reps
 
     def _follows_recognition(self) -> bool:
         """The ghost shows the exercise recognition last named, except on the simulator
@@ -273,14 +277,14 @@ class Worker:
 
     def stream(self, spec: SourceSpec) -> None:
         source = open_source(spec)
-        reader = Reader(source.frames)
+        reader = Reader(source.frames, keep_latest=source.paced)
         try:
             self._stream(spec, source, reader)
         finally:
             reader.close()
 
     def _stream(self, spec: SourceSpec, source: Source, reader: Reader) -> None:
-        pipeline = Pipeline(spec, self.coach, self.library, source.fps, self.pose_model)
+        pipeline = Pipeline(spec, self.coach, self.library, self.pose_model)
         self.status(spec, "starting", fps=0.0)
         costs: deque[float] = deque(maxlen=90)
         delivered: deque[float] = deque(maxlen=90)
@@ -311,7 +315,7 @@ class Worker:
             checked = sanitised(frame)
             resized += checked.camera is not frame.camera
             try:
-                message, rep = pipeline.step(checked, captured)
+                message, reps = pipeline.step(checked, captured)
                 failures = 0
             except Exception:
                 skipped, failures = skipped + 1, failures + 1
@@ -323,7 +327,7 @@ class Worker:
             seen.append(bool(np.isfinite(message["positions"]).all(axis=1).mean() > 0.5))
             if not self.send(message, droppable=True):
                 dropped += 1
-            if rep is not None:
+            for rep in reps:
                 self.send({"type": "rep", "count": pipeline.live.count, **rep})
             if time.monotonic() - last_status >= STATUS_EVERY_S:
                 last_status = time.monotonic()
@@ -335,6 +339,7 @@ class Worker:
                     cost_ms=round(1000 * float(np.median(costs)), 2),
                     skipped=skipped,
                     dropped=dropped,
+                    missed=reader.missed,
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

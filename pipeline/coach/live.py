@@ -7,7 +7,10 @@ in a ring buffer long enough for the longest rep. With templates enrolled the re
 the :class:`~pipeline.coach.segmentation.TemplateSegmenter` (rebuilt when the library
 changes, so a new template needs no restart), without them by the template-free
 :class:`~pipeline.coach.segmentation.RepSegmenter`; the library is asked whether it changed
-every 0.5 s, not every frame (each ask reads the index's modification time).
+every 0.5 s, not every frame (each ask reads the index's modification time). Frames that come
+at their own times (a camera, with frames the worker had no time for) are pushed with their
+timestamps (``push_timed``) and put on the coach's own ``fps`` grid first
+(:mod:`~pipeline.coach.regrid`), so time in the coach is time in the world.
 
 A rep is a span the segmenter cuts that the coach recognises: an ``unknown`` result is
 returned (the worker shows its cue) but is not a rep, so walking into position, fidgeting
@@ -33,6 +36,7 @@ import numpy as np
 from pipeline.coach.coach import UNKNOWN, Coach, RepResult
 from pipeline.coach.features import Features, compute_features
 from pipeline.coach.hysteresis import RepSpan, SegmenterConfig
+from pipeline.coach.regrid import COACH_FPS, Regridder
 from pipeline.coach.segmentation import MotionAxis, RepSegmenter, TemplateSegmenter
 from pipeline.coach.travel import floor_places, walked
 
@@ -45,7 +49,7 @@ class LiveCoach:
     """Segment and score a live stream; ``push`` once per frame."""
 
     def __init__(
-        self, coach: Coach, fps: float = 30.0, config: SegmenterConfig | None = None
+        self, coach: Coach, fps: float = COACH_FPS, config: SegmenterConfig | None = None
     ) -> None:
         self.coach = coach
         self.fps = fps
@@ -60,6 +64,7 @@ class LiveCoach:
         self._segmenter: RepSegmenter | TemplateSegmenter | None = None
         self._origin = 0  # stream frame of the current segmenter's first frame
         self._check_every = max(1, int(CHECK_SECONDS * fps))
+        self._grid = Regridder(fps)
 
     @property
     def count(self) -> int:
@@ -69,6 +74,30 @@ class LiveCoach:
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
         values = compute_features(positions[None], confidence[None]).values[0]
         return self.push_features(values, floor_places(positions[None], confidence[None])[0])
+
+    def push_timed(
+        self, positions: np.ndarray, confidence: np.ndarray, timestamp: float
+    ) -> list[tuple[RepResult, RepResult | None]]:
+        """One frame taken at ``timestamp`` s, on the coach's grid: the results of the grid
+        rows it completes (usually one or none), each with the rep it took back
+        (``withdrawn``)."""
+        values = compute_features(positions[None], confidence[None]).values[0]
+        return self.push_features_at(
+            timestamp, values, floor_places(positions[None], confidence[None])[0]
+        )
+
+    def push_features_at(
+        self, timestamp: float, values: np.ndarray, place: np.ndarray | None = None
+    ) -> list[tuple[RepResult, RepResult | None]]:
+        """:meth:`push_timed` for one frame's features (C,) and place (5,)."""
+        width = len(values)
+        frame = np.concatenate([values, NOWHERE if place is None else place])
+        results = []
+        for row in self._grid.rows(timestamp, frame):
+            result = self.push_features(row[:width], row[width:])
+            if result is not None:
+                results.append((result, self.withdrawn))
+        return results
 
     def push_features(
         self, values: np.ndarray, place: np.ndarray | None = None

@@ -101,7 +101,7 @@ def test_a_plugin_pose_model_serves_rgbd_frames_and_blazepose_the_rest(templates
     plugin = str(config(tmp_path, "simcc", "m.onnx"))
     library = TemplateLibrary(templates)
     spec = SourceSpec.model_construct(kind="video")
-    pipeline = Pipeline(spec, Coach(library), library, 30.0, plugin)
+    pipeline = Pipeline(spec, Coach(library), library, plugin)
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=1, seed=2))
     frame = next(session.frames()).frame
     size = (frame.camera.color.height, frame.camera.color.width, 3)
@@ -128,13 +128,13 @@ def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recogni
     for template in library.templates("standing_shoulder_abduction"):
         library.remove(template.id)  # the default library holds every simulator exercise
     spec = SourceSpec(kind="sim", exercise="standing_shoulder_abduction")
-    pipeline = Pipeline(spec, Coach(library), library, 30.0)
+    pipeline = Pipeline(spec, Coach(library), library)
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=3, seed=5))
     messages, reps = [], []
     for sim in session.frames():
-        message, rep = pipeline.step(sim.frame, 0.0)
+        message, ended = pipeline.step(sim.frame, 0.0)
         messages.append(message)
-        reps += [] if rep is None else [rep]
+        reps += ended
     assert reps and reps[0]["exercise"] == "deep_squat"
     first = reps[0]["end_frame"]
     assert all("ghost" not in m for m in messages[:first])
@@ -153,12 +153,39 @@ def test_the_worker_tells_the_app_which_rep_the_next_one_took_back(templates):
 
     library = TemplateLibrary(templates)
     spec = SourceSpec(kind="sim", exercise="sit_to_stand")
-    pipeline = Pipeline(spec, Coach(library), library, 30.0)
+    pipeline = Pipeline(spec, Coach(library), library)
     reps = []
     for frame in islice(open_source(spec).frames, 200):
-        _, rep = pipeline.step(frame, 0.0)
-        reps += [] if rep is None else [rep]
+        reps += pipeline.step(frame, 0.0)[1]
     set_up, first = reps
     assert first["exercise"] == "sit_to_stand"
     assert first["withdraws"] == {k: set_up[k] for k in ("start_frame", "end_frame")}
     assert pipeline.live.count == 1
+
+
+def test_frames_the_worker_had_no_time_for_leave_the_reps_where_and_as_long_as_they_were(
+    templates,
+):
+    """A camera's frames taken about 12 times a second out of 30, as a slow worker takes
+    them: the same reps as with every frame, their frames and tempo the world's (before the
+    coach's grid, tempo came out at 12/30 of the truth and the frames in frames taken)."""
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+
+    library = TemplateLibrary(templates)
+    spec = SourceSpec(kind="sim", exercise="deep_squat")
+    frames = [
+        s.frame
+        for s in SimulatedSession(SessionSpec(exercise="deep_squat", reps=3, seed=5)).frames()
+    ]
+    every = Pipeline(spec, Coach(library), library)
+    full = [rep for f in frames for rep in every.step(f, 0.0)[1]]
+    rng = np.random.default_rng(2)
+    taken = np.unique((np.cumsum(rng.uniform(0.8, 1.2, len(frames)) / 12) * 30).astype(int))
+    slow = Pipeline(spec, Coach(library), library)
+    missed = [rep for i in taken[taken < len(frames)] for rep in slow.step(frames[i], 0.0)[1]]
+    assert [r["exercise"] for r in missed] == [r["exercise"] for r in full] == ["deep_squat"] * 3
+    for a, b in zip(missed, full, strict=True):
+        assert abs(a["end_frame"] - b["end_frame"]) <= 10
+        assert a["tempo_s"] == pytest.approx(b["tempo_s"], rel=0.2)

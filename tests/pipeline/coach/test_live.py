@@ -44,6 +44,45 @@ def test_live_stream_counts_and_scores_reps_as_they_end(tmp_path):
     assert live.push(np.full((15, 3), np.nan), np.zeros(15)) is None
 
 
+def _sdk_stream(spec: SessionSpec) -> tuple[np.ndarray, np.ndarray, SimulatedSession]:
+    session = SimulatedSession(spec)
+    positions, confidence = KINECT_V2_25.to_kinefit15(
+        session.skeleton.astype(float), (session.skeleton_state > 0) * 1.0
+    )
+    return positions, confidence, session
+
+
+def test_frames_pushed_with_their_times_at_the_grids_rate_give_the_same_reps(tmp_path):
+    lib = _squat_library(tmp_path)
+    positions, confidence, _ = _sdk_stream(SessionSpec(exercise="deep_squat", reps=3, seed=7))
+    untimed, timed = LiveCoach(Coach(lib)), LiveCoach(Coach(lib))
+    events = []
+    for i, (p, c) in enumerate(zip(positions, confidence, strict=True)):
+        result = untimed.push(p, c)
+        ended = timed.push_timed(p, c, i / 30)
+        assert [r for r, _ in ended] == ([] if result is None else [result])
+        events += ended
+    assert timed.count == 3 and all(set_up is None for _, set_up in events)
+
+
+def test_a_camera_whose_frames_were_missed_is_coached_in_the_worlds_time(tmp_path):
+    """A worker that kept up with about 12 of a 30 Hz camera's frames a second: each rep is
+    counted, ends where it ended and takes as long as it took."""
+    lib = _squat_library(tmp_path)
+    positions, confidence, session = _sdk_stream(SessionSpec(exercise="deep_squat", reps=4, seed=7))
+    rng = np.random.default_rng(1)
+    taken = np.unique((np.cumsum(rng.uniform(0.8, 1.2, 400) / 12) * 30).astype(int))
+    taken = taken[taken < len(positions)]
+    live = LiveCoach(Coach(lib))
+    for i in taken:
+        live.push_timed(positions[i], confidence[i], i / 30)
+    assert live.count == 4
+    for result, (start, end) in zip(live.results, session.motion.reps, strict=True):
+        assert result.exercise == "deep_squat"
+        assert abs(result.end_frame - end) <= 15  # grid rows are 30 Hz frames
+        assert result.tempo_s == pytest.approx((end - start + 1) / 30, rel=0.25)
+
+
 def test_the_library_is_asked_twice_a_second_and_a_new_template_counts_from_then(tmp_path):
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=1))

@@ -462,6 +462,32 @@ def test_joined_real_reps_of_a_new_subject_are_counted(
     assert len(live.results) == len(test) == 10
 
 
+@pytest.mark.parametrize(
+    ("exercise", "subject", "correct"),
+    [
+        ("sit_to_stand", 2, True),
+        ("side_lunge", 2, False),
+        ("standing_active_straight_leg_raise", 5, False),
+    ],
+)
+def test_joined_real_reps_with_frames_missed_are_counted_on_the_grid(
+    uiprmd_reps, coach_without, exercise, subject, correct
+):
+    """The ten reps as a worker keeping up with about 12 frames a second would take them
+    from a 30 Hz camera, pushed with their times. Pushed as they came, as if 30 Hz, these
+    streams were counted 0, 8 and 8 (too fast for every template); over all 100 streams
+    the exact count was 0.77 so, 0.87 at their mean rate and 0.98 on the grid."""
+    test = _stream(uiprmd_reps, exercise, subject, correct)
+    values = np.concatenate([r.values for r in test])
+    rng = np.random.default_rng(0)
+    taken = np.unique((np.cumsum(rng.uniform(0.8, 1.2, len(values)) / 12) * 30).astype(int))
+    live = LiveCoach(coach_without(subject))
+    for i in taken[taken < len(values)]:
+        live.push_features_at(i / 30, values[i])
+    live.flush()
+    assert len(live.results) == len(test) == 10
+
+
 def test_a_set_alternating_sides_counts_every_rep(library):
     """Right, left, right...: before, the other side's reps waited for the focus to move
     (three of them) and only the focus side's counted."""
