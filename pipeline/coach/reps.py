@@ -19,6 +19,7 @@ from pipeline.coach.coach import Coach, RepResult
 from pipeline.coach.features import compute_features
 from pipeline.coach.hysteresis import RepSpan, SegmenterConfig
 from pipeline.coach.live import LiveCoach
+from pipeline.coach.regrid import COACH_FPS, on_grid
 from pipeline.coach.rest_search import split_by_rest
 from pipeline.coach.segmentation import segment
 from pipeline.coach.templates import Template
@@ -37,9 +38,20 @@ def split_reps(seq: SkeletonSequence) -> list[tuple[int, int]]:
     or one still going at the file's end: a set begun from a set-up pose it never returns
     to), at returns to the set's own resting pose (:mod:`pipeline.coach.rest_search`); the
     whole file when neither finds a set. A walk (walking into view first) is no rep
-    (:mod:`pipeline.coach.travel`)."""
+    (:mod:`pipeline.coach.travel`). The file is cut on the coach's 30 Hz grid
+    (:mod:`pipeline.coach.regrid`); the reps are its own frames again: UI-PRMD's 100 joined
+    10-rep streams at 10 Hz were cut into ten reps in 0.79 of streams at their own rate, 0.86
+    on the grid (0.85 at the 30 Hz they were recorded at)."""
     values, places = _features_and_places(seq)
-    return split_features(values, seq.fps, places)
+    spans = split_features(on_grid(values, seq.fps), COACH_FPS, on_grid(places, seq.fps))
+    return [(_file_frame(a, seq), _file_frame(b, seq)) for a, b in spans]
+
+
+def _file_frame(row: int, seq: SkeletonSequence) -> int:
+    """The frame of ``seq`` at a row of the coach's grid."""
+    if seq.fps == COACH_FPS:
+        return row
+    return min(round(row * seq.fps / COACH_FPS), seq.n_frames - 1)
 
 
 def _features_and_places(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
@@ -121,16 +133,34 @@ def _recut(
 def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> list[RepResult]:
     """Score every rep of ``seq`` frame by frame as live: the reps the live coach counts, so
     a movement recognised as no exercise (``unknown``) is not listed, as it is not counted
-    live (:mod:`pipeline.coach.live`). With ``whole``, one result: ``seq`` as one rep, or,
-    when it holds a set, the set judged by its reps (:func:`judge_set`)."""
-    live = LiveCoach(coach, seq.fps)
-    live.push_sequence(*_features_and_places(seq))
+    live (:mod:`pipeline.coach.live`). As live, the frames go on the coach's 30 Hz grid
+    (:mod:`pipeline.coach.regrid`), and the reps' frames are the file's again: UI-PRMD's
+    joined 10-rep streams (leave-one-subject-out) taken at 10 Hz instead of their 30 were
+    counted exactly in 0.82 of streams cut at their own rate, 0.96 on the grid (30 Hz: 0.97),
+    the counted reps' form judged right 0.64 and 0.78; at 15 Hz 0.89 and 0.98. With
+    ``whole``, one result: ``seq`` as one rep, or, when it holds a set, the set judged by
+    its reps (:func:`judge_set`)."""
+    live = LiveCoach(coach)
+    for i, (values, place) in enumerate(zip(*_features_and_places(seq), strict=True)):
+        live.push_features_at(i / seq.fps, values, place)
     live.flush()
+    reps = [_in_file_frames(r, seq) for r in live.results]
     if not whole:
-        return live.results
-    if len(live.results) >= SET_REPS:
-        return [judge_set(live.results, seq.n_frames)]
+        return reps
+    if len(reps) >= SET_REPS:
+        return [judge_set(reps, seq.n_frames)]
     return [coach.score_sequence(seq)]
+
+
+def _in_file_frames(rep: RepResult, seq: SkeletonSequence) -> RepResult:
+    """``rep``, cut on the live coach's grid, in the file's own frames."""
+    if seq.fps == COACH_FPS:
+        return rep
+    return replace(
+        rep,
+        start_frame=_file_frame(rep.start_frame, seq),
+        end_frame=_file_frame(rep.end_frame, seq),
+    )
 
 
 def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:

@@ -162,3 +162,26 @@ def test_one_persons_kimore_library_names_each_sets_reps_its_own_exercise(
     names = [r.exercise for r in score_file(Coach(library), sets[number])]
     assert len(names) >= 4
     assert sum(name != f"kimore_{number}" for name in names) <= 1
+
+
+def test_templates_recorded_at_another_rate_are_compared_in_the_worlds_time(tmp_path):
+    """The same people's squats enrolled from 15 Hz recordings score a 30 Hz set as the
+    30 Hz recordings do: each template goes on the coach's 30 Hz grid."""
+    full = _squat_library(tmp_path / "30")
+    half = TemplateLibrary(tmp_path / "15", create=True)
+    for template in full.templates():
+        seq = full.sequence(template)
+        low = SkeletonSequence(15.0, seq.layout, seq.positions[::2], seq.confidence[::2])
+        half.add(low, "deep_squat", group=template.group)
+    positions, confidence, _ = _sdk_stream(SessionSpec(exercise="deep_squat", reps=3, seed=7))
+    results = {}
+    for name, lib in (("30", full), ("15", half)):
+        live = LiveCoach(Coach(lib))
+        for p, c in zip(positions, confidence, strict=True):
+            live.push(p, c)
+        results[name] = live.results
+    assert len(results["15"]) == len(results["30"]) == 3
+    for a, b in zip(results["15"], results["30"], strict=True):
+        assert a.exercise == b.exercise == "deep_squat"
+        assert abs(a.end_frame - b.end_frame) <= 5
+        assert a.distance == pytest.approx(b.distance, rel=0.3)

@@ -103,3 +103,19 @@ def test_a_press_set_begun_with_the_arms_hanging_is_enrolled_rep_by_rep(exercise
     for (start, end), (first, last) in zip(session.motion.reps, cut, strict=True):
         assert first <= (start + end) // 2 <= last
         assert last - first + 1 >= 0.6 * (end - start + 1)
+
+
+def test_a_real_set_recorded_at_10_hz_is_cut_into_its_reps_in_its_own_frames(uiprmd_dir):
+    """Enrolling a file at a third of the templates' rate: it is cut on the coach's 30 Hz
+    grid (at 10 Hz as it is, this set of ten internal-external rotations was cut in 3)."""
+    from pipeline.io import read_sequence
+
+    paths = sorted(uiprmd_dir.glob("correct/Positions/m09_s02_e*_positions.txt*"))
+    seqs = [read_sequence(str(p)).to_kinefit15() for p in paths]
+    positions = np.concatenate([s.positions for s in seqs])[::3]
+    confidence = np.concatenate([s.confidence for s in seqs])[::3]
+    cut = split_reps(SkeletonSequence(10.0, "kinefit15", positions, confidence))
+    assert len(seqs) == len(cut) == 10
+    ends = np.cumsum([len(s.positions) for s in seqs]) / 3  # where each true rep ends, 10 Hz
+    assert all(abs(b - end) <= 10 for (_, b), end in zip(cut, ends, strict=True))
+    assert all(0 <= a < b < len(positions) for a, b in cut)

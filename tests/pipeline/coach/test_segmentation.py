@@ -12,9 +12,11 @@ from pipeline.coach.features import DIRECTION_COLUMNS, Features, compute_feature
 from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
+from pipeline.coach.reps import score_file
 from pipeline.coach.segmentation import TemplateSegmenter, motion_axes
 from pipeline.coach.sides import one_side
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.io import read_sequence
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -486,6 +488,20 @@ def test_joined_real_reps_with_frames_missed_are_counted_on_the_grid(
         live.push_features_at(i / 30, values[i])
     live.flush()
     assert len(live.results) == len(test) == 10
+
+
+def test_a_real_set_recorded_at_10_hz_is_counted_in_its_own_frames(uiprmd_reps, coach_without):
+    """``kinefit score`` on a file at a third of the templates' rate: its frames go on the
+    coach's 30 Hz grid (counted at 10 Hz as they are, this set gave 8 reps), and the reps
+    are named by the file's own frames."""
+    test = _stream(uiprmd_reps, "standing_active_straight_leg_raise", 5, True)
+    seqs = [read_sequence(r.path).to_kinefit15() for r in test]
+    positions = np.concatenate([s.positions for s in seqs])[::3]
+    confidence = np.concatenate([s.confidence for s in seqs])[::3]
+    reps = score_file(coach_without(5), SkeletonSequence(10.0, "kinefit15", positions, confidence))
+    assert len(reps) == 10
+    ends = np.cumsum([len(s.positions) for s in seqs]) / 3  # where each true rep ends, 10 Hz
+    assert all(abs(r.end_frame - end) <= 10 for r, end in zip(reps, ends, strict=True))
 
 
 def test_a_set_alternating_sides_counts_every_rep(library):
