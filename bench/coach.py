@@ -7,7 +7,8 @@ the rep is never one of the templates. Without ../shared/data the simulator prov
 exercises instead. As the same-process reference it times the paper's per-channel DTW
 (``paper_dtw``) of one rep against the same 50 templates. ``live_ms_per_frame`` is the
 whole live path (``LiveCoach``: template segmenter with 20 detectors, recognition while it
-looks for the exercise, scoring at every rep's end) over the scored reps joined end to end.
+looks for the exercise, scoring at every rep's end; frames placed on the coach's 30 Hz grid
+by their times, as the worker pushes them) over the scored reps joined end to end.
 
     python bench/coach.py [--quick]
 
@@ -103,8 +104,8 @@ def main() -> None:
     segment_ms = (time.perf_counter() - t) / len(stream) * 1000
     live = LiveCoach(coach)
     t = time.perf_counter()
-    for row in stream:
-        live.push_features(row)
+    for i, row in enumerate(stream):
+        live.push_features_at(i / 30, row)  # as the worker pushes: by time, onto the grid
     live_ms = (time.perf_counter() - t) / len(stream) * 1000
 
     score_ms, paper_ms = [], []
