@@ -46,7 +46,8 @@ NOWHERE = np.full(5, np.nan)  # a frame pushed without positions: no travel meas
 
 
 class LiveCoach:
-    """Segment and score a live stream; ``push`` once per frame."""
+    """Segment and score a live stream; ``push`` once per frame (``push_timed`` for frames
+    that come at their own times: a camera's)."""
 
     def __init__(
         self, coach: Coach, fps: float = COACH_FPS, config: SegmenterConfig | None = None
