@@ -4,7 +4,8 @@ INPUT: the signed mean difference rep − template per feature channel (C,) alon
 path, how far correct people usually differ from each other in each channel (C,), whether
 the rep was matched mirrored, and the error example it was nearest to (if any). OUTPUT: up
 to ``MAX_CUES`` short sentences such as "left knee: bend about 15° more" or "keep the trunk
-more upright".
+more upright"; two directions of one body part make one cue ("right forearm: about 5°
+higher and 5° further forward").
 
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
 ``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
@@ -122,7 +123,19 @@ def describe(
             continue
         sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
         if sentence is not None and sentence not in cues:
-            cues.append(sentence)
+            _add(cues, sentence)
     if not cues:
         cues.append("good rep" if standard else "close to the template, but not quite: slow down")
     return cues
+
+
+def _add(cues: list[str], sentence: str) -> None:
+    """``sentence`` as a cue of its own, or joined to the cue about the same body part in
+    the same words: "right forearm: about 5° higher and 5° further forward", not that
+    part named twice."""
+    part, sep, rest = sentence.partition(": about ")
+    for i, cue in enumerate(cues):
+        if sep and cue.startswith(part + sep):
+            cues[i] = f"{cue} and {rest}"
+            return
+    cues.append(sentence)

@@ -50,6 +50,15 @@ def test_sides_swap_back_for_a_mirrored_match():
     assert cues == ["left arm: raise it about 30° higher"]
 
 
+def test_two_directions_of_one_part_make_one_cue_and_leave_room_for_another():
+    diff = _diff(right_forearm_y=-0.3, right_forearm_z=0.25, left_knee_angle=0.2)
+    cues = describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == [
+        "right forearm: about 15° higher and 15° further back",
+        "left knee: bend about 10° more",
+    ]
+
+
 def test_missing_channels_never_make_a_cue():
     diff = _diff(left_knee_angle=0.3)
     diff[CHANNELS.index("trunk_z")] = np.nan
