@@ -340,6 +340,7 @@ class Worker:
                     skipped=skipped,
                     dropped=dropped,
                     missed=reader.missed,
+                    source_fps=round(source.fps, 1),
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

@@ -100,6 +100,18 @@ function showBanner(status) {
   $("banner").className = `banner ${lines.length ? "" : "hidden"} ${["error", "restarting", "offline"].includes(status.state) ? "err" : ""}`;
 }
 
+// A camera faster than this computer: the worker takes only some of its frames (the rest
+// are "missed"). The coach still times reps by the camera's clock, but the user should know.
+function showFps(status) {
+  const pill = $("fps");
+  const behind = status.missed > 0 && status.source_fps > 0 && status.fps < 0.9 * status.source_fps;
+  pill.textContent = behind ? `${status.fps} of ${status.source_fps} fps` : `${status.fps} fps`;
+  pill.title = behind
+    ? `This computer keeps up with ${status.fps} of the camera's ${status.source_fps} frames a second; the rest are skipped, and reps are still timed by the camera's clock.`
+    : "";
+  pill.classList.toggle("warn", behind);
+}
+
 let lastStatus = { state: "starting" };
 function onStatus(status) {
   lastStatus = status;
@@ -107,7 +119,7 @@ function onStatus(status) {
   $("state").textContent = text;
   $("state").className = `pill ${colour}`;
   if (status.label) $("source-label").textContent = status.label;
-  if (status.fps != null) $("fps").textContent = `${status.fps} fps`;
+  if (status.fps != null) showFps(status);
   showBanner(status);
   if (status.session != null && status.session !== currentSession) { currentSession = status.session; loadSessions(); }
 }

@@ -37,6 +37,8 @@ def test_a_replay_with_holes_streams_frames_and_scores_reps(templates, tmp_path)
     assert any(f.get("ghost") is not None for f in frames)
     assert [r["count"] for r in kinds(messages, "rep")][:2] == [1, 2]
     assert all(r["exercise"] == "deep_squat" for r in kinds(messages, "rep"))
+    running = [m for m in kinds(messages, "status") if m["state"] == "running"]
+    assert running and all(m["source_fps"] == 60.0 and m["missed"] == 0 for m in running)
 
 
 def test_a_failing_source_is_reported_and_a_switch_recovers(templates, tmp_path):

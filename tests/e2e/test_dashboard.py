@@ -185,6 +185,32 @@ def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
     httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
 
 
+def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page):
+    """A status as the worker sends it when a camera gives 30 frames a second and the
+    worker takes 12 (the rest missed): the pill says so, in the warning colour, and goes
+    back to plain when the worker keeps up."""
+    page.goto(server)
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
+        timeout=TIMEOUT_MS,
+    )
+    behind = {"state": "running", "fps": 12.0, "source_fps": 30.0, "missed": 540}
+    shown = page.evaluate(  # read at once: the worker's own status comes every second
+        """status => {
+            onStatus({...lastStatus, ...status});
+            const pill = document.querySelector("#fps");
+            return {text: pill.textContent, cls: pill.className, title: pill.title};
+        }""",
+        behind,
+    )
+    assert shown["text"] == "12 of 30 fps" and "warn" in shown["cls"]
+    assert "keeps up with 12 of the camera's 30" in shown["title"]
+    page.wait_for_function(  # the simulator's own status: nothing missed
+        "() => /^[0-9.]+ fps$/.test(document.querySelector('#fps').textContent)"
+    )
+    assert "warn" not in page.locator("#fps").get_attribute("class")
+
+
 def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.goto(f"{server}/coach")
     page.locator("#templates tbody tr").first.wait_for(timeout=TIMEOUT_MS)
