@@ -42,11 +42,13 @@ from app.reader import Reader
 from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.floor import Floor, fit_floor
 from pipeline.frame import Frame
 
 STATUS_EVERY_S = 1.0
 PICTURE_EVERY_S = 0.1  # the camera's picture goes to the pages at most this often
 PICTURE_WIDTH = 320  # pixels: a corner of the dashboard, ~10 kB as JPEG
+FLOOR_EVERY_S = 2.0  # a depth image's floor is looked for this often (13 ms a look)
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
 MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of catching up
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
@@ -85,6 +87,8 @@ class Pipeline:
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
         self._pictured = -math.inf  # source time of the last picture sent
+        self.floor: Floor | None = None  # the floor the depth images show, last seen
+        self._floor_looked = -math.inf  # source time of the last look for it
 
     def _model(self, frame: Frame):
         """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
@@ -110,8 +114,18 @@ class Pipeline:
         observations = observations_of(frame, self._model(frame).estimate)
         return self.fuser.step_observations(observations, frame.timestamp, frame.index)
 
+    def look_for_floor(self, frame: Frame) -> None:
+        """Every :data:`FLOOR_EVERY_S`, the floor in the frame's depth image: the camera's
+        pitch, which the pages ask to be levelled (:mod:`pipeline.floor`). A look that finds
+        none (the person in front of it) keeps the floor last seen."""
+        if frame.depth is None or frame.timestamp - self._floor_looked < FLOOR_EVERY_S:
+            return
+        self._floor_looked = frame.timestamp
+        self.floor = fit_floor(frame.depth, frame.camera.depth) or self.floor
+
     def step(self, frame: Frame, captured: float) -> tuple[dict, list[dict]]:
         """The frame's message for the app, and the reps (or ``unknown`` results) it ends."""
+        self.look_for_floor(frame)
         fused = self.fuse(frame)
         positions = np.asarray(fused.positions, dtype=np.float64)
         confidence = np.nan_to_num(np.asarray(fused.confidence, dtype=np.float64))
@@ -158,6 +172,10 @@ class Pipeline:
     def _any_exercise(self) -> str | None:
         exercises = self.ghost.library.exercises()
         return exercises[0] if exercises else None
+
+
+def _rounded(degrees: float | None) -> float | None:
+    return None if degrees is None else round(degrees, 1) + 0.0  # no "-0.0"
 
 
 def picture(color: np.ndarray) -> bytes:
@@ -341,6 +359,8 @@ class Worker:
                     dropped=dropped,
                     missed=reader.missed,
                     source_fps=round(source.fps, 1),
+                    camera_pitch_deg=_rounded(pipeline.floor and pipeline.floor.pitch_deg),
+                    camera_roll_deg=_rounded(pipeline.floor and pipeline.floor.roll_deg),
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

@@ -1,6 +1,8 @@
 """The worker loop in a thread with plain queues: frames, reps, bad frames, failing sources,
 switching at run time. (The real server runs it in a spawned process: tests/e2e.)"""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from pydantic import ValidationError
@@ -39,6 +41,7 @@ def test_a_replay_with_holes_streams_frames_and_scores_reps(templates, tmp_path)
     assert all(r["exercise"] == "deep_squat" for r in kinds(messages, "rep"))
     running = [m for m in kinds(messages, "status") if m["state"] == "running"]
     assert running and all(m["source_fps"] == 60.0 and m["missed"] == 0 for m in running)
+    assert all(m["camera_pitch_deg"] is None for m in running)  # a skeleton file: no depth
 
 
 def test_a_failing_source_is_reported_and_a_switch_recovers(templates, tmp_path):
@@ -191,3 +194,26 @@ def test_frames_the_worker_had_no_time_for_leave_the_reps_where_and_as_long_as_t
     for a, b in zip(missed, full, strict=True):
         assert abs(a["end_frame"] - b["end_frame"]) <= 10
         assert a["tempo_s"] == pytest.approx(b["tempo_s"], rel=0.2)
+
+
+def test_the_worker_finds_the_cameras_pitch_from_the_floor_in_its_depth_images(templates):
+    """The simulator's level camera, then the same frames with the depth image of a camera
+    pitched 15° down: the pipeline's floor says so (the status's camera_pitch_deg)."""
+    from app.worker import FLOOR_EVERY_S, Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+    from tests.pipeline.test_floor import _floor_image
+
+    library = TemplateLibrary(templates)
+    pipeline = Pipeline(SourceSpec(kind="sim"), Coach(library), library)
+    frames = [
+        s.frame for s in SimulatedSession(SessionSpec(exercise="deep_squat", seed=2)).frames()
+    ]
+    pipeline.step(frames[0], 0.0)
+    assert abs(pipeline.floor.pitch_deg) < 0.5
+    pitched = _floor_image(1.1, 15.0)
+    first_after = {k: next(f for f in frames if f.timestamp >= k * FLOOR_EVERY_S) for k in (1, 2)}
+    pipeline.step(replace(first_after[1], depth=pitched), 0.0)
+    assert pipeline.floor.pitch_deg == pytest.approx(15.0, abs=0.5)
+    pipeline.step(replace(first_after[2], depth=np.zeros_like(pitched)), 0.0)
+    assert pipeline.floor.pitch_deg == pytest.approx(15.0, abs=0.5)  # none seen: kept
