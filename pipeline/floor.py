@@ -8,9 +8,10 @@ Why: the coach measures segment directions against the camera's +Y, which is up 
 level camera. Pitched, every direction tilts by as much (UI-PRMD, references from a level
 camera: standard-or-not judged right 0.775 level, 0.753 at 10°, 0.698 at 20°; see the
 README's camera guide). The Kinect SDK reports its floor plane (FloorClipPlane) for this
-reason; a RealSense camera reports none, but its depth image shows the floor. Levelling the
-coach by the body itself was tried and not kept (docs/coach-notes.md), so the worker reports
-the camera's pitch and the pages ask for a level camera.
+reason; a RealSense camera reports none, but its depth image shows the floor. The worker
+turns the fused skeleton by the floor's tilt (:meth:`Floor.levelling`), as a level camera
+would have seen it. Levelling by the body itself was tried and not kept: the body's
+standing axis moves with the exercise's stance (docs/coach-notes.md); the floor does not.
 
 Method: the lower half of the image, every 4th pixel, back-projected; RANSAC over planes
 through three of those points whose normal lies within :data:`MAX_TILT_DEG` of +Y (a floor,
@@ -48,6 +49,22 @@ class Floor:
     def roll_deg(self) -> float:
         """How far the camera is turned about its optical axis, degrees."""
         return float(np.degrees(np.arctan2(self.normal[0], self.normal[1])))
+
+    @property
+    def tilt_deg(self) -> float:
+        """How far the floor's normal is from the camera's +Y, degrees."""
+        return float(np.degrees(np.arccos(np.clip(self.normal[1], -1.0, 1.0))))
+
+    def levelling(self) -> np.ndarray:
+        """The rotation (3, 3) of camera space, about the camera, by the shortest way that
+        turns the floor's normal onto +Y: camera space as a level camera would see it."""
+        up = np.array([0.0, 1.0, 0.0])
+        axis = np.cross(self.normal, up)
+        s, c = float(np.linalg.norm(axis)), float(self.normal @ up)
+        if s < 1e-12:
+            return np.eye(3)
+        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        return np.eye(3) + k + k @ k * ((1.0 - c) / s**2)
 
 
 def fit_floor(depth_mm: np.ndarray, intrinsics: Intrinsics) -> Floor | None:

@@ -89,17 +89,15 @@ function onFrame(frame) {
 }
 
 let templateProblems = [];
-// Beyond this the camera's tilt is told: the coach measures lean against the camera's up
-// (UI-PRMD: standard-or-not judged right 0.775 level, 0.753 at 10°, 0.698 at 20°).
-const LEVEL_DEG = 5;
-
+// A pitched RGB-D camera: the worker levels the skeleton by the floor its depth image shows
+// (the coach measures a lean against the floor's up); the source pill says so on hover.
 function cameraTilt(status) {
   const pitch = status.camera_pitch_deg ?? 0, roll = status.camera_roll_deg ?? 0;
   const how = [];
-  if (Math.abs(pitch) > LEVEL_DEG) how.push(`pitched ${Math.round(Math.abs(pitch))}° ${pitch > 0 ? "down" : "up"}`);
-  if (Math.abs(roll) > LEVEL_DEG) how.push(`tilted ${Math.round(Math.abs(roll))}° to one side`);
-  if (!how.length) return null;
-  return `The camera is ${how.join(" and ")} (its depth image shows the floor). The coach measures a lean against the camera's up: level the camera, or record your references with it as it is.`;
+  if (Math.abs(pitch) >= 1) how.push(`pitched ${Math.round(Math.abs(pitch))}° ${pitch > 0 ? "down" : "up"}`);
+  if (Math.abs(roll) >= 1) how.push(`tilted ${Math.round(Math.abs(roll))}° to one side`);
+  if (!how.length) return status.camera_pitch_deg == null ? "" : "The camera is level (its depth image shows the floor).";
+  return `The camera is ${how.join(" and ")}: the skeleton is levelled by the floor its depth image shows.`;
 }
 
 function showBanner(status) {
@@ -108,8 +106,6 @@ function showBanner(status) {
   if (status.state === "stalled") lines.push(`No frame from ${status.label || "the source"} for ${Math.round(status.stalled_s || 0)} s; waiting for it (it is reopened after 15 s).`);
   if (status.state === "offline") lines.push("The server does not answer; the page reconnects by itself.");
   if (templateProblems.length) lines.push(`${templateProblems.length} template file(s) skipped: ${templateProblems[0]}`);
-  const tilt = status.state === "running" ? cameraTilt(status) : null;
-  if (tilt) lines.push(tilt);
   $("banner").textContent = lines.join(" — ");
   $("banner").className = `banner ${lines.length ? "" : "hidden"} ${["error", "restarting", "offline"].includes(status.state) ? "err" : ""}`;
 }
@@ -133,6 +129,7 @@ function onStatus(status) {
   $("state").textContent = text;
   $("state").className = `pill ${colour}`;
   if (status.label) $("source-label").textContent = status.label;
+  $("source-label").title = cameraTilt(status);
   if (status.fps != null) showFps(status);
   showBanner(status);
   if (status.session != null && status.session !== currentSession) { currentSession = status.session; loadSessions(); }

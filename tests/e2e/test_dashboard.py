@@ -211,25 +211,28 @@ def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page
     assert "warn" not in page.locator("#fps").get_attribute("class")
 
 
-def test_a_pitched_camera_is_told_to_be_levelled(server, page):
+def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     """A status as the worker sends it when the depth image's floor shows the camera
-    pitched 15° down: the banner says so; the simulator's level camera says nothing."""
+    pitched 15° down: the source pill says on hover that the skeleton is levelled; the
+    simulator's own (level) status says the camera is level."""
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
         timeout=TIMEOUT_MS,
     )
-    assert page.locator("[data-testid=banner]").is_hidden()
-    banner = page.evaluate(  # read at once: the worker's own status comes every second
+    title = page.evaluate(  # read at once: the worker's own status comes every second
         """status => {
             onStatus({...lastStatus, ...status});
-            return document.querySelector("[data-testid=banner]").textContent;
+            return document.querySelector("#source-label").title;
         }""",
         {"state": "running", "camera_pitch_deg": 15.2, "camera_roll_deg": 0.4},
     )
-    assert banner.startswith("The camera is pitched 15° down")
-    assert "level the camera, or record your references" in banner
-    page.locator("[data-testid=banner]").wait_for(state="hidden", timeout=TIMEOUT_MS)
+    assert title.startswith("The camera is pitched 15° down: the skeleton is levelled")
+    page.wait_for_function(
+        "() => document.querySelector('#source-label').title.startsWith('The camera is level')",
+        timeout=TIMEOUT_MS,
+    )
+    assert page.locator("[data-testid=banner]").is_hidden()
 
 
 def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
