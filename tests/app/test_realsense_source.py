@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -177,3 +179,34 @@ def test_without_librealsense_the_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyrealsense2", None)  # as if not installed
     with pytest.raises(KinefitError, match=r"pip install -e '\.\[realsense\]'"):
         open_source(SourceSpec(kind="realsense"))
+
+
+@pytest.mark.parametrize(("pitch", "roll"), [(15.0, 0.0), (-10.0, 6.0)])
+def test_a_pitched_cameras_floor_is_found_through_librealsenses_conventions(templates, pitch, roll):
+    """The depth of a bare floor 1.1 m below a camera pitched down (positive) and rolled,
+    rendered in librealsense's axes (x right, y down, z forward), written by its recorder
+    and played back: the floor the worker finds says the same pitch and roll, signs and
+    all, once the source has turned the images into the pipeline's conventions."""
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+
+    p, r = np.radians(pitch), np.radians(roll)
+    up = TURN @ [np.sin(r) * np.cos(p), np.cos(r) * np.cos(p), -np.sin(p)]  # in rs axes
+    u, v = np.meshgrid(np.arange(640), np.arange(480))
+    rays = np.stack([(u - DEPTH.ppx) / DEPTH.fx, (v - DEPTH.ppy) / DEPTH.fy, np.ones(u.shape)], -1)
+    along = rays @ up
+    with np.errstate(divide="ignore"):
+        z = np.where(along < 0, -1.1 / along, 0.0)
+    depth = np.where(z < 8.0, z * 1000, 0).astype(np.uint16)
+    color = np.full((480, 640, 3), 128, np.uint8)
+    with tempfile.TemporaryDirectory() as folder:
+        path = write_recording(
+            Path(folder) / "floor.db3", [color] * 5, [depth] * 5, COLOR, DEPTH, TILTED
+        )
+        frame = next(RealSenseStream(str(path)).frames())
+    library = TemplateLibrary(templates)
+    pipeline = Pipeline(SourceSpec(kind="realsense"), Coach(library), library)
+    pipeline.look_for_floor(frame)
+    assert pipeline.floor.pitch_deg == pytest.approx(pitch, abs=0.5)
+    assert pipeline.floor.roll_deg == pytest.approx(roll, abs=0.5)
