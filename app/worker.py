@@ -42,14 +42,12 @@ from app.reader import Reader
 from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
-from pipeline.floor import Floor, fit_floor
+from pipeline.floor import FloorTracker
 from pipeline.frame import Frame
 
 STATUS_EVERY_S = 1.0
 PICTURE_EVERY_S = 0.1  # the camera's picture goes to the pages at most this often
 PICTURE_WIDTH = 320  # pixels: a corner of the dashboard, ~10 kB as JPEG
-FLOOR_EVERY_S = 2.0  # a depth image's floor is looked for this often (13 ms a look)
-FLOOR_MOVED_DEG = 1.0  # a floor further than this from the one held: the camera was moved
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
 MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of catching up
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
@@ -88,9 +86,7 @@ class Pipeline:
         self.exercise: str | None = spec.exercise if spec.kind == "sim" else None
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
         self._pictured = -math.inf  # source time of the last picture sent
-        self.floor: Floor | None = None  # the floor the depth images show, last seen
-        self._floor_looked = -math.inf  # source time of the last look for it
-        self._levelling: np.ndarray | None = None  # the floor's rotation, when not level
+        self.floor = FloorTracker()  # the floor the depth images show: the camera's tilt
 
     def _model(self, frame: Frame):
         """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
@@ -116,39 +112,19 @@ class Pipeline:
         observations = observations_of(frame, self._model(frame).estimate)
         return self.fuser.step_observations(observations, frame.timestamp, frame.index)
 
-    def look_for_floor(self, frame: Frame) -> None:
-        """Every :data:`FLOOR_EVERY_S`, the floor in the frame's depth image
-        (:mod:`pipeline.floor`). It is held until one further than :data:`FLOOR_MOVED_DEG`
-        from it is seen (the camera was moved), so the fit's noise does not shake the
-        skeleton; a look that finds none (the person in front of it) keeps it too."""
-        if frame.depth is None or frame.timestamp - self._floor_looked < FLOOR_EVERY_S:
-            return
-        self._floor_looked = frame.timestamp
-        seen = fit_floor(frame.depth, frame.camera.depth)
-        if seen is None:
-            return
-        held = self.floor
-        if (
-            held is None
-            or np.degrees(np.arccos(min(1.0, seen.normal @ held.normal))) > FLOOR_MOVED_DEG
-        ):
-            self.floor = seen
-            self._levelling = seen.levelling() if seen.tilt_deg > FLOOR_MOVED_DEG else None
-
-    def levelled(self, positions: np.ndarray) -> np.ndarray:
+    def levelled(self, frame: Frame, positions: np.ndarray) -> np.ndarray:
         """Fused positions as a level camera would see them, turned about the camera by the
-        floor's tilt: a pitched camera's skeleton stands upright for the avatar, and the
-        coach measures a lean against the floor's up, as its references were (UI-PRMD,
-        references from a level camera, form judged right 0.775 level, 0.753 at 10° of
-        pitch, 0.698 at 20°). A tilt under :data:`FLOOR_MOVED_DEG`, or no floor seen: as
-        they are."""
-        return positions if self._levelling is None else positions @ self._levelling.T
+        tilt of the floor the depth images show (:class:`~pipeline.floor.FloorTracker`): a
+        pitched camera's skeleton stands upright for the avatar, and the coach measures a
+        lean against the floor's up, as its references were (UI-PRMD, references from a
+        level camera: form judged right 0.775 level, 0.753 at 10° of pitch, 0.698 at 20°)."""
+        self.floor.look(frame.depth, frame.camera.depth, frame.timestamp)
+        return self.floor.levelled(positions)
 
     def step(self, frame: Frame, captured: float) -> tuple[dict, list[dict]]:
         """The frame's message for the app, and the reps (or ``unknown`` results) it ends."""
-        self.look_for_floor(frame)
         fused = self.fuse(frame)
-        positions = self.levelled(np.asarray(fused.positions, dtype=np.float64))
+        positions = self.levelled(frame, np.asarray(fused.positions, dtype=np.float64))
         confidence = np.nan_to_num(np.asarray(fused.confidence, dtype=np.float64))
         reps = []
         for result, set_up in self.live.push_timed(positions, confidence, frame.timestamp):
@@ -370,6 +346,7 @@ class Worker:
                 self.send({"type": "rep", "count": pipeline.live.count, **rep})
             if time.monotonic() - last_status >= STATUS_EVERY_S:
                 last_status = time.monotonic()
+                floor = pipeline.floor.floor
                 span = delivered[-1] - delivered[0] if len(delivered) > 1 else math.inf
                 self.status(
                     spec,
@@ -380,8 +357,8 @@ class Worker:
                     dropped=dropped,
                     missed=reader.missed,
                     source_fps=round(source.fps, 1),
-                    camera_pitch_deg=_rounded(pipeline.floor and pipeline.floor.pitch_deg),
-                    camera_roll_deg=_rounded(pipeline.floor and pipeline.floor.roll_deg),
+                    camera_pitch_deg=_rounded(floor and floor.pitch_deg),
+                    camera_roll_deg=_rounded(floor and floor.roll_deg),
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

@@ -15,13 +15,16 @@ standing axis moves with the exercise's stance (docs/coach-notes.md); the floor 
 
 Method: the lower half of the image, every 4th pixel, back-projected; RANSAC over planes
 through three of those points whose normal lies within :data:`MAX_TILT_DEG` of +Y (a floor,
-not a wall or the body standing on it), inliers within :data:`INLIER_M`; the plane with the
-most inliers refitted by least squares to them, accepted when they are at least
+not a wall or the body standing on it) and with almost nothing beneath it (nothing is seen
+through a floor: a plane tilted across the corner where a wall meets the floor is not
+one), inliers within :data:`INLIER_M`; the plane with the most inliers refitted by least
+squares to them, accepted when they are at least
 :data:`MIN_SHARE` of the points with a reading. Seeded, so one image gives one answer.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,8 +34,11 @@ from pipeline.camera import Intrinsics
 MAX_TILT_DEG = 40.0  # a floor's normal is at most this far from the camera's +Y
 INLIER_M = 0.03  # a point this near the plane is on it
 MIN_SHARE = 0.2  # of the lower half's points with a reading, the floor holds this many
+MAX_BENEATH = 0.02  # the share of points a floor may have beneath it (noise, not things)
 STRIDE = 4  # every STRIDE-th pixel, in both directions
 TRIALS = 200
+LOOK_EVERY_S = 2.0  # a stream's floor is looked for this often (13 ms a look)
+MOVED_DEG = 1.0  # a floor further than this from the one held: the camera was moved
 
 
 @dataclass(frozen=True)
@@ -88,7 +94,10 @@ def fit_floor(depth_mm: np.ndarray, intrinsics: Intrinsics) -> Floor | None:
     if not floorlike.any():
         return None
     normals, offsets = normals[floorlike], offsets[floorlike]
-    counts = (np.abs(points @ normals.T + offsets) < INLIER_M).sum(axis=0)
+    heights = points @ normals.T + offsets  # (N, planes): above each plane, metres
+    counts = (np.abs(heights) < INLIER_M).sum(axis=0)
+    beneath = (heights < -INLIER_M).sum(axis=0)  # nothing is seen through a floor
+    counts[beneath > MAX_BENEATH * len(points)] = 0
     best = int(np.argmax(counts))
     inliers = points[np.abs(points @ normals[best] + offsets[best]) < INLIER_M]
     if len(inliers) < MIN_SHARE * len(points):
@@ -97,3 +106,38 @@ def fit_floor(depth_mm: np.ndarray, intrinsics: Intrinsics) -> Floor | None:
     normal = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
     normal *= np.sign(normal[1])
     return Floor(normal, float(abs(normal @ centre)))
+
+
+class FloorTracker:
+    """The floor of a stream of depth images, and its skeletons levelled by it.
+
+    The floor is looked for every :data:`LOOK_EVERY_S` and held until one further than
+    :data:`MOVED_DEG` from it is seen (the camera was moved), so the fit's noise does not
+    shake the skeleton; a look that finds none (the person in front of it) keeps it too. A
+    tilt under :data:`MOVED_DEG`, or no floor seen, leaves positions as they are."""
+
+    def __init__(self) -> None:
+        self.floor: Floor | None = None
+        self._looked = -math.inf  # stream time of the last look
+        self._rotation: np.ndarray | None = None  # the floor's levelling, when not level
+
+    def look(self, depth_mm: np.ndarray | None, intrinsics: Intrinsics, timestamp: float) -> None:
+        if depth_mm is None or timestamp - self._looked < LOOK_EVERY_S:
+            return
+        self._looked = timestamp
+        seen = fit_floor(depth_mm, intrinsics)
+        if seen is None:
+            return
+        held = self.floor
+        if held is None or np.degrees(np.arccos(min(1.0, seen.normal @ held.normal))) > MOVED_DEG:
+            self.floor = seen
+            self._rotation = seen.levelling() if seen.tilt_deg > MOVED_DEG else None
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The rotation (3, 3) that :meth:`levelled` applies now."""
+        return np.eye(3) if self._rotation is None else self._rotation
+
+    def levelled(self, positions: np.ndarray) -> np.ndarray:
+        """Positions (..., 3) as a level camera would see them, turned about the camera."""
+        return positions if self._rotation is None else positions @ self._rotation.T

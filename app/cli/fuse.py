@@ -72,11 +72,16 @@ def _camera_frames(path: str) -> tuple[Iterator[Frame], float, bool]:
 
 def _fuse_camera_file(args: argparse.Namespace) -> int:
     """Every frame of a RealSense recording or a video through the 2D model and the fuser,
-    as the live worker would take them (but every frame, however long the model takes)."""
+    as the live worker would take them (but every frame, however long the model takes),
+    levelled by the floor its depth images show, as the worker levels them."""
+    import numpy as np
+
     from pipeline.errors import KinefitError
+    from pipeline.floor import FloorTracker
     from pipeline.fusion import FusionConfig, fuse_observed
     from pipeline.io import write_sequence
     from pipeline.pose2d.frames import observations_of
+    from pipeline.sequence import SkeletonSequence
 
     if args.calibrate:
         raise KinefitError(f"{args.input}: --calibrate needs ground truth, which it has not")
@@ -95,16 +100,24 @@ def _fuse_camera_file(args: argparse.Namespace) -> int:
         from pipeline.pose2d import BlazePose
 
         model = BlazePose()
-    observed, timestamps = [], []
+    observed, timestamps, rotations = [], [], []
+    floor = FloorTracker()  # a pitched camera's skeleton levelled, as the worker does
     for frame in frames:
         observed.append(observations_of(frame, model.estimate) if frame.color is not None else [])
         timestamps.append(frame.timestamp)
+        floor.look(frame.depth, frame.camera.depth, frame.timestamp)
+        rotations.append(floor.rotation)
     if not observed:
         raise KinefitError(f"{args.input}: no frames")
     config = FusionConfig.paper() if args.paper else FusionConfig()
     metadata = {"source": str(args.input), "sensor": "depth camera" if has_depth else "camera"}
+    if floor.floor is not None:
+        metadata["camera_pitch_deg"] = round(floor.floor.pitch_deg, 1) + 0.0
+        metadata["camera_roll_deg"] = round(floor.floor.roll_deg, 1) + 0.0
     fused = fuse_observed(observed, timestamps, fps, config, batch=args.batch,
                           metadata=metadata)  # fmt: skip
+    levelled = np.einsum("tij,tkj->tki", np.array(rotations), fused.positions)
+    fused = SkeletonSequence(fused.fps, fused.layout, levelled, fused.confidence, fused.metadata)
     write_sequence(fused, Path(args.output))
     seen = sum(bool(o) for o in observed)
     print(f"wrote {args.output}: {fused.n_frames} frames, kinefit15; a person in {seen}")

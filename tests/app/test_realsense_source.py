@@ -95,16 +95,35 @@ CAMERA = intrinsics(512, 512, 1150.0, 255.5, 255.5)  # the photo life-sized at 2
 ALIGNED = extrinsics(np.eye(3), [0.015, 0.0, 0.0])
 
 
-def wall_recording(path, frames: int):
+def wall_recording(path, frames: int, floor_pitch: float | None = None):
     """The astronaut photo, swaying a few pixels, as the colour stream; a wall 2 m away as
-    the depth."""
+    the depth, and with ``floor_pitch`` the image's bottom rows a floor 1.1 m below a
+    camera pitched so far down."""
     photo = case_image(reference_cases()[0])  # 512 × 512, BGR
     colors = [
         cv2.warpAffine(photo, np.float32([[1, 0, 2 * np.sin(i / 3)], [0, 1, 0]]), (512, 512))
         for i in range(frames)
     ]
-    depths = [np.full((512, 512), 2000, np.uint16)] * frames
-    return write_recording(path, colors, depths, CAMERA, CAMERA, ALIGNED)
+    depth = np.full((512, 512), 2000, np.uint16)
+    if floor_pitch is not None:
+        depth[-FLOOR_ROWS:] = _rs_floor(CAMERA, floor_pitch, 0.0)[-FLOOR_ROWS:]
+    return write_recording(path, colors, [depth] * frames, CAMERA, CAMERA, ALIGNED)
+
+
+FLOOR_ROWS = 56  # of the wall recording's 512: below where the photo's keypoints are
+
+
+def _rs_floor(intr, pitch: float, roll: float) -> np.ndarray:
+    """Depth (mm) of a bare floor 1.1 m below a camera pitched down ``pitch``° and rolled
+    ``roll``°, in librealsense's axes (x right, y down, z forward)."""
+    p, r = np.radians(pitch), np.radians(roll)
+    up = TURN @ [np.sin(r) * np.cos(p), np.cos(r) * np.cos(p), -np.sin(p)]
+    u, v = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    rays = np.stack([(u - intr.ppx) / intr.fx, (v - intr.ppy) / intr.fy, np.ones(u.shape)], -1)
+    along = rays @ up
+    with np.errstate(divide="ignore"):
+        z = np.where(along < 0, -1.1 / along, 0.0)
+    return np.where(z < 8.0, z * 1000, 0).astype(np.uint16)
 
 
 def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_path):
@@ -187,26 +206,43 @@ def test_a_pitched_cameras_floor_is_found_through_librealsenses_conventions(temp
     rendered in librealsense's axes (x right, y down, z forward), written by its recorder
     and played back: the floor the worker finds says the same pitch and roll, signs and
     all, once the source has turned the images into the pipeline's conventions."""
-    from app.worker import Pipeline
-    from pipeline.coach.coach import Coach
-    from pipeline.coach.templates import TemplateLibrary
+    from pipeline.floor import FloorTracker
 
-    p, r = np.radians(pitch), np.radians(roll)
-    up = TURN @ [np.sin(r) * np.cos(p), np.cos(r) * np.cos(p), -np.sin(p)]  # in rs axes
-    u, v = np.meshgrid(np.arange(640), np.arange(480))
-    rays = np.stack([(u - DEPTH.ppx) / DEPTH.fx, (v - DEPTH.ppy) / DEPTH.fy, np.ones(u.shape)], -1)
-    along = rays @ up
-    with np.errstate(divide="ignore"):
-        z = np.where(along < 0, -1.1 / along, 0.0)
-    depth = np.where(z < 8.0, z * 1000, 0).astype(np.uint16)
+    depth = _rs_floor(DEPTH, pitch, roll)
     color = np.full((480, 640, 3), 128, np.uint8)
     with tempfile.TemporaryDirectory() as folder:
         path = write_recording(
             Path(folder) / "floor.db3", [color] * 5, [depth] * 5, COLOR, DEPTH, TILTED
         )
         frame = next(RealSenseStream(str(path)).frames())
-    library = TemplateLibrary(templates)
-    pipeline = Pipeline(SourceSpec(kind="realsense"), Coach(library), library)
-    pipeline.look_for_floor(frame)
-    assert pipeline.floor.pitch_deg == pytest.approx(pitch, abs=0.5)
-    assert pipeline.floor.roll_deg == pytest.approx(roll, abs=0.5)
+    tracker = FloorTracker()  # what the worker holds
+    tracker.look(frame.depth, frame.camera.depth, frame.timestamp)
+    assert tracker.floor.pitch_deg == pytest.approx(pitch, abs=0.5)
+    assert tracker.floor.roll_deg == pytest.approx(roll, abs=0.5)
+
+
+def test_kinefit_fuse_levels_a_pitched_cameras_skeleton_by_its_floor(tmp_path, capsys):
+    """The same recording with and without a floor pitched 15° down in its bottom rows
+    (below the photo's shoulders, whose depth stays the wall's): fused, the pitched one's
+    skeleton is turned back by the floor's pitch, and its metadata says how far."""
+    cached_models()
+    fused = {}
+    for name, pitch in (("level", None), ("pitched", 15.0)):
+        path = wall_recording(tmp_path / f"{name}.db3", 8, floor_pitch=pitch)
+        assert main(["fuse", str(path), str(tmp_path / f"{name}.json")]) == 0
+        fused[name] = read_sequence(tmp_path / f"{name}.json")
+    capsys.readouterr()
+    assert "camera_pitch_deg" not in fused["level"].metadata  # a wall: no floor to go by
+    pitch = fused["pitched"].metadata["camera_pitch_deg"]
+    assert pitch == pytest.approx(15.0, abs=0.5)
+    n = min(fused["level"].n_frames, fused["pitched"].n_frames)
+
+    def elevation(seq) -> np.ndarray:  # of the shoulders' midpoint seen from the camera, °
+        middle = seq.positions[-n:, [3, 6]].mean(axis=1)
+        return np.degrees(np.arctan2(middle[:, 1], middle[:, 2]))
+
+    turned = elevation(fused["pitched"]) - elevation(fused["level"])
+    assert np.isfinite(turned).all()
+    # levelled, a point the camera saw ahead lies the camera's pitch lower; the lift of the
+    # joints in the floor rows differs a little too, so the whole skeleton is not compared
+    np.testing.assert_allclose(turned, -pitch, atol=1.5)

@@ -200,9 +200,10 @@ def test_a_pitched_cameras_skeleton_is_levelled_by_the_floor_in_its_depth_images
     """The simulator's level camera is left as it is. A camera pitched 15° down, known only
     by the floor in its depth image, has its skeleton turned back upright, where a level
     camera would have seen it."""
-    from app.worker import FLOOR_EVERY_S, Pipeline
+    from app.worker import Pipeline
     from pipeline.coach.coach import Coach
     from pipeline.coach.templates import TemplateLibrary
+    from pipeline.floor import LOOK_EVERY_S
     from tests.pipeline.test_floor import _floor_image
 
     library = TemplateLibrary(templates)
@@ -210,19 +211,19 @@ def test_a_pitched_cameras_skeleton_is_levelled_by_the_floor_in_its_depth_images
     session = SimulatedSession(SessionSpec(exercise="deep_squat", seed=2))
     frames = [s.frame for s in session.frames()]
     pipeline.step(frames[0], 0.0)
-    assert abs(pipeline.floor.pitch_deg) < 0.5
+    assert abs(pipeline.floor.floor.pitch_deg) < 0.5
     standing = session.truth[0]  # camera space of the level camera: the world's
-    assert (pipeline.levelled(standing) == standing).all()
+    assert (pipeline.floor.levelled(standing) == standing).all()
 
     pitch = np.radians(15.0)  # the camera's axes in the world: it looks down
     axes = np.array(
         [[1, 0, 0], [0, np.cos(pitch), np.sin(pitch)], [0, -np.sin(pitch), np.cos(pitch)]]
     )
     seen = standing @ axes.T  # what the pitched camera measures
-    first_after = {k: next(f for f in frames if f.timestamp >= k * FLOOR_EVERY_S) for k in (1, 2)}
+    first_after = {k: next(f for f in frames if f.timestamp >= k * LOOK_EVERY_S) for k in (1, 2)}
     depth = _floor_image(1.1, 15.0)
     pipeline.step(replace(first_after[1], depth=depth), 0.0)
-    assert pipeline.floor.pitch_deg == pytest.approx(15.0, abs=0.5)
-    assert np.abs(pipeline.levelled(seen) - standing).max() < 0.02  # metres, at ~3 m
+    assert pipeline.floor.floor.pitch_deg == pytest.approx(15.0, abs=0.5)
+    assert np.abs(pipeline.floor.levelled(seen) - standing).max() < 0.02  # metres, at ~3 m
     pipeline.step(replace(first_after[2], depth=np.zeros_like(depth)), 0.0)
-    assert pipeline.floor.pitch_deg == pytest.approx(15.0, abs=0.5)  # none seen: kept
+    assert pipeline.floor.floor.pitch_deg == pytest.approx(15.0, abs=0.5)  # none seen: kept
