@@ -45,3 +45,13 @@ def test_no_floor_in_view_is_none():
     wall = np.full((KINECT_V2_DEPTH.height, KINECT_V2_DEPTH.width), 2000, np.uint16)
     assert fit_floor(wall, KINECT_V2_DEPTH) is None
     assert fit_floor(np.zeros_like(wall), KINECT_V2_DEPTH) is None
+
+
+def test_a_noisy_floor_is_still_found():
+    """Depth noise growing with the square of the range (2 mm at 1 m, 32 mm at 4 m), as a
+    stereo camera's does."""
+    depth = _floor_image(1.1, 12.0).astype(np.float64)
+    noise = np.random.default_rng(5).standard_normal(depth.shape) * 0.002 * (depth / 1000) ** 2
+    noisy = np.where(depth > 0, depth + 1000 * noise, 0).astype(np.uint16)
+    floor = fit_floor(noisy, KINECT_V2_DEPTH)
+    assert floor is not None and floor.pitch_deg == pytest.approx(12.0, abs=0.5)
