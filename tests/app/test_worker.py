@@ -2,6 +2,7 @@
 switching at run time. (The real server runs it in a spawned process: tests/e2e.)"""
 
 from dataclasses import replace
+from itertools import islice
 
 import numpy as np
 import pytest
@@ -74,8 +75,6 @@ def test_source_specs_are_validated():
 
 def test_the_simulator_source_steps_with_the_limb_asked_for():
     """A one-sided exercise done with the left limb, as the dashboard's picker offers."""
-    from itertools import islice
-
     from app.angles import ANGLES, joint_angles
     from app.sources import open_source
 
@@ -149,7 +148,6 @@ def test_the_simulators_exercise_without_templates_lets_the_ghost_follow_recogni
 def test_the_worker_tells_the_app_which_rep_the_next_one_took_back(templates):
     """Sitting down before a sit-to-stand set is counted as a deadlift until the first rep
     shows it was that rep's set-up; the rep message then names the frames taken back."""
-    from itertools import islice
 
     from app.sources import open_source
     from app.worker import Pipeline
@@ -209,7 +207,8 @@ def test_a_pitched_cameras_skeleton_is_levelled_by_the_floor_in_its_depth_images
     library = TemplateLibrary(templates)
     pipeline = Pipeline(SourceSpec(kind="sim"), Coach(library), library)
     session = SimulatedSession(SessionSpec(exercise="deep_squat", seed=2))
-    frames = [s.frame for s in session.frames()]
+    seconds = 2 * LOOK_EVERY_S + 0.2  # two more looks: only these frames are rendered
+    frames = [s.frame for s in islice(session.frames(), int(seconds * session.spec.fps))]
     pipeline.step(frames[0], 0.0)
     assert abs(pipeline.floor.floor.pitch_deg) < 0.5
     standing = session.truth[0]  # camera space of the level camera: the world's
