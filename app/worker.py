@@ -46,6 +46,7 @@ from pipeline.floor import FloorTracker
 from pipeline.frame import Frame
 
 STATUS_EVERY_S = 1.0
+NO_FLOOR = {"camera_pitch_deg": None, "camera_roll_deg": None}  # no depth, or none seen
 PICTURE_EVERY_S = 0.1  # the camera's picture goes to the pages at most this often
 PICTURE_WIDTH = 320  # pixels: a corner of the dashboard, ~10 kB as JPEG
 BACKOFF_S = (0.5, 10.0)  # first and longest wait before reopening a failed source
@@ -169,10 +170,6 @@ class Pipeline:
     def _any_exercise(self) -> str | None:
         exercises = self.ghost.library.exercises()
         return exercises[0] if exercises else None
-
-
-def _rounded(degrees: float | None) -> float | None:
-    return None if degrees is None else round(degrees, 1) + 0.0  # no "-0.0"
 
 
 def picture(color: np.ndarray) -> bytes:
@@ -357,8 +354,7 @@ class Worker:
                     dropped=dropped,
                     missed=reader.missed,
                     source_fps=round(source.fps, 1),
-                    camera_pitch_deg=_rounded(floor and floor.pitch_deg),
-                    camera_roll_deg=_rounded(floor and floor.roll_deg),
+                    **(floor.angles() if floor else NO_FLOOR),
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

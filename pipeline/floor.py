@@ -58,6 +58,13 @@ class Floor:
         """How far the camera is turned about its optical axis, degrees."""
         return float(np.degrees(np.arctan2(self.normal[0], self.normal[1])))
 
+    def angles(self) -> dict[str, float]:
+        """Pitch and roll to a tenth of a degree, as the status and ``kinefit fuse`` give them."""
+        return {
+            "camera_pitch_deg": round(self.pitch_deg, 1) + 0.0,  # + 0.0: no "-0.0"
+            "camera_roll_deg": round(self.roll_deg, 1) + 0.0,
+        }
+
     @property
     def tilt_deg(self) -> float:
         """How far the floor's normal is from the camera's +Y, degrees."""

@@ -112,12 +112,14 @@ def _fuse_camera_file(args: argparse.Namespace) -> int:
     config = FusionConfig.paper() if args.paper else FusionConfig()
     metadata = {"source": str(args.input), "sensor": "depth camera" if has_depth else "camera"}
     if floor.floor is not None:
-        metadata["camera_pitch_deg"] = round(floor.floor.pitch_deg, 1) + 0.0
-        metadata["camera_roll_deg"] = round(floor.floor.roll_deg, 1) + 0.0
+        metadata.update(floor.floor.angles())
     fused = fuse_observed(observed, timestamps, fps, config, batch=args.batch,
                           metadata=metadata)  # fmt: skip
-    levelled = np.einsum("tij,tkj->tki", np.array(rotations), fused.positions)
-    fused = SkeletonSequence(fused.fps, fused.layout, levelled, fused.confidence, fused.metadata)
+    if floor.floor is not None:
+        levelled = np.einsum("tij,tkj->tki", np.array(rotations), fused.positions)
+        fused = SkeletonSequence(
+            fused.fps, fused.layout, levelled, fused.confidence, fused.metadata
+        )
     write_sequence(fused, Path(args.output))
     seen = sum(bool(o) for o in observed)
     print(f"wrote {args.output}: {fused.n_frames} frames, kinefit15; a person in {seen}")

@@ -73,8 +73,7 @@ class LiveCoach:
         return len(self.results)
 
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
-        values = compute_features(positions[None], confidence[None]).values[0]
-        return self.push_features(values, floor_places(positions[None], confidence[None])[0])
+        return self.push_features(*_features_and_place(positions, confidence))
 
     def push_timed(
         self, positions: np.ndarray, confidence: np.ndarray, timestamp: float
@@ -82,10 +81,7 @@ class LiveCoach:
         """One frame taken at ``timestamp`` s, on the coach's grid: the results of the grid
         rows it completes (usually one or none), each with the rep it took back
         (``withdrawn``)."""
-        values = compute_features(positions[None], confidence[None]).values[0]
-        return self.push_features_at(
-            timestamp, values, floor_places(positions[None], confidence[None])[0]
-        )
+        return self.push_features_at(timestamp, *_features_and_place(positions, confidence))
 
     def push_features_at(
         self, timestamp: float, values: np.ndarray, place: np.ndarray | None = None
@@ -179,3 +175,13 @@ class LiveCoach:
         if walked(self._rows(start, end, self.places)):
             return None, False
         return self.coach.recognise(self._rows(start, end), strict=strict, fps=self.fps)
+
+
+def _features_and_place(
+    positions: np.ndarray, confidence: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One frame's features (C,) and where the person stands (5,)."""
+    return (
+        compute_features(positions[None], confidence[None]).values[0],
+        floor_places(positions[None], confidence[None])[0],
+    )
