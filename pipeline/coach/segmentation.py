@@ -175,6 +175,9 @@ UNDER_WAY = 0.25  # a set-up is looked for until the level is this share of the 
 REUSE_LONGER = 1.25  # a span this much longer than one recognised is recognised anew
 SIDE_DECISIVE = 4.0  # the other side's axis seen this many times further: that side's rep
 STRADDLE = 0.25  # a span sharing more of itself with the rep counted last cannot move the focus
+OPPOSED_COSINE = -0.3  # an exercise whose mirrored axis points this far against its own
+# is done to either side along one line (a trunk tilt or turn: KIMORE's −0.50 to −0.88);
+# UI-PRMD's one-sided moves lie across their mirror images (−0.03 to +0.57)
 
 
 class TemplateSegmenter:
@@ -195,6 +198,7 @@ class TemplateSegmenter:
         self.rest = np.array([a.rest for a in axes])
         self.gain = np.array([a.gain for a in axes])
         self.asymmetric = self._asymmetric(axes)
+        self.opposed = np.array([a.exercise in self._opposed(axes) for a in axes])
         self.detectors = [
             Hysteresis(
                 fps,
@@ -223,6 +227,25 @@ class TemplateSegmenter:
         self.lengths: dict[str, deque[int]] = {}  # per exercise, its last reps' lengths
 
     @staticmethod
+    def _opposed(axes: list[MotionAxis]) -> set[str]:
+        """Exercises done to either side along one line (``OPPOSED_COSINE``): a tilt to
+        the left moves the right tilt's axis below its rest, by as much as the right tilt
+        moves it up. For these a level below 0 is the other side's movement, not rest, so
+        it is held at 0: otherwise the other side's peak was the valley a rep rose from,
+        and a set alternating sides (KIMORE's nine trunk tilts, enrolled as nine
+        references) was cut into five spans of a tilt and a half."""
+        gains: dict[str, dict[bool, np.ndarray]] = {}
+        for a in axes:
+            gains.setdefault(a.exercise, {})[a.mirrored] = a.gain
+        return {
+            name
+            for name, g in gains.items()
+            if len(g) == 2
+            and g[False] @ g[True]
+            < OPPOSED_COSINE * np.linalg.norm(g[False]) * np.linalg.norm(g[True])
+        }
+
+    @staticmethod
     def _asymmetric(axes: list[MotionAxis]) -> set[str]:
         """Exercises whose mirrored axis differs from the recorded one (one-sided moves):
         for these the side recognised must match the detector's too. The mirrored axis is
@@ -238,6 +261,7 @@ class TemplateSegmenter:
         self.poses.append(x)
         self.recent.append(np.einsum("dk,dk->d", self.gain, x - self.rest))
         levels = np.median(np.array(self.recent), axis=0)
+        levels = np.where(self.opposed, np.maximum(levels, 0.0), levels)  # see _opposed
         self.levels.append(levels)
         out = None
         for d, detector in enumerate(self.detectors):
@@ -492,7 +516,12 @@ class TemplateSegmenter:
         return result
 
     def _emit(self, d: int, span: RepSpan) -> RepSpan:
-        self.emitted = RepSpan(span.start, span.end, span.peak, self.axes[d].exercise)
+        exercise, start, last = self.axes[d].exercise, span.start, self.emitted
+        if self.opposed[d] and last is not None and last.exercise == exercise:
+            # no frame in two reps: done side after side, a rep starts its lead before it
+            # leaves rest, while the other side's is still coming back
+            start = min(max(start, last.end), span.end)
+        self.emitted = RepSpan(start, span.end, span.peak, exercise)
         lengths = self.lengths.setdefault(self.axes[d].exercise, deque(maxlen=5))
         lengths.append(span.n_frames)
         return self.emitted

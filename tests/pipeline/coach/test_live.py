@@ -1,4 +1,5 @@
 from dataclasses import replace
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -152,8 +153,9 @@ def test_one_persons_kimore_library_names_each_sets_reps_its_own_exercise(
 ):
     """All five KIMORE sets of one person enrolled as five exercises, each set scored.
     The trunk-rotation set's reps alternated with pelvis turns (4 of its 9 reps) while its
-    references overlapped each other by up to half; now one, the arms going up before the
-    set, is taken for a pelvis turn."""
+    references overlapped each other by up to half; then one, the arms going up before the
+    set, was taken for a pelvis turn, until the segmenter held the trunk's axes at their
+    rest while the trunk turned the other way."""
     library = TemplateLibrary(tmp_path / "templates", create=True)
     sets = {n: read_sequence(kimore_dir / f"JointPositionExercise{n}.csv") for n in range(1, 6)}
     for n, seq in sets.items():
@@ -161,7 +163,7 @@ def test_one_persons_kimore_library_names_each_sets_reps_its_own_exercise(
             library.add(seq.slice(start, end + 1), f"kimore_{n}", group="kimore-person")
     names = [r.exercise for r in score_file(Coach(library), sets[number])]
     assert len(names) >= 4
-    assert sum(name != f"kimore_{number}" for name in names) <= 1
+    assert all(name == f"kimore_{number}" for name in names)
 
 
 def test_templates_recorded_at_another_rate_are_compared_in_the_worlds_time(tmp_path):
@@ -185,3 +187,23 @@ def test_templates_recorded_at_another_rate_are_compared_in_the_worlds_time(tmp_
         assert a.exercise == b.exercise == "deep_squat"
         assert abs(a.end_frame - b.end_frame) <= 5
         assert a.distance == pytest.approx(b.distance, rel=0.3)
+
+
+def test_a_kimore_set_alternating_sides_is_scored_rep_for_rep_as_it_was_enrolled(
+    tmp_path, kimore_dir
+):
+    """KIMORE's trunk tilts go left, right, left...: enrolled, the set gave nine
+    references; scored against them, five spans of a tilt and a half (each side's rep
+    rose from the other side's peak), two of them "needs correction". A tilt's mirrored
+    axis points against its own, and the segmenter now takes a level below its rest as
+    the other side's movement."""
+    seq = read_sequence(kimore_dir / "JointPositionExercise2.csv")
+    library = TemplateLibrary(tmp_path / "templates", create=True)
+    enrolled = split_reps(seq)
+    for start, end in enrolled:
+        library.add(seq.slice(start, end + 1), "trunk_tilt", group="kimore-person")
+    reps = score_file(Coach(library), seq)
+    assert len(reps) == len(enrolled) == 9
+    for rep, (start, end) in zip(reps, enrolled, strict=True):
+        assert abs(rep.start_frame - start) <= 15 and abs(rep.end_frame - end) <= 15
+    assert all(b.start_frame >= a.end_frame for a, b in pairwise(reps))

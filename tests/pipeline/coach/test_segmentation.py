@@ -2,6 +2,7 @@
 and real (UI-PRMD) streams, with jitter, idle, walking in and the other limb."""
 
 from collections.abc import Callable
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -15,12 +16,12 @@ from pipeline.coach.phase import phase
 from pipeline.coach.reps import score_file
 from pipeline.coach.segmentation import TemplateSegmenter, motion_axes
 from pipeline.coach.sides import one_side
-from pipeline.coach.templates import TemplateLibrary
+from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.io import read_sequence
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
-from pipeline.skeleton import KINECT_V2_25
+from pipeline.skeleton import JOINTS, KINECT_V2_25
 
 FPS = 30.0
 
@@ -560,3 +561,44 @@ def test_the_focus_moves_only_for_a_rep_of_the_new_exercise(uiprmd_reps, coach_w
     assert len(spans) == 10
     for (a, b), (ta, tb) in zip(spans, truth, strict=True):
         assert (min(b, tb) - max(a, ta) + 1) / (max(b, tb) - min(a, ta) + 1) > 0.5
+
+
+def _tilts(degrees: list[float], frames: int, rest: int = 30, seed: int = 0) -> np.ndarray:
+    """Features of a standing person tilting the trunk sideways (about the axis from the
+    camera through the spine base) by each of ``degrees`` in turn, ``frames`` per tilt and
+    straight on into the next, with ``rest`` frames upright before and after."""
+    standing = SimulatedSession(SessionSpec(exercise="deep_squat", reps=1, seed=seed)).truth[0]
+    legs = ("spine_base", "left_hip", "left_knee", "left_foot", "right_hip", "right_knee")
+    upper = [i for i, name in enumerate(JOINTS) if name not in (*legs, "right_foot")]
+    bump = np.sin(np.linspace(0, np.pi, frames)) ** 2
+    tilts = [d * bump for d in degrees]
+    angles = np.radians(np.concatenate([np.zeros(rest), *tilts, np.zeros(rest)]))
+    poses = np.repeat(standing[None], len(angles), axis=0)
+    base = standing[JOINTS.index("spine_base")]
+    for t, a in enumerate(angles):
+        turn = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        poses[t, upper] = (standing[upper] - base) @ turn.T + base
+    poses += np.random.default_rng(seed).normal(0, 0.005, poses.shape)  # sensor jitter, 5 mm
+    return compute_features(poses).values
+
+
+def test_a_tilt_done_to_each_side_in_turn_counts_every_tilt_and_no_frame_twice():
+    """A trunk tilt's mirrored axis points against its own (the left tilt lowers the
+    right tilt's level as far as the right tilt raises it). The other side's peak was the
+    valley a rep rose from, so each rep began in the tilt before: KIMORE's nine
+    alternating trunk tilts, enrolled as nine references, were scored as five spans."""
+    shapes = [(25, 50), (30, 60), (35, 70)]  # three people: degrees, frames
+    references = [_tilts([d], n, rest=10, seed=i) for i, (d, n) in enumerate(shapes)]
+    items = [
+        (Template(f"t{i}", "tilt", True, None, len(v), FPS, "", f"person-{i}"), v)
+        for i, v in enumerate(references)
+    ]
+    coach = Coach.from_features(items)
+    live = _live(coach, _tilts([-28, 28, -28, 28, -28, 28], 60, seed=5))
+    truth = [(30 + 60 * i, 30 + 60 * i + 59) for i in range(6)]
+    spans = [(r.start_frame, r.end_frame) for r in live.results]
+    assert len(spans) == 6
+    assert [r.side for r in live.results] == ["mirrored", "as_template"] * 3
+    assert all(b[0] >= a[1] for a, b in pairwise(spans))  # no frame in two reps
+    for (start, end), (true_start, true_end) in zip(spans, truth, strict=True):
+        assert abs(start - true_start) <= 15 and abs(end - true_end) <= 15
