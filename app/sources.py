@@ -52,6 +52,12 @@ class SourceSpec(BaseModel):
     side: Literal["right", "left"] = Field(
         "right", description="simulator: the working limb of a one-sided exercise"
     )
+    distance: float = Field(
+        2.5, ge=1.0, le=5.0, description="simulator: the person's distance from the camera, m"
+    )
+    yaw: float = Field(
+        0.0, ge=0.0, le=90.0, description="simulator: degrees turned from facing the camera"
+    )
     path: str | None = Field(
         None, description="replay / video: the file; realsense: a recording (none: the camera)"
     )
@@ -83,7 +89,9 @@ class SourceSpec(BaseModel):
         if self.kind == "sim":
             error = f", {self.form_error}" if self.form_error else ""
             side = ", left limb" if self.side == "left" else ""
-            return f"simulator: {self.exercise}{error}{side}{fault}"
+            placed = "" if self.distance == 2.5 else f", {self.distance:g} m"
+            placed += "" if self.yaw == 0 else f", turned {self.yaw:g}°"
+            return f"simulator: {self.exercise}{error}{side}{placed}{fault}"
         if self.kind == "webcam":
             return f"webcam {self.device}{fault}"
         if self.kind == "realsense" and not self.path:
@@ -164,6 +172,8 @@ def _sim(spec: SourceSpec) -> Source:
         form_error=spec.form_error,
         severity=spec.severity,
         side=spec.side,
+        distance=spec.distance,
+        yaw=spec.yaw,
     )
     frames = (s.frame for s in stream(session, loop=True))
     return Source(frames, session.fps)

@@ -44,6 +44,7 @@ from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.floor import FloorTracker
 from pipeline.frame import Frame
+from pipeline.framing import FramingTracker
 
 STATUS_EVERY_S = 1.0
 NO_FLOOR = {"camera_pitch_deg": None, "camera_roll_deg": None}  # no depth, or none seen
@@ -88,6 +89,8 @@ class Pipeline:
         self._pose2d: dict[bool, Any] = {}  # by "has depth": the plug-in serves RGB-D only
         self._pictured = -math.inf  # source time of the last picture sent
         self.floor = FloorTracker()  # the floor the depth images show: the camera's tilt
+        self.framing = FramingTracker()  # where the person stands in the camera's view
+        self.framed = False  # a frame with a camera's view (an image, keypoints) was seen
 
     def _model(self, frame: Frame):
         """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
@@ -125,8 +128,13 @@ class Pipeline:
     def step(self, frame: Frame, captured: float) -> tuple[dict, list[dict]]:
         """The frame's message for the app, and the reps (or ``unknown`` results) it ends."""
         fused = self.fuse(frame)
-        positions = self.levelled(frame, np.asarray(fused.positions, dtype=np.float64))
+        camera_space = np.asarray(fused.positions, dtype=np.float64)
         confidence = np.nan_to_num(np.asarray(fused.confidence, dtype=np.float64))
+        if frame.color is not None or frame.keypoints is not None:  # a camera's view
+            self.framed = True
+            has_depth = frame.depth is not None
+            self.framing.push(camera_space, confidence, frame.camera, has_depth, frame.timestamp)
+        positions = self.levelled(frame, camera_space)
         reps = []
         for result, set_up in self.live.push_timed(positions, confidence, frame.timestamp):
             rep = result.to_json()
@@ -355,6 +363,7 @@ class Worker:
                     missed=reader.missed,
                     source_fps=round(source.fps, 1),
                     **(floor.angles() if floor else NO_FLOOR),
+                    framing=pipeline.framing.framing.to_json() if pipeline.framed else None,
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,

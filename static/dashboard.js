@@ -110,6 +110,17 @@ function showBanner(status) {
   $("banner").className = `banner ${lines.length ? "" : "hidden"} ${["error", "restarting", "offline"].includes(status.state) ? "err" : ""}`;
 }
 
+// Where the person stands (pipeline/framing.py): "Step back: your hands leave the top of
+// the view", large over the avatar, and spoken once when it first appears if cues are on.
+let lastAdvice = null;
+function showFraming(framing) {
+  const advice = framing ? framing.advice : null;
+  $("framing").textContent = advice || "";
+  $("framing").classList.toggle("hidden", !advice);
+  if (advice && advice.split(":")[0] !== (lastAdvice || "").split(":")[0]) say(`${advice}.`);
+  lastAdvice = advice;
+}
+
 // A camera faster than this computer: the worker takes only some of its frames (the rest
 // are "missed"). The coach still times reps by the camera's clock, but the user should know.
 function showFps(status) {
@@ -132,6 +143,7 @@ function onStatus(status) {
   $("source-label").title = cameraTilt(status);
   if (status.fps != null) showFps(status);
   showBanner(status);
+  showFraming(status.state === "running" ? status.framing : null);
   if (status.session != null && status.session !== currentSession) { currentSession = status.session; loadSessions(); }
 }
 
@@ -152,7 +164,7 @@ const SPEAK_KEY = "kinefit-speak";
 function speechText(rep) {
   if (rep.exercise === "unknown") return `Rep ${rep.count}: not recognised.`;
   const cue = rep.cues.length ? rep.cues[0] : "good rep";
-  return `Rep ${rep.count}, ${Math.round(rep.score)}. ${cue}.`.replaceAll("°", " degrees");
+  return `Rep ${rep.count}, ${Math.round(rep.score)}. ${cue}.`;
 }
 
 function speak(rep) {
@@ -161,10 +173,16 @@ function speak(rep) {
     $("spoken").textContent = "click the page once: browsers speak only after a click";
     return; // remembered "on" after a reload, but nothing clicked yet
   }
-  const text = speechText(rep);
-  $("spoken").textContent = `said: “${text}”`;
-  window.speechSynthesis.cancel(); // the newest rep, not a queue of old ones
-  window.speechSynthesis.speak(new SpeechSynthesisUtterance(text));
+  say(speechText(rep));
+}
+
+function say(text) {
+  if (localStorage.getItem(SPEAK_KEY) !== "on") return;
+  if (navigator.userActivation && !navigator.userActivation.hasBeenActive) return;
+  const spoken = text.replaceAll("°", " degrees");
+  $("spoken").textContent = `said: “${spoken}”`;
+  window.speechSynthesis.cancel(); // the newest, not a queue of old ones
+  window.speechSynthesis.speak(new SpeechSynthesisUtterance(spoken));
 }
 
 function setUpSpeech() {
@@ -300,6 +318,8 @@ function showSource(source) {
     picker.elements.form_error.value = source.form_error || "";
     picker.elements.seed.value = source.seed;
     picker.elements.side.value = source.side || "right";
+    picker.elements.distance.value = source.distance ?? 2.5;
+    picker.elements.yaw.value = source.yaw ?? 0;
   } else if (source.kind === "webcam") picker.elements.device.value = source.device;
   else picker.elements.path.value = source.path || "";
 }
@@ -309,7 +329,7 @@ async function switchSource(event) {
   const form = new FormData($("picker"));
   const spec = { kind: form.get("kind") };
   if (spec.kind === "sim") {
-    Object.assign(spec, { exercise: form.get("exercise"), seed: Number(form.get("seed") || 0), form_error: form.get("form_error") || null, side: form.get("side") || "right" });
+    Object.assign(spec, { exercise: form.get("exercise"), seed: Number(form.get("seed") || 0), form_error: form.get("form_error") || null, side: form.get("side") || "right", distance: Number(form.get("distance") || 2.5), yaw: Number(form.get("yaw") || 0) });
   } else if (spec.kind === "webcam") spec.device = Number(form.get("device") || 0);
   else spec.path = form.get("path") || null;  // realsense without a file: the camera
   $("picker-error").textContent = "";

@@ -43,6 +43,7 @@ def test_a_replay_with_holes_streams_frames_and_scores_reps(templates, tmp_path)
     running = [m for m in kinds(messages, "status") if m["state"] == "running"]
     assert running and all(m["source_fps"] == 60.0 and m["missed"] == 0 for m in running)
     assert all(m["camera_pitch_deg"] is None for m in running)  # a skeleton file: no depth
+    assert all(m["framing"] is None for m in running)  # nor a camera's view to judge
 
 
 def test_a_failing_source_is_reported_and_a_switch_recovers(templates, tmp_path):
@@ -226,3 +227,32 @@ def test_a_pitched_cameras_skeleton_is_levelled_by_the_floor_in_its_depth_images
     assert np.abs(pipeline.floor.levelled(seen) - standing).max() < 0.02  # metres, at ~3 m
     pipeline.step(replace(first_after[2], depth=np.zeros_like(depth)), 0.0)
     assert pipeline.floor.floor.pitch_deg == pytest.approx(15.0, abs=0.5)  # none seen: kept
+
+
+@pytest.mark.parametrize(
+    ("exercise", "distance", "advice"),
+    [("shoulder_press", 1.5, "Step back: "), ("deep_squat", 2.5, None)],
+)
+def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
+    templates, exercise, distance, advice
+):
+    """At 1.5 m a press's raised hands (and the head, and the feet at the bottom) leave the
+    simulated Kinect's images; at 2.5 m the whole body is in view."""
+    from app.sources import open_source
+    from app.worker import Pipeline
+    from pipeline.coach.coach import Coach
+    from pipeline.coach.templates import TemplateLibrary
+
+    library = TemplateLibrary(templates)
+    spec = SourceSpec(kind="sim", exercise=exercise, distance=distance)
+    assert spec.label().endswith("1.5 m") == (distance == 1.5)
+    pipeline = Pipeline(spec, Coach(library), library)
+    for frame in islice(open_source(spec).frames, 240):
+        pipeline.step(frame, 0.0)
+    assert pipeline.framed
+    framing = pipeline.framing.framing
+    assert framing.distance_m == pytest.approx(distance, abs=0.15)
+    if advice is None:
+        assert framing.advice is None
+    else:
+        assert framing.advice.startswith(advice)

@@ -421,3 +421,33 @@ def test_the_source_picker_shows_the_running_source_after_a_reload(server, page)
         assert shown == ["sim", "lateral_raise", errors[0], "3"]
     finally:
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+
+
+def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
+    """The simulated person put 1.5 m from the camera with the source picker: a press's
+    raised hands, the head and the feet leave the images, and the worker's advice shows
+    over the avatar; back at 2.5 m it goes."""
+    page.goto(server)
+    page.wait_for_function(
+        "() => document.getElementById('exercise-select').options.length > 0",
+        timeout=TIMEOUT_MS,
+    )
+    try:
+        page.select_option("#exercise-select", "shoulder_press")
+        page.fill("#picker input[name=distance]", "1.5")
+        page.click("#switch")
+        page.wait_for_function(
+            "() => document.querySelector('[data-testid=framing]').textContent"
+            ".startsWith('Step back: your ')",
+            timeout=TIMEOUT_MS,
+        )
+        assert page.locator("[data-testid=framing]").is_visible()
+        assert "1.5 m" in page.locator("#source-label").text_content()
+        page.evaluate("window.scrollTo(0, 0)")
+        screenshot(page, "dashboard-step-back")
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=framing]').classList.contains('hidden')",
+        timeout=TIMEOUT_MS,
+    )

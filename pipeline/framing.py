@@ -1,0 +1,256 @@
+"""Where the person stands in the camera's view, and what to tell them about it.
+
+INPUT per frame: the fused kinefit15 skeleton in the depth camera's frame (metres) with its
+confidence, the camera rig, whether the source has depth images, and the frame's time.
+OUTPUT: a :class:`Framing` — how far away the person is, which body parts are out of view
+and which limbs hidden, and at most one piece of advice ("Step back: your hands leave the
+top of the view").
+
+Why: the fusion is good where both cameras see the whole body, 2-4 m away and facing them,
+and poor elsewhere (``bench/fusion.py``, the live fuser's abnormal frames): at 1.5 m a
+press's raised hands leave both images (19 %, against 1.8-6 % at 2-4 m), at 4.5 m the
+sensor's body tracking drops out and the 2D model misses the wrists (17 %), and at 60° of
+yaw the far limbs are hidden from both (15 %, against 4 % facing). Most of those frames are
+joints that no source measures, which no fusion can recover; the person can, by moving.
+
+Each condition is judged over the last :data:`WINDOW_S` seconds, so a hand that leaves the
+image once, or a tracking glitch, says nothing, and advice given is held until the
+condition has mostly gone (a press's hands are out of view only at the top of each rep).
+A joint counts as out of view when the fused skeleton puts it outside the colour image, or
+outside the depth image or range where there is depth, or within :data:`EDGE_SHARE` of an
+edge (the 2D model loses a limb at the edge before it is gone, and the fit holds a lost
+hand where it left the image). A limb in view is hidden when the fit's confidence in its
+elbow or hand (knee or foot) is below :data:`HIDDEN_SHARE` of the frame's median: no
+source sees it well (simulator, 2.5 m, a lateral raise: the far elbow so in 0 % of frames
+facing the camera, 51 % at 60° of yaw, 72 % at 80°); that is what turning away costs, and
+the turn itself is hard to read off a skeleton whose far side is a guess. A webcam's
+distances are the pose model's guess of the person's size, so without depth the distance
+is not judged.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.camera import CameraRig
+from pipeline.skeleton import JOINTS
+
+WINDOW_S = 3.0  # conditions are judged over this much of the stream
+MIN_SPAN_S = 1.0  # ... once the person has been seen for this long
+SHOW_SHARE = 0.2  # advice is given when its condition holds in this share of the window
+CLEAR_SHARE = 0.05  # ... and held until it holds in less than this share
+EDGE_SHARE = 0.02  # a joint this near an image edge (share of the image) is at it
+DEPTH_RANGE_M = (0.5, 4.5)  # Kinect v2 depth range (SENSORS.md)
+FAR_M = 4.0  # beyond this, closer (the bench: abnormal 1.8 % at 4 m, 17 % at 4.5 m)
+HIDDEN_SHARE = 0.2  # a joint the fit trusts less than this share of the frame's median
+
+PARTS = {
+    "head": ("head",),
+    "hands": ("left_hand", "right_hand"),
+    "elbows": ("left_elbow", "right_elbow"),
+    "feet": ("left_foot", "right_foot"),
+    "knees": ("left_knee", "right_knee"),
+}
+"""The body parts advice names, most telling first; a part is out when any of its joints is."""
+
+LIMBS = {
+    "left arm": ("left_elbow", "left_hand"),
+    "right arm": ("right_elbow", "right_hand"),
+    "left leg": ("left_knee", "left_foot"),
+    "right leg": ("right_knee", "right_foot"),
+}
+
+
+@dataclass(frozen=True)
+class Framing:
+    """The person in the camera's view over the last :data:`WINDOW_S`."""
+
+    distance_m: float | None  # the spine base's depth (None: no depth, or nobody seen)
+    out_of_view: list[str] = field(default_factory=list)  # parts out in ≥ SHOW_SHARE
+    hidden: list[str] = field(default_factory=list)  # limbs hidden in ≥ SHOW_SHARE
+    advice: str | None = None
+
+    def to_json(self) -> dict:
+        return {
+            "distance_m": None if self.distance_m is None else round(self.distance_m, 2),
+            "out_of_view": self.out_of_view,
+            "hidden": self.hidden,
+            "advice": self.advice,
+        }
+
+
+@dataclass(frozen=True)
+class _Look:
+    """One frame: each joint's edge it is out at (None: in view), the limbs hidden, the
+    distance and the person's left (which way "move to your left" is)."""
+
+    edges: tuple[str | None, ...]
+    hidden: frozenset[str]
+    distance_m: float
+    left: np.ndarray  # (3,), level
+
+
+def out_of_view(positions: np.ndarray, rig: CameraRig, depth: bool) -> list[str | None]:
+    """Per joint of ``positions`` (15, 3), depth camera frame: the image edge it is beyond
+    or at (``EDGES``), or None when in view; NaN joints are in view (nothing to say)."""
+    edges: list[str | None] = []
+    color = rig.color.project(rig.depth_to_color(positions))
+    in_depth = rig.depth.project(positions)
+    for j, p in enumerate(positions):
+        if not np.isfinite(p).all():
+            edges.append(None)
+            continue
+        edge = _edge(color[j], rig.color.width, rig.color.height)
+        if edge is None and depth:
+            edge = _edge(in_depth[j], rig.depth.width, rig.depth.height)
+            if edge is None and not DEPTH_RANGE_M[0] <= p[2] <= DEPTH_RANGE_M[1]:
+                edge = "range"
+        edges.append(edge)
+    return edges
+
+
+def _edge(pixel: np.ndarray, width: int, height: int) -> str | None:
+    if not np.isfinite(pixel).all():  # behind the camera
+        return "range"
+    u, v = pixel[0] / width, pixel[1] / height
+    beyond = {"top": -v, "bottom": v - 1, "left": -u, "right": u - 1}
+    edge, by = max(beyond.items(), key=lambda item: item[1])
+    return edge if by > -EDGE_SHARE else None
+
+
+def _left(positions: np.ndarray) -> np.ndarray:
+    """The person's left (3,), level: from the hips' left-right line, the shoulders' when
+    the hips are not seen; NaN when neither is."""
+    index = JOINTS.index
+    left = positions[index("left_hip")] - positions[index("right_hip")]
+    if not np.isfinite(left).all():
+        left = positions[index("left_shoulder")] - positions[index("right_shoulder")]
+    left = np.array([left[0], 0.0, left[2]])
+    norm = np.linalg.norm(left)
+    return left / norm if np.isfinite(norm) and norm > 1e-6 else np.full(3, np.nan)
+
+
+def hidden_limbs(confidence: np.ndarray, edges: list[str | None]) -> frozenset[str]:
+    """The limbs (``LIMBS``) in view that the fit barely trusts (:data:`HIDDEN_SHARE`)."""
+    confidence = np.nan_to_num(np.asarray(confidence, dtype=np.float64))
+    low = confidence < HIDDEN_SHARE * float(np.median(confidence))
+    return frozenset(
+        limb
+        for limb, joints in LIMBS.items()
+        if any(low[JOINTS.index(j)] and edges[JOINTS.index(j)] is None for j in joints)
+    )
+
+
+class FramingTracker:
+    """Feed :meth:`push` once per frame of a camera source; :attr:`framing` (worked out
+    when asked, e.g. with each status) says what to do."""
+
+    def __init__(self) -> None:
+        self.looks: deque[tuple[float, _Look]] = deque()
+        self._advice_kind: str | None = None  # the advice given now, held (module docstring)
+
+    def push(
+        self,
+        positions: np.ndarray,
+        confidence: np.ndarray,
+        rig: CameraRig,
+        depth: bool,
+        timestamp: float,
+    ) -> None:
+        positions = np.asarray(positions, dtype=np.float64)
+        while self.looks and timestamp - self.looks[0][0] > WINDOW_S:
+            self.looks.popleft()
+        if np.isfinite(positions).all(axis=1).sum() >= len(JOINTS) // 2:  # somebody there
+            edges = out_of_view(positions, rig, depth)
+            look = _Look(
+                tuple(edges),
+                hidden_limbs(confidence, edges),
+                float(positions[JOINTS.index("spine_base"), 2]) if depth else np.nan,
+                _left(positions),
+            )
+            self.looks.append((timestamp, look))
+
+    @property
+    def framing(self) -> Framing:
+        looks = [look for _, look in self.looks]
+        if not looks or self.looks[-1][0] - self.looks[0][0] < MIN_SPAN_S:
+            self._advice_kind = None
+            return Framing(None)
+        depths = [k.distance_m for k in looks if np.isfinite(k.distance_m)]
+        distance = float(np.median(depths)) if depths else None
+        candidates = self._candidates(looks, distance)
+        shown = [kind for kind, (share, _) in candidates.items() if share >= SHOW_SHARE]
+        held = candidates.get(self._advice_kind) if self._advice_kind else None
+        if held is not None and held[0] >= CLEAR_SHARE:
+            kind = self._advice_kind  # held until its condition has mostly gone
+        else:
+            kind = shown[0] if shown else None
+        self._advice_kind = kind
+        parts = [part for part, (share, _) in self._parts(looks).items() if share >= SHOW_SHARE]
+        limbs = [limb for limb, share in _hidden(looks).items() if share >= SHOW_SHARE]
+        return Framing(distance, parts, limbs, candidates[kind][1] if kind else None)
+
+    def _parts(self, looks: list[_Look]) -> dict[str, tuple[float, str | None]]:
+        """Per body part: the share of frames it is out of view, and the edge most often."""
+        out = {}
+        for part, joints in PARTS.items():
+            indices = [JOINTS.index(j) for j in joints]
+            edges = [next((k.edges[i] for i in indices if k.edges[i]), None) for k in looks]
+            seen = [e for e in edges if e is not None]
+            common = max(set(seen), key=seen.count) if seen else None
+            out[part] = (len(seen) / len(looks), common)
+        return out
+
+    def _candidates(
+        self, looks: list[_Look], distance: float | None
+    ) -> dict[str, tuple[float, str]]:
+        """Each piece of advice that applies, by kind, with the share of frames it holds in,
+        in order of what to fix first: a part out of view (the one out most), then the
+        distance, then a hidden limb."""
+        candidates: dict[str, tuple[float, str]] = {}
+        parts = [(share, part, edge) for part, (share, edge) in self._parts(looks).items() if edge]
+        if parts:
+            share, part, edge = max(parts, key=lambda item: item[0])
+            candidates["view"] = (share, _view_advice(part, edge, looks))
+        if distance is not None:
+            far = float(np.mean([k.distance_m > FAR_M for k in looks]))
+            candidates["far"] = (
+                far,
+                f"Step closer: you are {distance:.1f} m away (best 2-{FAR_M:.0f} m)",
+            )
+        hidden = _hidden(looks)
+        if hidden:
+            limb, share = max(hidden.items(), key=lambda item: item[1])
+            candidates["hidden"] = (
+                share,
+                f"Turn toward the camera: it cannot see your {limb} well",
+            )
+        return candidates
+
+
+def _hidden(looks: list[_Look]) -> dict[str, float]:
+    """Per limb hidden in any of ``looks``, the share of them it is hidden in."""
+    return {
+        limb: float(np.mean([limb in k.hidden for k in looks]))
+        for limb in LIMBS
+        if any(limb in k.hidden for k in looks)
+    }
+
+
+def _view_advice(part: str, edge: str, looks: list[_Look]) -> str:
+    """What to do about ``part`` leaving the view at ``edge``: step back from the top or the
+    bottom (or beyond the depth range: "range"), move sideways from a side."""
+    verb = "leaves" if part == "head" else "leave"
+    if edge == "range":
+        return f"Step back: your {part} {'is' if part == 'head' else 'are'} too near the camera"
+    if edge in ("top", "bottom"):
+        return f"Step back: your {part} {verb} the {edge} of the view"
+    # +X is the image's right (pipeline.camera projects u = cx + fx·x/z); is it their left?
+    lefts = np.array([k.left for k in looks if np.isfinite(k.left).all()])
+    left_x = float(lefts[:, 0].mean()) if len(lefts) else -1.0  # facing: their left at -X
+    theirs = "left" if (left_x > 0) == (edge == "right") else "right"
+    other = "right" if theirs == "left" else "left"
+    return f"Move to your {other}: your {part} {verb} the view on your {theirs}"
