@@ -95,7 +95,9 @@ class _Look:
 
 def out_of_view(positions: np.ndarray, rig: CameraRig, depth: bool) -> list[str | None]:
     """Per joint of ``positions`` (15, 3), depth camera frame: the image edge it is beyond
-    or at (``EDGES``), or None when in view; NaN joints are in view (nothing to say)."""
+    or at ("top", "bottom", "left", "right"), "near" or "far" when outside the depth
+    range (or behind the camera: "near"), or None when in view; NaN joints are in view
+    (nothing to say)."""
     edges: list[str | None] = []
     color = rig.color.project(rig.depth_to_color(positions))
     in_depth = rig.depth.project(positions)
@@ -106,15 +108,18 @@ def out_of_view(positions: np.ndarray, rig: CameraRig, depth: bool) -> list[str 
         edge = _edge(color[j], rig.color.width, rig.color.height)
         if edge is None and depth:
             edge = _edge(in_depth[j], rig.depth.width, rig.depth.height)
-            if edge is None and not DEPTH_RANGE_M[0] <= p[2] <= DEPTH_RANGE_M[1]:
-                edge = "range"
+            if edge is None and p[2] < DEPTH_RANGE_M[0]:
+                edge = "near"
+            elif edge is None and p[2] > DEPTH_RANGE_M[1]:
+                edge = "far"
         edges.append(edge)
     return edges
 
 
 def _edge(pixel: np.ndarray, width: int, height: int) -> str | None:
+    """The edge of a width × height image a pixel is beyond or within EDGE_SHARE of."""
     if not np.isfinite(pixel).all():  # behind the camera
-        return "range"
+        return "near"
     u, v = pixel[0] / width, pixel[1] / height
     beyond = {"top": -v, "bottom": v - 1, "left": -u, "right": u - 1}
     edge, by = max(beyond.items(), key=lambda item: item[1])
@@ -241,11 +246,14 @@ def _hidden(looks: list[_Look]) -> dict[str, float]:
 
 
 def _view_advice(part: str, edge: str, looks: list[_Look]) -> str:
-    """What to do about ``part`` leaving the view at ``edge``: step back from the top or the
-    bottom (or beyond the depth range: "range"), move sideways from a side."""
-    verb = "leaves" if part == "head" else "leave"
-    if edge == "range":
-        return f"Step back: your {part} {'is' if part == 'head' else 'are'} too near the camera"
+    """What to do about ``part`` leaving the view at ``edge`` (:func:`out_of_view`): step
+    back from the top or the bottom or when too near, closer when beyond the depth range,
+    move sideways from a side."""
+    verb, be = ("leaves", "is") if part == "head" else ("leave", "are")
+    if edge == "near":
+        return f"Step back: your {part} {be} too near the camera"
+    if edge == "far":
+        return f"Step closer: your {part} {be} beyond the depth camera's range"
     if edge in ("top", "bottom"):
         return f"Step back: your {part} {verb} the {edge} of the view"
     # +X is the image's right (pipeline.camera projects u = cx + fx·x/z); is it their left?

@@ -65,6 +65,11 @@ def test_a_person_beyond_4_m_is_asked_to_step_closer_unless_only_a_webcam_guesse
     assert _advice([far] * 90).framing.advice == "Step closer: you are 4.4 m away (best 2-4 m)"
     webcam = _advice([far] * 90, depth=False).framing
     assert webcam.advice is None and webcam.distance_m is None
+    beyond = _placed(standing, 4.4)  # the feet beyond the depth camera's 4.5 m, the rest not
+    beyond[[JOINTS.index("left_foot"), JOINTS.index("right_foot")], 2] = 4.6
+    edges = out_of_view(beyond, RIG, depth=True)
+    assert edges[JOINTS.index("left_foot")] == "far" and edges[JOINTS.index("spine_base")] is None
+    assert _advice([beyond] * 90).framing.advice.startswith("Step closer: your feet are beyond")
 
 
 def test_a_body_leaving_the_side_of_the_view_is_told_which_way_to_move(standing):
