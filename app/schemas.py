@@ -96,6 +96,11 @@ class Rep(BaseModel):
     tempo_s: float = 0.0
     rom_deg: dict[str, float] = {}
     side: str = "as_template"
+    unseen: list[str] = Field(
+        [],
+        description="live: the body parts out of the camera's view in at least a fifth of"
+        " the rep's frames, and the limbs hidden from it in half (cues about them are guesses)",
+    )
 
 
 class ScoreResult(BaseModel):

@@ -140,6 +140,10 @@ class Pipeline:
             rep = result.to_json()
             if set_up is not None:  # the rep counted last was this one's set-up
                 rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
+            if self.framed:  # what the rep was judged without
+                rep["unseen"] = self.framing.unseen_between(
+                    frame.timestamp - rep["tempo_s"], frame.timestamp
+                )
             if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
             reps.append(rep)

@@ -21,9 +21,11 @@ outside the depth image or range where there is depth, or within :data:`EDGE_SHA
 edge (the 2D model loses a limb at the edge before it is gone, and the fit holds a lost
 hand where it left the image). A limb in view is hidden when the fit's confidence in its
 elbow or hand (knee or foot) is below :data:`HIDDEN_SHARE` of the frame's median: no
-source sees it well (simulator, 2.5 m, a lateral raise: the far elbow so in 0 % of frames
-facing the camera, 51 % at 60° of yaw, 72 % at 80°); that is what turning away costs, and
-the turn itself is hard to read off a skeleton whose far side is a guess. A webcam's
+source sees it well. Turning away hides the far limbs for most of the time, but a move's
+own limbs hide each other for moments too, so a hidden limb needs half the window
+(:data:`HIDDEN_SHOW`; simulator, 2.5 m, five exercises, two people: the most of any 3 s a
+limb is hidden, facing the camera 0-0.32, turned 45° up to 0.53, 60° 0.50-0.94, 80°
+0.54-1.0). The turn itself is hard to read off a skeleton whose far side is a guess. A webcam's
 distances are the pose model's guess of the person's size, so without depth the distance
 is not judged.
 """
@@ -39,9 +41,13 @@ from pipeline.camera import CameraRig
 from pipeline.skeleton import JOINTS
 
 WINDOW_S = 3.0  # conditions are judged over this much of the stream
+HISTORY_S = 12.0  # frames are kept this long, for what a rep's frames showed (the longest rep)
 MIN_SPAN_S = 1.0  # ... once the person has been seen for this long
 SHOW_SHARE = 0.2  # advice is given when its condition holds in this share of the window
 CLEAR_SHARE = 0.05  # ... and held until it holds in less than this share
+HIDDEN_SHOW, HIDDEN_CLEAR = 0.5, 0.2  # the same for a hidden limb: a limb is hidden for
+# moments in many moves done facing the camera (a squat's arms: up to 0.32 of 3 s), for
+# most of the time turned 60° away (0.5-0.94) or more
 EDGE_SHARE = 0.02  # a joint this near an image edge (share of the image) is at it
 DEPTH_RANGE_M = (0.5, 4.5)  # Kinect v2 depth range (SENSORS.md)
 FAR_M = 4.0  # beyond this, closer (the bench: abnormal 1.8 % at 4 m, 17 % at 4.5 m)
@@ -70,7 +76,7 @@ class Framing:
 
     distance_m: float | None  # the spine base's depth (None: no depth, or nobody seen)
     out_of_view: list[str] = field(default_factory=list)  # parts out in ≥ SHOW_SHARE
-    hidden: list[str] = field(default_factory=list)  # limbs hidden in ≥ SHOW_SHARE
+    hidden: list[str] = field(default_factory=list)  # limbs hidden in ≥ HIDDEN_SHOW
     advice: str | None = None
 
     def to_json(self) -> dict:
@@ -166,7 +172,7 @@ class FramingTracker:
         timestamp: float,
     ) -> None:
         positions = np.asarray(positions, dtype=np.float64)
-        while self.looks and timestamp - self.looks[0][0] > WINDOW_S:
+        while self.looks and timestamp - self.looks[0][0] > HISTORY_S:
             self.looks.popleft()
         if np.isfinite(positions).all(axis=1).sum() >= len(JOINTS) // 2:  # somebody there
             edges = out_of_view(positions, rig, depth)
@@ -178,24 +184,39 @@ class FramingTracker:
             )
             self.looks.append((timestamp, look))
 
+    def unseen_between(self, start: float, end: float) -> list[str]:
+        """The body parts out of view (``PARTS``) in at least :data:`SHOW_SHARE` of the
+        frames from ``start`` to ``end`` (stream seconds) and the limbs hidden (``LIMBS``)
+        in :data:`HIDDEN_SHOW` of them: what a rep was judged without."""
+        looks = [look for t, look in self.looks if start <= t <= end]
+        if not looks:
+            return []
+        parts = [part for part, (share, _) in self._parts(looks).items() if share >= SHOW_SHARE]
+        return parts + [limb for limb, share in _hidden(looks).items() if share >= HIDDEN_SHOW]
+
     @property
     def framing(self) -> Framing:
-        looks = [look for _, look in self.looks]
-        if not looks or self.looks[-1][0] - self.looks[0][0] < MIN_SPAN_S:
+        if not self.looks:
             self._advice_kind = None
             return Framing(None)
+        now = self.looks[-1][0]
+        recent = [(t, look) for t, look in self.looks if now - t <= WINDOW_S]
+        if now - recent[0][0] < MIN_SPAN_S:
+            self._advice_kind = None
+            return Framing(None)
+        looks = [look for _, look in recent]
         depths = [k.distance_m for k in looks if np.isfinite(k.distance_m)]
         distance = float(np.median(depths)) if depths else None
         candidates = self._candidates(looks, distance)
-        shown = [kind for kind, (share, _) in candidates.items() if share >= SHOW_SHARE]
+        shown = [kind for kind, (share, _) in candidates.items() if share >= _show(kind)]
         held = candidates.get(self._advice_kind) if self._advice_kind else None
-        if held is not None and held[0] >= CLEAR_SHARE:
+        if held is not None and held[0] >= _clear(self._advice_kind):
             kind = self._advice_kind  # held until its condition has mostly gone
         else:
             kind = shown[0] if shown else None
         self._advice_kind = kind
         parts = [part for part, (share, _) in self._parts(looks).items() if share >= SHOW_SHARE]
-        limbs = [limb for limb, share in _hidden(looks).items() if share >= SHOW_SHARE]
+        limbs = [limb for limb, share in _hidden(looks).items() if share >= HIDDEN_SHOW]
         return Framing(distance, parts, limbs, candidates[kind][1] if kind else None)
 
     def _parts(self, looks: list[_Look]) -> dict[str, tuple[float, str | None]]:
@@ -234,6 +255,14 @@ class FramingTracker:
                 f"Turn toward the camera: it cannot see your {limb} well",
             )
         return candidates
+
+
+def _show(kind: str) -> float:
+    return HIDDEN_SHOW if kind == "hidden" else SHOW_SHARE
+
+
+def _clear(kind: str) -> float:
+    return HIDDEN_CLEAR if kind == "hidden" else CLEAR_SHARE
 
 
 def _hidden(looks: list[_Look]) -> dict[str, float]:

@@ -25,8 +25,18 @@ function showRep(rep) {
     $("cues").appendChild(li);
   });
   if (rep.exercise === "unknown") $("cues").appendChild(enrolHint());
+  if (rep.unseen && rep.unseen.length) $("cues").appendChild(unseenNote(rep.unseen));
   $("tempo").textContent = `${rep.tempo_s.toFixed(1)} s`;
   $("rom").textContent = romText(rep.rom_deg || {}, trace.name);
+}
+
+// Parts the camera did not see during the rep (app/worker.py, pipeline/framing.py): the
+// rep was judged without them, so what its cues say about them is a guess.
+function unseenNote(unseen) {
+  const li = document.createElement("li");
+  li.className = "hint";
+  li.textContent = `Judged without your ${unseen.join(", ")}: out of the camera's view or hidden`;
+  return li;
 }
 
 // A movement no template is like: the way to teach it (the default templates are the
@@ -287,6 +297,7 @@ function toggleRepDetail(row, rep) {
     `side: ${SIDES[rep.side] || rep.side} · nearest template ${rep.template || "–"} (DTW ${rep.distance < 0 ? "–" : rep.distance.toFixed(3)})`,
     `frames ${rep.start_frame}–${rep.end_frame}`,
   ];
+  if (rep.unseen && rep.unseen.length) facts.push(`not seen: ${rep.unseen.join(", ")}`);
   td.append(cues, ...facts.map((text) => Object.assign(document.createElement("div"), { textContent: text, className: "muted" })));
   detail.appendChild(td);
   row.after(detail);

@@ -237,7 +237,8 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
     templates, exercise, distance, advice
 ):
     """At 1.5 m a press's raised hands (and the head, and the feet at the bottom) leave the
-    simulated Kinect's images; at 2.5 m the whole body is in view."""
+    simulated Kinect's images, and its reps say they were judged without them; at 2.5 m the
+    whole body is in view."""
     from app.sources import open_source
     from app.worker import Pipeline
     from pipeline.coach.coach import Coach
@@ -247,12 +248,18 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
     spec = SourceSpec(kind="sim", exercise=exercise, distance=distance)
     assert spec.label().endswith("1.5 m") == (distance == 1.5)
     pipeline = Pipeline(spec, Coach(library), library)
-    for frame in islice(open_source(spec).frames, 240):
-        pipeline.step(frame, 0.0)
+    reps = [
+        rep
+        for frame in islice(open_source(spec).frames, 300)
+        for rep in pipeline.step(frame, 0.0)[1]
+    ]
     assert pipeline.framed
     framing = pipeline.framing.framing
     assert framing.distance_m == pytest.approx(distance, abs=0.15)
+    assert reps  # each says what it was judged without: the press's raised hands at 1.5 m
     if advice is None:
         assert framing.advice is None
+        assert all(rep["unseen"] == [] for rep in reps)
     else:
         assert framing.advice.startswith(advice)
+        assert all("hands" in rep["unseen"] for rep in reps)

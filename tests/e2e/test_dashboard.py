@@ -425,8 +425,8 @@ def test_the_source_picker_shows_the_running_source_after_a_reload(server, page)
 
 def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
     """The simulated person put 1.5 m from the camera with the source picker: a press's
-    raised hands, the head and the feet leave the images, and the worker's advice shows
-    over the avatar; back at 2.5 m it goes."""
+    raised hands, the head and the feet leave the images, the worker's advice shows over
+    the avatar, and each rep says it was judged without the hands; back at 2.5 m it goes."""
     page.goto(server)
     page.wait_for_function(
         "() => document.getElementById('exercise-select').options.length > 0",
@@ -443,6 +443,11 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
         )
         assert page.locator("[data-testid=framing]").is_visible()
         assert "1.5 m" in page.locator("#source-label").text_content()
+        page.wait_for_function(  # and the reps say what they were judged without
+            "() => [...document.querySelectorAll('#cues li')].some((li) => li.textContent"
+            ".startsWith('Judged without your ') && li.textContent.includes('hands'))",
+            timeout=TIMEOUT_MS,
+        )
         page.evaluate("window.scrollTo(0, 0)")
         screenshot(page, "dashboard-step-back")
     finally:

@@ -119,3 +119,25 @@ def test_nobody_seen_or_nan_joints_neither_advise_nor_break_it(standing):
     holes[[JOINTS.index("left_hand"), JOINTS.index("head")]] = np.nan
     assert _advice([holes] * 90).framing.advice is None
     assert _advice([]).framing.distance_m is None
+
+
+def test_what_a_rep_was_judged_without_is_read_off_its_own_frames(standing):
+    """Hands out of view in half of a rep's frames, an arm hidden in all of the next's: each
+    rep names its own, from the frames kept (12 s), not the last 3 s."""
+    near = _placed(standing, 1.2)
+    pressed = near.copy()
+    for side in ("left", "right"):
+        pressed[JOINTS.index(f"{side}_hand")] = near[JOINTS.index(f"{side}_shoulder")] + np.array(
+            [0, 0.6, 0]
+        )
+    tracker = FramingTracker()
+    seen = np.ones(len(JOINTS))
+    arm_hidden = seen.copy()
+    arm_hidden[JOINTS.index("left_hand")] = 0.0
+    for i in range(150):  # 0-5 s: a press close to the camera
+        tracker.push(pressed if i % 2 else near, seen, RIG, True, i / FPS)
+    for i in range(150, 300):  # 5-10 s: at 2.5 m, the left hand hidden
+        tracker.push(standing, arm_hidden, RIG, True, i / FPS)
+    assert {"hands", "head"} <= set(tracker.unseen_between(0.0, 5.0))
+    assert tracker.unseen_between(5.0, 10.0) == ["left arm"]
+    assert tracker.unseen_between(20.0, 25.0) == []

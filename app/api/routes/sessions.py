@@ -13,7 +13,9 @@ from app.api.deps import StoreDep
 from app.schemas import SessionDetail, SessionPublic
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
-CSV_FIELDS = ("number", "at", "exercise", "score", "standard", "tempo_s", "template", "cues")
+CSV_FIELDS = (
+    "number", "at", "exercise", "score", "standard", "tempo_s", "template", "cues", "unseen",
+)  # fmt: skip
 
 
 @router.get("")
@@ -48,6 +50,6 @@ def export_session(
     writer.writerow(CSV_FIELDS)
     for rep in detail.reps:
         row = rep.model_dump()
-        row["cues"] = " | ".join(rep.cues)
+        row["cues"], row["unseen"] = " | ".join(rep.cues), " | ".join(rep.unseen)
         writer.writerow([row[f] for f in CSV_FIELDS])
     return Response(out.getvalue(), media_type="text/csv", headers=headers)
