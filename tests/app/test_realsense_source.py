@@ -97,8 +97,8 @@ ALIGNED = extrinsics(np.eye(3), [0.015, 0.0, 0.0])
 
 def wall_recording(path, frames: int, floor_pitch: float | None = None):
     """The astronaut photo, swaying a few pixels, as the colour stream; a wall 2 m away as
-    the depth, and with ``floor_pitch`` the image's bottom rows a floor 1.1 m below a
-    camera pitched so far down."""
+    the depth, and with ``floor_pitch`` the image's lower right corner (:data:`FLOOR`) a
+    floor 1.1 m below a camera pitched so far down."""
     photo = case_image(reference_cases()[0])  # 512 × 512, BGR
     colors = [
         cv2.warpAffine(photo, np.float32([[1, 0, 2 * np.sin(i / 3)], [0, 1, 0]]), (512, 512))
@@ -106,11 +106,15 @@ def wall_recording(path, frames: int, floor_pitch: float | None = None):
     ]
     depth = np.full((512, 512), 2000, np.uint16)
     if floor_pitch is not None:
-        depth[-FLOOR_ROWS:] = _rs_floor(CAMERA, floor_pitch, 0.0)[-FLOOR_ROWS:]
+        depth[FLOOR] = _rs_floor(CAMERA, floor_pitch, 0.0)[FLOOR]
     return write_recording(path, colors, [depth] * frames, CAMERA, CAMERA, ALIGNED)
 
 
-FLOOR_ROWS = 56  # of the wall recording's 512: below where the photo's keypoints are
+FLOOR = np.s_[300:, 360:]  # of the wall recording's 512 × 512: a quarter of the lower half's
+# pixels (a floor needs a fifth), where none of the photo's keypoints are (they all lie
+# left of column 332). The image's bottom rows held the wrists and a hip, whose lift then
+# differed between the recordings, and with it the fused shoulders by up to 1.9° beyond
+# the pitch, more as the body was re-estimated
 
 
 def _rs_floor(intr, pitch: float, roll: float) -> np.ndarray:
@@ -222,9 +226,9 @@ def test_a_pitched_cameras_floor_is_found_through_librealsenses_conventions(temp
 
 
 def test_kinefit_fuse_levels_a_pitched_cameras_skeleton_by_its_floor(tmp_path, capsys):
-    """The same recording with and without a floor pitched 15° down in its bottom rows
-    (below the photo's shoulders, whose depth stays the wall's): fused, the pitched one's
-    skeleton is turned back by the floor's pitch, and its metadata says how far."""
+    """The same recording with and without a floor pitched 15° down in its lower right
+    corner, where none of the photo's keypoints are: fused, the pitched one's skeleton is
+    turned back by the floor's pitch, and its metadata says how far."""
     cached_models()
     fused = {}
     for name, pitch in (("level", None), ("pitched", 15.0)):
@@ -243,6 +247,8 @@ def test_kinefit_fuse_levels_a_pitched_cameras_skeleton_by_its_floor(tmp_path, c
 
     turned = elevation(fused["pitched"]) - elevation(fused["level"])
     assert np.isfinite(turned).all()
-    # levelled, a point the camera saw ahead lies the camera's pitch lower; the lift of the
-    # joints in the floor rows differs a little too, so the whole skeleton is not compared
-    np.testing.assert_allclose(turned, -pitch, atol=1.5)
+    # levelled, a point the camera saw ahead lies the camera's pitch lower: exactly when
+    # both recordings kept the same frames; librealsense may drop a first frameset of
+    # either, and then the two fits began a frame apart (measured: within 1°)
+    same_frames = fused["level"].n_frames == fused["pitched"].n_frames
+    np.testing.assert_allclose(turned, -pitch, atol=0.05 if same_frames else 1.5)
