@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.camera import CameraRig
+from pipeline.camera import CameraRig, Intrinsics
+from pipeline.coach.features import heading_frames
 from pipeline.skeleton import JOINTS
 
 WINDOW_S = 3.0  # conditions are judged over this much of the stream
@@ -68,6 +69,8 @@ LIMBS = {
     "left leg": ("left_knee", "left_foot"),
     "right leg": ("right_knee", "right_foot"),
 }
+PART_JOINTS = {part: [JOINTS.index(j) for j in joints] for part, joints in PARTS.items()}
+LIMB_JOINTS = {limb: [JOINTS.index(j) for j in joints] for limb, joints in LIMBS.items()}
 
 
 @dataclass(frozen=True)
@@ -96,7 +99,7 @@ class _Look:
     edges: tuple[str | None, ...]
     hidden: frozenset[str]
     distance_m: float
-    left: np.ndarray  # (3,), level
+    left: np.ndarray  # (3,), level (NaN: neither hips nor shoulders seen)
 
 
 def out_of_view(positions: np.ndarray, rig: CameraRig, depth: bool) -> list[str | None]:
@@ -104,44 +107,27 @@ def out_of_view(positions: np.ndarray, rig: CameraRig, depth: bool) -> list[str 
     or at ("top", "bottom", "left", "right"), "near" or "far" when outside the depth
     range (or behind the camera: "near"), or None when in view; NaN joints are in view
     (nothing to say)."""
-    edges: list[str | None] = []
-    color = rig.color.project(rig.depth_to_color(positions))
-    in_depth = rig.depth.project(positions)
-    for j, p in enumerate(positions):
-        if not np.isfinite(p).all():
-            edges.append(None)
-            continue
-        edge = _edge(color[j], rig.color.width, rig.color.height)
-        if edge is None and depth:
-            edge = _edge(in_depth[j], rig.depth.width, rig.depth.height)
-            if edge is None and p[2] < DEPTH_RANGE_M[0]:
-                edge = "near"
-            elif edge is None and p[2] > DEPTH_RANGE_M[1]:
-                edge = "far"
-        edges.append(edge)
-    return edges
+    edges = _edges(rig.color.project(rig.depth_to_color(positions)), rig.color)
+    if depth:
+        edges = np.where(edges == "", _edges(rig.depth.project(positions), rig.depth), edges)
+        z = positions[:, 2]
+        with np.errstate(invalid="ignore"):
+            edges = np.where(edges == "", np.where(z < DEPTH_RANGE_M[0], "near", ""), edges)
+            edges = np.where(edges == "", np.where(z > DEPTH_RANGE_M[1], "far", ""), edges)
+    seen = np.isfinite(positions).all(axis=1)
+    return [str(e) if ok and e else None for e, ok in zip(edges, seen, strict=True)]
 
 
-def _edge(pixel: np.ndarray, width: int, height: int) -> str | None:
-    """The edge of a width × height image a pixel is beyond or within EDGE_SHARE of."""
-    if not np.isfinite(pixel).all():  # behind the camera
-        return "near"
-    u, v = pixel[0] / width, pixel[1] / height
-    beyond = {"top": -v, "bottom": v - 1, "left": -u, "right": u - 1}
-    edge, by = max(beyond.items(), key=lambda item: item[1])
-    return edge if by > -EDGE_SHARE else None
+EDGES = np.array(["top", "bottom", "left", "right"])
 
 
-def _left(positions: np.ndarray) -> np.ndarray:
-    """The person's left (3,), level: from the hips' left-right line, the shoulders' when
-    the hips are not seen; NaN when neither is."""
-    index = JOINTS.index
-    left = positions[index("left_hip")] - positions[index("right_hip")]
-    if not np.isfinite(left).all():
-        left = positions[index("left_shoulder")] - positions[index("right_shoulder")]
-    left = np.array([left[0], 0.0, left[2]])
-    norm = np.linalg.norm(left)
-    return left / norm if np.isfinite(norm) and norm > 1e-6 else np.full(3, np.nan)
+def _edges(pixels: np.ndarray, image: Intrinsics) -> np.ndarray:
+    """(J,) the edge of ``image`` each pixel (J, 2) is beyond or within EDGE_SHARE of, ""
+    where none, "near" where the point is behind the camera (no pixel)."""
+    u, v = pixels[:, 0] / image.width, pixels[:, 1] / image.height
+    beyond = np.nan_to_num(np.stack([-v, v - 1, -u, u - 1], axis=1), nan=-np.inf)
+    edges = np.where(beyond.max(axis=1) > -EDGE_SHARE, EDGES[np.argmax(beyond, axis=1)], "")
+    return np.where(np.isfinite(pixels).all(axis=1), edges, "near")
 
 
 def hidden_limbs(confidence: np.ndarray, edges: list[str | None]) -> frozenset[str]:
@@ -150,8 +136,8 @@ def hidden_limbs(confidence: np.ndarray, edges: list[str | None]) -> frozenset[s
     low = confidence < HIDDEN_SHARE * float(np.median(confidence))
     return frozenset(
         limb
-        for limb, joints in LIMBS.items()
-        if any(low[JOINTS.index(j)] and edges[JOINTS.index(j)] is None for j in joints)
+        for limb, joints in LIMB_JOINTS.items()
+        if any(low[j] and edges[j] is None for j in joints)
     )
 
 
@@ -180,7 +166,7 @@ class FramingTracker:
                 tuple(edges),
                 hidden_limbs(confidence, edges),
                 float(positions[JOINTS.index("spine_base"), 2]) if depth else np.nan,
-                _left(positions),
+                heading_frames(positions[None])[0][:, 0],  # the person's left, level
             )
             self.looks.append((timestamp, look))
 
@@ -191,7 +177,7 @@ class FramingTracker:
         looks = [look for t, look in self.looks if start <= t <= end]
         if not looks:
             return []
-        parts = [part for part, (share, _) in self._parts(looks).items() if share >= SHOW_SHARE]
+        parts = [part for part, (share, _) in _parts(looks).items() if share >= SHOW_SHARE]
         return parts + [limb for limb, share in _hidden(looks).items() if share >= HIDDEN_SHOW]
 
     @property
@@ -207,7 +193,8 @@ class FramingTracker:
         looks = [look for _, look in recent]
         depths = [k.distance_m for k in looks if np.isfinite(k.distance_m)]
         distance = float(np.median(depths)) if depths else None
-        candidates = self._candidates(looks, distance)
+        parts, hidden = _parts(looks), _hidden(looks)
+        candidates = _candidates(looks, distance, parts, hidden)
         shown = [kind for kind, (share, _) in candidates.items() if share >= _show(kind)]
         held = candidates.get(self._advice_kind) if self._advice_kind else None
         if held is not None and held[0] >= _clear(self._advice_kind):
@@ -215,46 +202,46 @@ class FramingTracker:
         else:
             kind = shown[0] if shown else None
         self._advice_kind = kind
-        parts = [part for part, (share, _) in self._parts(looks).items() if share >= SHOW_SHARE]
-        limbs = [limb for limb, share in _hidden(looks).items() if share >= HIDDEN_SHOW]
-        return Framing(distance, parts, limbs, candidates[kind][1] if kind else None)
+        out = [part for part, (share, _) in parts.items() if share >= SHOW_SHARE]
+        limbs = [limb for limb, share in hidden.items() if share >= HIDDEN_SHOW]
+        return Framing(distance, out, limbs, candidates[kind][1] if kind else None)
 
-    def _parts(self, looks: list[_Look]) -> dict[str, tuple[float, str | None]]:
-        """Per body part: the share of frames it is out of view, and the edge most often."""
-        out = {}
-        for part, joints in PARTS.items():
-            indices = [JOINTS.index(j) for j in joints]
-            edges = [next((k.edges[i] for i in indices if k.edges[i]), None) for k in looks]
-            seen = [e for e in edges if e is not None]
-            common = max(set(seen), key=seen.count) if seen else None
-            out[part] = (len(seen) / len(looks), common)
-        return out
 
-    def _candidates(
-        self, looks: list[_Look], distance: float | None
-    ) -> dict[str, tuple[float, str]]:
-        """Each piece of advice that applies, by kind, with the share of frames it holds in,
-        in order of what to fix first: a part out of view (the one out most), then the
-        distance, then a hidden limb."""
-        candidates: dict[str, tuple[float, str]] = {}
-        parts = [(share, part, edge) for part, (share, edge) in self._parts(looks).items() if edge]
-        if parts:
-            share, part, edge = max(parts, key=lambda item: item[0])
-            candidates["view"] = (share, _view_advice(part, edge, looks))
-        if distance is not None:
-            far = float(np.mean([k.distance_m > FAR_M for k in looks]))
-            candidates["far"] = (
-                far,
-                f"Step closer: you are {distance:.1f} m away (best 2-{FAR_M:.0f} m)",
-            )
-        hidden = _hidden(looks)
-        if hidden:
-            limb, share = max(hidden.items(), key=lambda item: item[1])
-            candidates["hidden"] = (
-                share,
-                f"Turn toward the camera: it cannot see your {limb} well",
-            )
-        return candidates
+def _parts(looks: list[_Look]) -> dict[str, tuple[float, str | None]]:
+    """Per body part: the share of frames it is out of view, and the edge most often."""
+    out = {}
+    for part, indices in PART_JOINTS.items():
+        edges = [next((k.edges[i] for i in indices if k.edges[i]), None) for k in looks]
+        seen = [e for e in edges if e is not None]
+        common = max(set(seen), key=seen.count) if seen else None
+        out[part] = (len(seen) / len(looks), common)
+    return out
+
+
+def _candidates(
+    looks: list[_Look],
+    distance: float | None,
+    parts: dict[str, tuple[float, str | None]],
+    hidden: dict[str, float],
+) -> dict[str, tuple[float, str]]:
+    """Each piece of advice that applies, by kind, with the share of frames it holds in,
+    in order of what to fix first: a part out of view (the one out most), then the
+    distance, then a hidden limb."""
+    candidates: dict[str, tuple[float, str]] = {}
+    out = [(share, part, edge) for part, (share, edge) in parts.items() if edge]
+    if out:
+        share, part, edge = max(out, key=lambda item: item[0])
+        candidates["view"] = (share, _view_advice(part, edge, looks))
+    if distance is not None:
+        far = float(np.mean([k.distance_m > FAR_M for k in looks]))
+        candidates["far"] = (
+            far,
+            f"Step closer: you are {distance:.1f} m away (best 2-{FAR_M:.0f} m)",
+        )
+    if hidden:
+        limb, share = max(hidden.items(), key=lambda item: item[1])
+        candidates["hidden"] = (share, f"Turn toward the camera: it cannot see your {limb} well")
+    return candidates
 
 
 def _show(kind: str) -> float:

@@ -198,7 +198,8 @@ class TemplateSegmenter:
         self.rest = np.array([a.rest for a in axes])
         self.gain = np.array([a.gain for a in axes])
         self.asymmetric = self._asymmetric(axes)
-        self.opposed = np.array([a.exercise in self._opposed(axes) for a in axes])
+        opposed = self._opposed(axes)
+        self.opposed = np.array([a.exercise in opposed for a in axes])
         self.detectors = [
             Hysteresis(
                 fps,
