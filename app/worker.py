@@ -44,7 +44,7 @@ from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.floor import FloorTracker
 from pipeline.frame import Frame
-from pipeline.framing import FramingTracker
+from pipeline.framing import FramingTracker, joints_of
 
 STATUS_EVERY_S = 1.0
 NO_FLOOR = {"camera_pitch_deg": None, "camera_roll_deg": None}  # no depth, or none seen
@@ -137,13 +137,17 @@ class Pipeline:
         positions = self.levelled(frame, camera_space)
         reps = []
         for result, set_up in self.live.push_timed(positions, confidence, frame.timestamp):
+            unseen = []  # what the rep was judged without: no cue about it
+            if self.framed:
+                unseen = self.framing.unseen_between(
+                    frame.timestamp - result.tempo_s, frame.timestamp
+                )
+                result = result.judged_without(joints_of(unseen))
             rep = result.to_json()
             if set_up is not None:  # the rep counted last was this one's set-up
                 rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
-            if self.framed:  # what the rep was judged without
-                rep["unseen"] = self.framing.unseen_between(
-                    frame.timestamp - rep["tempo_s"], frame.timestamp
-                )
+            if self.framed:
+                rep["unseen"] = unseen
             if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
             reps.append(rep)

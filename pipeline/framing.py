@@ -70,6 +70,15 @@ LIMBS = {
     "right leg": ("right_knee", "right_foot"),
 }
 PART_JOINTS = {part: [JOINTS.index(j) for j in joints] for part, joints in PARTS.items()}
+
+
+def joints_of(unseen: list[str]) -> frozenset[str]:
+    """The joints of the parts and limbs named in ``unseen`` (as :meth:`FramingTracker.
+    unseen_between` names them)."""
+    named = {**PARTS, **LIMBS}
+    return frozenset(joint for name in unseen for joint in named[name])
+
+
 LIMB_JOINTS = {limb: [JOINTS.index(j) for j in joints] for limb, joints in LIMBS.items()}
 
 

@@ -31,7 +31,7 @@ function showRep(rep) {
 }
 
 // Parts the camera did not see during the rep (app/worker.py, pipeline/framing.py): the
-// rep was judged without them, so what its cues say about them is a guess.
+// rep was judged without them, and its cues say nothing about them.
 function unseenNote(unseen) {
   const li = document.createElement("li");
   li.className = "hint";

@@ -46,11 +46,11 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.coach.cues import describe
+from pipeline.coach.cues import GOOD_REP, OUT_OF_VIEW_CUE, describe
 from pipeline.coach.dtw import Alignment, nearest
 from pipeline.coach.features import (
     ANGLES,
@@ -97,6 +97,31 @@ class RepResult:
     tempo_s: float = 0.0
     rom_deg: dict[str, float] = field(default_factory=dict)
     side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
+    cue_joints: tuple[frozenset[str], ...] = ()  # per cue, the joints it speaks of (none)
+
+    def __post_init__(self) -> None:
+        if not self.cue_joints:
+            object.__setattr__(self, "cue_joints", (frozenset(),) * len(self.cues))
+        if len(self.cue_joints) != len(self.cues):
+            raise ValueError(f"{len(self.cues)} cues but {len(self.cue_joints)} joint sets")
+
+    def judged_without(self, unseen: frozenset[str]) -> RepResult:
+        """This rep without the cues about ``unseen`` joints: a live camera did not see them
+        for much of the rep (:mod:`pipeline.framing`), so what the fit put there is a guess
+        and so is any advice about it ("left forearm: about 60° higher" for a press's hands
+        above the image). The verdict and score stand; when every cue goes, a standard rep
+        is a good one, and one that needs correction is told why it gets no advice."""
+        kept = [
+            (cue, joints)
+            for cue, joints in zip(self.cues, self.cue_joints, strict=True)
+            if not joints & unseen
+        ]
+        if len(kept) == len(self.cues):
+            return self
+        if not kept:
+            kept = [(GOOD_REP if self.standard else OUT_OF_VIEW_CUE, frozenset())]
+        cues, cue_joints = zip(*kept, strict=True)
+        return replace(self, cues=list(cues), cue_joints=cue_joints)
 
     def to_json(self) -> dict:
         """The contract's fields (``kinefit score --json``) plus tempo, ROM and side."""
@@ -445,7 +470,7 @@ class Coach:
             nearest_error = None  # a standard rep is not "like a mistake"
         score = model.form.score(summary)
         c = len(CHANNELS)  # cue from the absolute half of with_motion's channels
-        cues = describe(
+        said = describe(
             alignment.mean_diff[:c],
             model.usual,
             mirrored=mirrored,
@@ -460,10 +485,11 @@ class Coach:
             value,
             score,
             standard,
-            cues,
+            [cue.text for cue in said],
             tempo,
             _rom(raw),
             _side(model, mirrored),
+            tuple(cue.joints for cue in said),
         )
 
 

@@ -3,9 +3,9 @@
 INPUT: the signed mean difference rep − template per feature channel (C,) along the DTW
 path, how far correct people usually differ from each other in each channel (C,), whether
 the rep was matched mirrored, and the error example it was nearest to (if any). OUTPUT: up
-to ``MAX_CUES`` short sentences such as "left knee: bend about 15° more" or "keep the trunk
-more upright"; two directions of one body part make one cue ("right forearm: about 5°
-higher and 5° further forward").
+to ``MAX_CUES`` cues (:class:`Cue`), short sentences such as "left knee: bend about 15° more" or
+"keep the trunk more upright" with the joints each speaks of; two directions of one body
+part make one cue ("right forearm: about 5° higher and 5° further forward").
 
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
 ``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
@@ -26,15 +26,26 @@ right back, so the cue names the side actually used.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from pipeline.coach.features import CHANNELS, STANCE
+from pipeline.coach.features import CHANNEL_JOINTS, CHANNELS, MIRROR_CHANNELS, STANCE
 from pipeline.coach.templates import Template
 
 MAX_CUES = 2
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
+
+
+class Cue(NamedTuple):
+    """One piece of advice and the joints it speaks of, on the side actually used (none:
+    about the whole rep), so a live rep can drop what it says about joints the camera did
+    not see."""
+
+    text: str
+    joints: frozenset[str] = frozenset()
 
 
 def _side_and_part(name: str) -> tuple[str, str]:
@@ -108,11 +119,11 @@ def describe(
     mirrored: bool,
     error: Template | None,
     standard: bool,
-) -> list[str]:
+) -> list[Cue]:
     """Cues for one rep (see the module docstring); "good rep" when nothing stands out."""
     cues = []
     if error is not None and error.error:
-        cues.append(f"looks like the mistake '{error.error.replace('_', ' ')}'")
+        cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
     factor = STANDARD_FACTOR if standard else USUAL_FACTOR
     floor = np.maximum(MIN_DEVIATION, factor * np.nan_to_num(usual))
@@ -122,20 +133,27 @@ def describe(
         if abs(diff[c]) < floor[c]:
             continue
         sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
-        if sentence is not None and sentence not in cues:
-            _add(cues, sentence)
+        joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
+        if sentence is not None and all(sentence != cue.text for cue in cues):
+            _add(cues, Cue(sentence, joints))
     if not cues:
-        cues.append("good rep" if standard else "close to the template, but not quite: slow down")
+        cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
     return cues
 
 
-def _add(cues: list[str], sentence: str) -> None:
-    """``sentence`` as a cue of its own, or joined to the cue about the same body part in
-    the same words: "right forearm: about 5° higher and 5° further forward", not that
-    part named twice."""
-    part, sep, rest = sentence.partition(": about ")
-    for i, cue in enumerate(cues):
-        if sep and cue.startswith(part + sep):
-            cues[i] = f"{cue} and {rest}"
+GOOD_REP = "good rep"
+NOT_QUITE = "close to the template, but not quite: slow down"
+OUT_OF_VIEW_CUE = "what looked off was out of the camera's view: move into full view"
+"""A live rep's cue when every other one was about joints the camera did not see."""
+
+
+def _add(cues: list[Cue], cue: Cue) -> None:
+    """``cue`` as a cue of its own, or joined to the cue about the same body part in the
+    same words: "right forearm: about 5° higher and 5° further forward", not that part
+    named twice."""
+    part, sep, rest = cue.text.partition(": about ")
+    for i, said in enumerate(cues):
+        if sep and said.text.startswith(part + sep):
+            cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
-    cues.append(sentence)
+    cues.append(cue)

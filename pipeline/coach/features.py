@@ -76,6 +76,12 @@ CHANNELS: tuple[str, ...] = (
     *(f"{STANCE}_{axis}" for axis in STANCE_AXES),
 )
 """Channel names: joint angles, segment directions, the stance."""
+CHANNEL_JOINTS: tuple[frozenset[str], ...] = (
+    *(frozenset(joints) for _, *joints in ANGLES),
+    *(frozenset(joints) for _, *joints in SEGMENTS for _ in AXES),
+    *(frozenset(("left_foot", "right_foot")) for _ in STANCE_AXES),
+)
+"""The joints each channel is measured from: what a cue about it speaks of."""
 SEGMENT_COLUMNS = np.array(
     [[CHANNELS.index(f"{name}_{axis}") for axis in AXES] for name, *_ in SEGMENTS]
 )

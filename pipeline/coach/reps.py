@@ -180,6 +180,8 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
     standard_share = np.mean([r.standard for r in mine])
     standard = bool(standard_share > 0.5 or (standard_share == 0.5 and score >= 50.0))
     said = Counter(cue for r in mine if r.standard == standard for cue in r.cues)
+    joints = {cue: j for r in mine for cue, j in zip(r.cues, r.cue_joints, strict=True)}
+    told = said.most_common(3)
     rom: dict[str, list[float]] = {}
     for r in mine:
         for joint, degrees in r.rom_deg.items():
@@ -191,7 +193,8 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
         distance=float(np.median([r.distance for r in mine])),
         score=score,
         standard=standard,
-        cues=[f"{cue} ({n} of {len(mine)} reps)" for cue, n in said.most_common(3)],
+        cues=[f"{cue} ({n} of {len(mine)} reps)" for cue, n in told],
+        cue_joints=tuple(joints[cue] for cue, _ in told),
         tempo_s=float(np.median([r.tempo_s for r in mine])),
         rom_deg={joint: float(np.median(degrees)) for joint, degrees in rom.items()},
         side=Counter(r.side for r in mine).most_common(1)[0][0],

@@ -237,8 +237,8 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
     templates, exercise, distance, advice
 ):
     """At 1.5 m a press's raised hands (and the head, and the feet at the bottom) leave the
-    simulated Kinect's images, and its reps say they were judged without them; at 2.5 m the
-    whole body is in view."""
+    simulated Kinect's images, and its reps say they were judged without them and give no
+    cue about them; at 2.5 m the whole body is in view."""
     from app.sources import open_source
     from app.worker import Pipeline
     from pipeline.coach.coach import Coach
@@ -263,3 +263,6 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
     else:
         assert framing.advice.startswith(advice)
         assert all("hands" in rep["unseen"] for rep in reps)
+        # ... and no cue speaks of the arms it did not see: the fit's hands there are a guess
+        said = [cue for rep in reps for cue in rep["cues"]]
+        assert said and not any(word in cue for cue in said for word in ("arm", "elbow")), said

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pipeline.camera import CameraRig
-from pipeline.framing import FramingTracker, hidden_limbs, out_of_view
+from pipeline.framing import FramingTracker, hidden_limbs, joints_of, out_of_view
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import JOINTS
@@ -141,3 +141,6 @@ def test_what_a_rep_was_judged_without_is_read_off_its_own_frames(standing):
     assert {"hands", "head"} <= set(tracker.unseen_between(0.0, 5.0))
     assert tracker.unseen_between(5.0, 10.0) == ["left arm"]
     assert tracker.unseen_between(20.0, 25.0) == []
+    # ... and the joints a live rep's cues must not speak of (RepResult.judged_without)
+    assert joints_of(["hands", "left arm"]) == {"left_hand", "right_hand", "left_elbow"}
+    assert joints_of([]) == frozenset()

@@ -1,11 +1,14 @@
 """The coach end to end on simulator reps: recognition, mirrored sides, standard, cues."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from pipeline.coach.coach import UNKNOWN, Coach
+from pipeline.coach.cues import GOOD_REP, OUT_OF_VIEW_CUE
 from pipeline.coach.features import CHANNELS, compute_features
-from pipeline.coach.reps import score_file, split_reps
+from pipeline.coach.reps import judge_set, score_file, split_reps
 from pipeline.coach.segmentation import segment
 from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
@@ -53,6 +56,29 @@ def test_a_left_limb_rep_matches_a_right_limb_template_and_names_the_left(librar
     )[0]  # fmt: skip
     cues = " ".join(coach.score_sequence(bad).cues)
     assert "left" in cues and "right" not in cues
+
+
+def test_a_live_rep_says_nothing_about_joints_the_camera_did_not_see(library):
+    coach = Coach(library)
+    bad = _reps(
+        SessionSpec(
+            exercise="standing_shoulder_abduction", reps=1, seed=9, side="left",
+            form_error="half_range",
+        )
+    )[0]  # fmt: skip
+    result = coach.score_sequence(bad)
+    assert not result.standard and len(result.cue_joints) == len(result.cues)
+    left_arm = frozenset({"left_shoulder", "left_elbow", "left_hand"})
+    assert any(joints & left_arm for joints in result.cue_joints), result.cues
+    assert result.judged_without(frozenset({"right_hand", "right_foot"})) is result
+    unseen = result.judged_without(left_arm)
+    assert (unseen.score, unseen.standard) == (result.score, result.standard)
+    assert unseen.cues and len(unseen.cue_joints) == len(unseen.cues)
+    assert not any(joints & left_arm for joints in unseen.cue_joints)
+    assert not any("left arm" in cue or "left forearm" in cue for cue in unseen.cues)
+    everything = frozenset().union(*result.cue_joints)
+    assert result.judged_without(everything).cues == [OUT_OF_VIEW_CUE]
+    assert replace(result, standard=True).judged_without(everything).cues == [GOOD_REP]
 
 
 def test_recognition_given_the_frame_rate_names_no_exercise_for_a_span_of_implausible_tempo(
@@ -204,9 +230,11 @@ def test_score_file_whole_and_segmented(library):
     session = SimulatedSession(SessionSpec(exercise="hurdle_step", reps=3, seed=6))
     seq = SkeletonSequence(30.0, "kinefit15", session.truth)
     coach = Coach(library)
-    assert len(score_file(coach, seq, whole=True)) == 1
+    (whole,) = score_file(coach, seq, whole=True)
     results = score_file(coach, seq)
     assert len(results) == 3 and all(r.exercise == "hurdle_step" for r in results)
+    for result in (whole, *results, judge_set(results, seq.n_frames)):  # each cue's joints
+        assert len(result.cue_joints) == len(result.cues)
 
 
 def test_a_library_change_refits_only_the_exercises_it_touched(library, tmp_path):

@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.coach.cues import describe
+from pipeline.coach.cues import Cue
+from pipeline.coach.cues import describe as describe_cues
 from pipeline.coach.features import CHANNELS, compute_features
 from pipeline.skeleton import JOINTS, joint_index
 
 NONE_USUAL = np.zeros(len(CHANNELS))
+
+
+def describe(*args, **kwargs) -> list[str]:
+    """The cues' words (the joints each speaks of: the test after the wording's)."""
+    return [cue.text for cue in describe_cues(*args, **kwargs)]
 
 
 def _diff(**values: float) -> np.ndarray:
@@ -153,3 +159,25 @@ def test_a_trunk_more_upright_than_the_template_is_told_to_lean_further():
     assert cues == ["lean the trunk further"]
     cues = describe(_diff(trunk_y=-0.3), NONE_USUAL, mirrored=False, error=None, standard=False)
     assert cues == ["keep the trunk upright"]
+
+
+def test_each_cue_names_the_joints_it_speaks_of_on_the_side_used():
+    # what a live rep drops when the camera did not see those joints (RepResult.judged_without)
+    diff = _diff(right_forearm_y=-0.3, right_forearm_z=0.25, trunk_z=0.2)
+    said = describe_cues(diff, NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert said == [
+        Cue("right forearm: about 15° higher and 15° further back",
+            frozenset({"right_elbow", "right_hand"})),
+        Cue("keep the chest up, lean forward less", frozenset({"spine_base", "spine_shoulder"})),
+    ]  # fmt: skip
+    mirrored = describe_cues(diff, NONE_USUAL, mirrored=True, error=None, standard=False)
+    assert mirrored[0] == Cue(
+        "left forearm: about 15° higher and 15° further back",
+        frozenset({"left_elbow", "left_hand"}),
+    )
+    elbow = describe_cues(_diff(left_elbow_angle=0.3), NONE_USUAL, mirrored=False, error=None,
+                          standard=False)  # fmt: skip
+    assert elbow[0].joints == {"left_shoulder", "left_elbow", "left_hand"}
+    assert describe_cues(_diff(), NONE_USUAL, mirrored=False, error=None, standard=True) == [
+        Cue("good rep")
+    ]
