@@ -127,7 +127,8 @@ function showFraming(framing) {
   const advice = framing ? framing.advice : null;
   $("framing").textContent = advice || "";
   $("framing").classList.toggle("hidden", !advice);
-  if (advice && advice.split(":")[0] !== (lastAdvice || "").split(":")[0]) say(`${advice}.`);
+  const newKind = advice && advice.split(":")[0] !== (lastAdvice || "").split(":")[0];
+  if (newKind) say(`${advice}.`, { interrupt: false }); // after the rep being said, not over it
   lastAdvice = advice;
 }
 
@@ -186,12 +187,14 @@ function speak(rep) {
   say(speechText(rep));
 }
 
-function say(text) {
+// A rep interrupts what is still being said (the newest rep, not a queue of old ones);
+// where-to-stand advice waits its turn, so it does not cut off the rep it came with.
+function say(text, { interrupt = true } = {}) {
   if (localStorage.getItem(SPEAK_KEY) !== "on") return;
   if (navigator.userActivation && !navigator.userActivation.hasBeenActive) return;
   const spoken = text.replaceAll("°", " degrees");
   $("spoken").textContent = `said: “${spoken}”`;
-  window.speechSynthesis.cancel(); // the newest, not a queue of old ones
+  if (interrupt) window.speechSynthesis.cancel();
   window.speechSynthesis.speak(new SpeechSynthesisUtterance(spoken));
 }
 

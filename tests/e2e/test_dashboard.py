@@ -114,6 +114,24 @@ def _cues_are_spoken_when_asked(page) -> None:
         )
         == ""
     )
+    # where-to-stand advice is said after the rep being said, a new rep over what was said
+    queued = """(rep) => {
+        const said = [];
+        const synth = window.speechSynthesis, ownCancel = synth.cancel, ownSpeak = synth.speak;
+        synth.cancel = () => said.push("cancel");
+        synth.speak = (utterance) => said.push(utterance.text);
+        try {
+            speak(rep);
+            showFraming({ advice: "Step back: your hands leave the top of the view" });
+            speak(rep);
+        } finally { synth.cancel = ownCancel; synth.speak = ownSpeak; showFraming(null); }
+        return said;
+    }"""
+    said = page.evaluate(queued, {**repeated, "earlier": False, "count": 7})
+    rep_said = f"Rep 7, {round(repeated['score'])}. "
+    assert said[0] == "cancel" and said[1].startswith(rep_said), said
+    assert said[2] == "Step back: your hands leave the top of the view.", said
+    assert said[3] == "cancel" and said[4].startswith(rep_said) and len(said) == 5, said
     page.click("#speak")  # and off again
     assert page.get_attribute("#speak", "aria-pressed") == "false"
 
