@@ -50,10 +50,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.coach.cues import GOOD_REP, OUT_OF_VIEW_CUE, describe
+from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE, describe
 from pipeline.coach.dtw import Alignment, nearest
 from pipeline.coach.features import (
     ANGLES,
+    CHANNEL_JOINTS,
     CHANNELS,
     LIMB_CHANNELS,
     Features,
@@ -69,6 +70,7 @@ from pipeline.coach.templates import Template, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 
 UNKNOWN = "unknown"
+FEATURE_JOINTS = frozenset().union(*CHANNEL_JOINTS)  # the joints the features read (no head)
 UNIFORM = np.ones(2 * len(CHANNELS))  # over with_motion's channels
 ANGLE_COLUMNS = {name: CHANNELS.index(name) for name, *_ in ANGLES}
 
@@ -109,18 +111,21 @@ class RepResult:
         """This rep without the cues about ``unseen`` joints: a live camera did not see them
         for much of the rep (:mod:`pipeline.framing`), so what the fit put there is a guess
         and so is any advice about it ("left forearm: about 60° higher" for a press's hands
-        above the image). The verdict and score stand; when every cue goes, a standard rep
-        is a good one, and one that needs correction is told why it gets no advice."""
+        above the image). The verdict and score stand. When no cue is left, a standard rep
+        is a good one, and one that needs correction is told it was not fully seen; so is
+        one whose only cue was the generic "not quite: slow down", which a part of the body
+        the features read but nobody saw explains better."""
         kept = [
             (cue, joints)
             for cue, joints in zip(self.cues, self.cue_joints, strict=True)
             if not joints & unseen
         ]
-        if len(kept) == len(self.cues):
-            return self
-        if not kept:
+        generic = [cue for cue, _ in kept] == [NOT_QUITE] and bool(unseen & FEATURE_JOINTS)
+        if not kept or generic:
             kept = [(GOOD_REP if self.standard else OUT_OF_VIEW_CUE, frozenset())]
         cues, cue_joints = zip(*kept, strict=True)
+        if list(cues) == self.cues:
+            return self
         return replace(self, cues=list(cues), cue_joints=cue_joints)
 
     def to_json(self) -> dict:

@@ -143,8 +143,9 @@ def describe(
 
 GOOD_REP = "good rep"
 NOT_QUITE = "close to the template, but not quite: slow down"
-OUT_OF_VIEW_CUE = "what looked off was out of the camera's view: move into full view"
-"""A live rep's cue when every other one was about joints the camera did not see."""
+OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
+"""A live rep's cue that needs correction but whose cues were about joints the camera did
+not see (:meth:`~pipeline.coach.coach.RepResult.judged_without`)."""
 
 
 def _add(cues: list[Cue], cue: Cue) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.coach.coach import UNKNOWN, Coach
-from pipeline.coach.cues import GOOD_REP, OUT_OF_VIEW_CUE
+from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE
 from pipeline.coach.features import CHANNELS, compute_features
 from pipeline.coach.reps import judge_set, score_file, split_reps
 from pipeline.coach.segmentation import segment
@@ -79,6 +79,9 @@ def test_a_live_rep_says_nothing_about_joints_the_camera_did_not_see(library):
     everything = frozenset().union(*result.cue_joints)
     assert result.judged_without(everything).cues == [OUT_OF_VIEW_CUE]
     assert replace(result, standard=True).judged_without(everything).cues == [GOOD_REP]
+    vague = replace(result, cues=[NOT_QUITE], cue_joints=())  # "not quite: slow down"
+    assert vague.judged_without(frozenset({"left_hand"})).cues == [OUT_OF_VIEW_CUE]
+    assert vague.judged_without(frozenset({"head"})) is vague  # no feature reads the head
 
 
 def test_recognition_given_the_frame_rate_names_no_exercise_for_a_span_of_implausible_tempo(
