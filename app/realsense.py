@@ -114,7 +114,9 @@ class RealSenseStream:
         device = profile.get_device()
         self.playback = device.as_playback() if path is not None else None
         if self.playback is not None:
-            self.playback.set_real_time(False)  # every frame, at the worker's pace
+            # every frame, at the worker's pace; librealsense has played in real time since
+            # start(), so a stall right here loses its length of the recording's start
+            self.playback.set_real_time(False)
         streams = {s.stream_type(): s.as_video_stream_profile() for s in profile.get_streams()}
         if rs.stream.color not in streams:
             self.pipeline.stop()

@@ -74,7 +74,11 @@ def write_recording(
             frame.domain = rs.timestamp_domain.hardware_clock
             frame.profile = profile.as_video_stream_profile()
             sensor.on_video_frame(frame)
-        time.sleep(0.002)  # the recorder writes on its own thread
+        # at the camera's pace: real-time playback follows the recording's own clock, and
+        # librealsense plays in real time until the reader turns that off just after its
+        # start, so frames written 2 ms apart were all gone after a 50 ms stall there (the
+        # full suite on two cores once lost all ten); a camera's loses what the stall lasts
+        time.sleep(1.0 / fps)
     for sensor in (depth_sensor, color_sensor):
         sensor.stop()
         sensor.close()
