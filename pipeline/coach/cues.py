@@ -37,6 +37,11 @@ MAX_CUES = 2
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
+GOOD_REP = "good rep"
+NOT_QUITE = "close to the template, but not quite: slow down"  # needs correction, no cue
+OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
+"""A live rep's cue that needs correction but whose cues were about joints the camera did
+not see (:meth:`~pipeline.coach.coach.RepResult.judged_without`)."""
 
 
 class Cue(NamedTuple):
@@ -139,13 +144,6 @@ def describe(
     if not cues:
         cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
     return cues
-
-
-GOOD_REP = "good rep"
-NOT_QUITE = "close to the template, but not quite: slow down"
-OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
-"""A live rep's cue that needs correction but whose cues were about joints the camera did
-not see (:meth:`~pipeline.coach.coach.RepResult.judged_without`)."""
 
 
 def _add(cues: list[Cue], cue: Cue) -> None:
