@@ -103,11 +103,13 @@ class Framing:
 @dataclass(frozen=True)
 class _Look:
     """One frame: each joint's edge it is out at (None: in view), the limbs hidden, the
-    distance and the person's left (which way "move to your left" is)."""
+    distance, those edges again for only the joints the fit barely trusts, and the
+    person's left (which way "move to your left" is)."""
 
     edges: tuple[str | None, ...]
     hidden: frozenset[str]
     distance_m: float
+    lost: tuple[str | None, ...]  # the edges of the joints the fit barely trusts as well
     left: np.ndarray  # (3,), level (NaN: neither hips nor shoulders seen)
 
 
@@ -139,10 +141,16 @@ def _edges(pixels: np.ndarray, image: Intrinsics) -> np.ndarray:
     return np.where(np.isfinite(pixels).all(axis=1), edges, "near")
 
 
+def barely_trusted(confidence: np.ndarray) -> np.ndarray:
+    """(J,) the joints the fit trusts less than :data:`HIDDEN_SHARE` of the frame's median:
+    no source sees them well."""
+    confidence = np.nan_to_num(np.asarray(confidence, dtype=np.float64))
+    return confidence < HIDDEN_SHARE * float(np.median(confidence))
+
+
 def hidden_limbs(confidence: np.ndarray, edges: list[str | None]) -> frozenset[str]:
     """The limbs (``LIMBS``) in view that the fit barely trusts (:data:`HIDDEN_SHARE`)."""
-    confidence = np.nan_to_num(np.asarray(confidence, dtype=np.float64))
-    low = confidence < HIDDEN_SHARE * float(np.median(confidence))
+    low = barely_trusted(confidence)
     return frozenset(
         limb
         for limb, joints in LIMB_JOINTS.items()
@@ -171,22 +179,32 @@ class FramingTracker:
             self.looks.popleft()
         if np.isfinite(positions).all(axis=1).sum() >= len(JOINTS) // 2:  # somebody there
             edges = out_of_view(positions, rig, depth)
+            low = barely_trusted(confidence)
             look = _Look(
                 tuple(edges),
                 hidden_limbs(confidence, edges),
                 float(positions[JOINTS.index("spine_base"), 2]) if depth else np.nan,
+                tuple(e if lost else None for e, lost in zip(edges, low, strict=True)),
                 heading_frames(positions[None])[0][:, 0],  # the person's left, level
             )
             self.looks.append((timestamp, look))
 
     def unseen_between(self, start: float, end: float) -> list[str]:
-        """The body parts out of view (``PARTS``) in at least :data:`SHOW_SHARE` of the
-        frames from ``start`` to ``end`` (stream seconds) and the limbs hidden (``LIMBS``)
-        in :data:`HIDDEN_SHOW` of them: what a rep was judged without."""
+        """What a rep was judged without: the body parts out of view and barely trusted by
+        the fit (``PARTS``, :func:`barely_trusted`) in at least :data:`SHOW_SHARE` of the
+        frames from ``start`` to ``end`` (stream seconds), and the limbs hidden (``LIMBS``)
+        in :data:`HIDDEN_SHOW` of them. Out of view alone is not enough: a part one source
+        still sees is measured (a tall person's pressed hands 2.5 m from a Kinect, above
+        the colour image but in the depth image, whose body tracking keeps them: fused 21
+        mm from the simulator's truth, median, none 100 mm off). On the simulator (eight
+        sessions at 1.5 and 2.5 m; hands, elbows, feet and the head out of view): barely
+        trusted, 130 mm off (median) and 59 % of them more than 100 mm; trusted, 24 mm and
+        0.4 %."""
         looks = [look for t, look in self.looks if start <= t <= end]
         if not looks:
             return []
-        parts = [part for part, (share, _) in _parts(looks).items() if share >= SHOW_SHARE]
+        lost = _parts(looks, lost=True).items()
+        parts = [part for part, (share, _) in lost if share >= SHOW_SHARE]
         return parts + [limb for limb, share in _hidden(looks).items() if share >= HIDDEN_SHOW]
 
     @property
@@ -216,11 +234,13 @@ class FramingTracker:
         return Framing(distance, out, limbs, candidates[kind][1] if kind else None)
 
 
-def _parts(looks: list[_Look]) -> dict[str, tuple[float, str | None]]:
-    """Per body part: the share of frames it is out of view, and the edge most often."""
+def _parts(looks: list[_Look], lost: bool = False) -> dict[str, tuple[float, str | None]]:
+    """Per body part: the share of frames it is out of view (``lost``: and barely
+    trusted), and the edge most often."""
     out = {}
     for part, indices in PART_JOINTS.items():
-        edges = [next((k.edges[i] for i in indices if k.edges[i]), None) for k in looks]
+        views = [k.lost if lost else k.edges for k in looks]
+        edges = [next((v[i] for i in indices if v[i]), None) for v in views]
         seen = [e for e in edges if e is not None]
         common = max(set(seen), key=seen.count) if seen else None
         out[part] = (len(seen) / len(looks), common)

@@ -122,25 +122,32 @@ def test_nobody_seen_or_nan_joints_neither_advise_nor_break_it(standing):
 
 
 def test_what_a_rep_was_judged_without_is_read_off_its_own_frames(standing):
-    """Hands out of view in half of a rep's frames, an arm hidden in all of the next's: each
-    rep names its own, from the frames kept (12 s), not the last 3 s."""
+    """Hands out of view and lost in half of a rep's frames, an arm hidden in all of the
+    next's: each rep names its own, from the frames kept (12 s), not the last 3 s. Out of
+    view but still trusted (another source sees it) is no part judged without, though the
+    person is still told to step back."""
     near = _placed(standing, 1.2)
     pressed = near.copy()
     for side in ("left", "right"):
         pressed[JOINTS.index(f"{side}_hand")] = near[JOINTS.index(f"{side}_shoulder")] + np.array(
             [0, 0.6, 0]
         )
-    tracker = FramingTracker()
     seen = np.ones(len(JOINTS))
+    lost = seen.copy()  # what no source sees, the fit barely trusts
+    lost[[JOINTS.index(j) for j in ("head", "left_hand", "right_hand")]] = 0.05
     arm_hidden = seen.copy()
     arm_hidden[JOINTS.index("left_hand")] = 0.0
+    tracker, tracked = FramingTracker(), FramingTracker()
     for i in range(150):  # 0-5 s: a press close to the camera
-        tracker.push(pressed if i % 2 else near, seen, RIG, True, i / FPS)
+        tracker.push(pressed if i % 2 else near, lost, RIG, True, i / FPS)
+        tracked.push(pressed if i % 2 else near, seen, RIG, True, i / FPS)
     for i in range(150, 300):  # 5-10 s: at 2.5 m, the left hand hidden
         tracker.push(standing, arm_hidden, RIG, True, i / FPS)
     assert {"hands", "head"} <= set(tracker.unseen_between(0.0, 5.0))
     assert tracker.unseen_between(5.0, 10.0) == ["left arm"]
     assert tracker.unseen_between(20.0, 25.0) == []
+    assert tracked.unseen_between(0.0, 5.0) == []
+    assert tracked.framing.advice.startswith("Step back: ")
     # ... and the joints a live rep's cues must not speak of (RepResult.judged_without)
     assert joints_of(["hands", "left arm"]) == {"left_hand", "right_hand", "left_elbow"}
     assert joints_of([]) == frozenset()
