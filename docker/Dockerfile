@@ -11,10 +11,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
-# make runs the set-up; nothing else is needed from Debian (the wheels carry their libraries)
+# make runs the set-up; the wheels carry their libraries, except librealsense's (the realsense
+# extra below), which loads the system's libusb and libudev
 # hadolint ignore=DL3008
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends make \
+    && apt-get install -y --no-install-recommends make libusb-1.0-0 libudev1 \
     && rm -rf /var/lib/apt/lists/*
 
 RUN groupadd --gid 10001 kinefit \
@@ -29,6 +30,10 @@ COPY --chown=10001:10001 pipeline ./pipeline
 COPY --chown=10001:10001 app ./app
 COPY --chown=10001:10001 static ./static
 RUN make models
+# `--source realsense [FILE]`: a recording in /data, or a camera passed in (compose.yaml);
+# the extra's pin is pyproject.toml's; a layer of its own, so the models' layer stays cached
+# hadolint ignore=DL3013,DL3059
+RUN .venv/bin/pip install --editable '.[realsense]'
 
 VOLUME ["/data"]
 EXPOSE 8000 8081

@@ -20,6 +20,10 @@ services:
       - "${KINEFIT_VISER_PORT:-8081}:8081"
     volumes:
       - kinefit-data:/data
+    # a RealSense camera for `--source realsense` (set in the page's source picker or the
+    # command): pass its USB bus in
+    # devices:
+    #   - /dev/bus/usb:/dev/bus/usb
 
 volumes:
   kinefit-data:
