@@ -21,7 +21,8 @@ the focus) the templates decide, by the rep's *phase*
 (:mod:`pipeline.coach.phase`: open-end DTW of the level so far against the templates' level
 curves, the share of a template it covers): a rep that falls past ``off`` and rises again
 before it is back at rest, covering less than ``whole_phase`` of its templates, is held up
-to ``hold_seconds`` and goes on if the level climbs back (once per rep); a dip below
+to ``hold_seconds`` (in a quick set at most ``hold_share`` of its typical rep) and goes on
+if the level climbs back (once per rep); a dip below
 ``split_off`` of the rise that does not reach ``off`` ends the rep when it already covers
 ``whole_phase``. The set's own tempo decides too (the focus's median rep length so far):
 reps of one person differ from the templates' by up to 3×, but hardly from each other. A
@@ -74,6 +75,10 @@ class SegmenterConfig:
     whole_phase: float = 0.75  # a rep so far aligned with this share of its templates is
     # whole: it may end at a dip (_split); one ending short of it goes on (_resume)
     hold_seconds: float = 0.5  # how long after its end a part-rep waits for the rest of it
+    hold_share: float = 0.25  # ... and at most this share of the set's typical rep: a set
+    # faster than its templates starts its next rep sooner (UI-PRMD played 1.4x as fast: two
+    # lunges 13 frames apart were held into one rep; joined streams counted exactly 0.92 →
+    # 0.93, at 1x and 0.7x the same reps as without)
     short: float = 0.5  # a rep shorter than this share of the set's typical rep is a part of
     # one: held like a part-rep, never split off, no rep as the remainder after a dip (_short)
     history_seconds: float = 12.0  # levels kept for the phase check (the longest rep)
@@ -214,9 +219,16 @@ class Hysteresis:
         if level - self.start_level > self.config.off * (self.peak - self.start_level):
             self.held = None  # the second half of the rep
             return None
-        if frame - since >= self.config.hold_seconds * self.fps:
+        if frame - since >= self._hold_frames():
             return self._finish(lowest, end, short=self._short(since))
         return None
+
+    def _hold_frames(self) -> float:
+        """How long a held rep waits: ``hold_seconds``, or less in a set whose reps are
+        short (``hold_share`` of its typical rep), so the hold does not reach the next rep."""
+        limit = self.config.hold_seconds * self.fps
+        typical = self.tempo() if self.tempo is not None else None
+        return limit if typical is None else min(limit, self.config.hold_share * typical)
 
     def flush(self) -> RepSpan | None:
         """The stream ended: a rep on its way down ends here (recorded files: the file is
