@@ -164,6 +164,27 @@ def test_a_short_rep_on_its_own_is_still_a_rep_out_within_half_a_second():
     assert span.end <= 180 + 20 and frame <= span.end + 15
 
 
+def test_a_quick_sets_next_rep_is_not_held_into_the_rep_before():
+    """Reps that end a little above rest, each covering less than a whole template, are
+    held for a second half; in a set of 42-frame reps at most a quarter of one (10 frames,
+    not 0.5 s), so the next rep, rising 6 frames after, is a rep of its own."""
+    one = np.concatenate([0.1 + 0.9 * _lift(30), np.full(6, 0.1)])
+    level = np.concatenate([np.zeros(30), *[one] * 4, np.zeros(40)])
+
+    def cut(typical: float | None) -> list:
+        detector = Hysteresis(
+            FPS, SegmenterConfig(), 0.15, adaptive=False, phase=lambda *_: 0.7,
+            tempo=lambda: typical,
+        )  # fmt: skip
+        return [s for s in (detector.push(i, v) for i, v in enumerate(level)) if s is not None]
+
+    assert len(cut(None)) == 3  # tempo not known yet: the first two reps held into one
+    spans = cut(42.0)
+    assert len(spans) == 4
+    for k, span in enumerate(spans):  # each within a frame or two of its own rep
+        assert 30 + 36 * k - 16 <= span.start and span.end <= 30 + 36 * (k + 1) + 2
+
+
 def _truth_reps(exercise: str, seed: int, reps: int = 2, **spec) -> list[np.ndarray]:
     session = SimulatedSession(SessionSpec(exercise=exercise, reps=reps, seed=seed, **spec))
     values = compute_features(session.truth).values
