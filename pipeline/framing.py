@@ -70,16 +70,14 @@ LIMBS = {
     "right leg": ("right_knee", "right_foot"),
 }
 PART_JOINTS = {part: [JOINTS.index(j) for j in joints] for part, joints in PARTS.items()}
+LIMB_JOINTS = {limb: [JOINTS.index(j) for j in joints] for limb, joints in LIMBS.items()}
+NAMED_JOINTS = {**PARTS, **LIMBS}
 
 
 def joints_of(unseen: list[str]) -> frozenset[str]:
     """The joints of the parts and limbs named in ``unseen`` (as :meth:`FramingTracker.
     unseen_between` names them)."""
-    named = {**PARTS, **LIMBS}
-    return frozenset(joint for name in unseen for joint in named[name])
-
-
-LIMB_JOINTS = {limb: [JOINTS.index(j) for j in joints] for limb, joints in LIMBS.items()}
+    return frozenset(joint for name in unseen for joint in NAMED_JOINTS[name])
 
 
 @dataclass(frozen=True)
@@ -150,7 +148,11 @@ def barely_trusted(confidence: np.ndarray) -> np.ndarray:
 
 def hidden_limbs(confidence: np.ndarray, edges: list[str | None]) -> frozenset[str]:
     """The limbs (``LIMBS``) in view that the fit barely trusts (:data:`HIDDEN_SHARE`)."""
-    low = barely_trusted(confidence)
+    return _hidden_of(barely_trusted(confidence), edges)
+
+
+def _hidden_of(low: np.ndarray, edges: list[str | None]) -> frozenset[str]:
+    """:func:`hidden_limbs` of the joints already found barely trusted (``low``)."""
     return frozenset(
         limb
         for limb, joints in LIMB_JOINTS.items()
@@ -182,7 +184,7 @@ class FramingTracker:
             low = barely_trusted(confidence)
             look = _Look(
                 tuple(edges),
-                hidden_limbs(confidence, edges),
+                _hidden_of(low, edges),
                 float(positions[JOINTS.index("spine_base"), 2]) if depth else np.nan,
                 tuple(e if lost else None for e, lost in zip(edges, low, strict=True)),
                 heading_frames(positions[None])[0][:, 0],  # the person's left, level
