@@ -218,11 +218,18 @@ function setUpSpeech() {
   show();
 }
 
+// A dashed line where the trace was when the rep came; not for the rep the server repeats on
+// connect, which ended before this page's trace began.
+function markRep(rep) {
+  if (rep.earlier) return;
+  if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
+  trace.marks.push({ at: trace.live.length - 1, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
+}
+
 function onRep(rep) {
   showRep(rep);
   speak(rep);
-  if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
-  trace.marks.push({ at: trace.live.length - 1, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
+  markRep(rep);
   if (selectedSession === rep.session || selectedSession == null) loadReps(rep.session);
   loadSessions();
 }

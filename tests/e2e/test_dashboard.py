@@ -89,7 +89,7 @@ def _an_unknown_rep_points_to_the_coach_page(page) -> None:
 def _cues_are_spoken_when_asked(page) -> None:
     """Off until clicked; then each new rep is said (the rep count, the score, the first
     cue, "°" read as degrees); the last rep the server repeats to a new connection is marked
-    as earlier and not said again."""
+    as earlier, not said again and not marked on the plot, whose trace began after it."""
     assert page.get_attribute("#speak", "aria-pressed") == "false"
     page.click("#speak")
     assert page.get_attribute("#speak", "aria-pressed") == "true"
@@ -107,6 +107,13 @@ def _cues_are_spoken_when_asked(page) -> None:
     })"""
     repeated = page.evaluate(first_rep)
     assert repeated["earlier"] is True
+    marks = """(rep) => {
+        const n = trace.marks.length; markRep(rep); return [n, trace.marks.length];
+    }"""
+    before, after = page.evaluate(marks, repeated)
+    assert after == before, "the repeated rep was marked on the plot where it did not end"
+    before, after = page.evaluate(marks, {**repeated, "earlier": False})
+    assert after == before + 1
     assert (
         page.evaluate(
             "(rep) => { $('spoken').textContent = ''; speak(rep); return $('spoken').textContent }",
