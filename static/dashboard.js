@@ -3,7 +3,7 @@
 
 const $ = (id) => document.getElementById(id);
 const WINDOW = 450; // frames on the plot (15 s at 30 fps)
-const trace = { live: [], ghost: [], marks: [], name: "", frames: 0 };
+const trace = { live: [], ghost: [], marks: [], name: "", index: null }; // index: last frame plotted
 let exercises = [], currentSession = null, selectedSession = null, latencies = [];
 
 function showRep(rep) {
@@ -86,13 +86,33 @@ function setUpCamera() {
   show();
 }
 
+// One plot sample per source frame. Frames this page never got (skipped by the server while
+// the tab was busy, dropped by a worker that fell behind) are gaps in the line, a few drawn
+// across: glued together, one rep's rise ran into the next one's hold and looked like a dip.
+const BRIDGE_FRAMES = 5;
+function between(a, b, share) { return a == null || b == null ? null : a + (b - a) * share; }
+
+function plotSample(live, ghost) {
+  trace.live.push(live); trace.ghost.push(ghost);
+  if (trace.live.length > WINDOW) {
+    trace.live.shift(); trace.ghost.shift();
+    trace.marks = trace.marks.map((m) => ({ ...m, at: m.at - 1 })).filter((m) => m.at >= 0);
+  }
+}
+
 function onFrame(frame) {
   showPicture(frame);
   latencies.push(Date.now() / 1000 - frame.t);
   if (latencies.length > 60) latencies.shift();
-  trace.live.push(frame.a[0]); trace.ghost.push(frame.a[1]); trace.frames += 1;
-  if (trace.live.length > WINDOW) { trace.live.shift(); trace.ghost.shift(); }
-  trace.marks = trace.marks.map((m) => ({ ...m, at: m.at - (trace.live.length === WINDOW ? 1 : 0) })).filter((m) => m.at >= 0);
+  const missed = trace.index == null ? 0 : Math.min(WINDOW, Math.max(0, frame.i - trace.index - 1));
+  trace.index = frame.i;
+  const [live, ghost] = frame.a, bridge = missed <= BRIDGE_FRAMES;
+  const lastLive = trace.live.at(-1), lastGhost = trace.ghost.at(-1);
+  for (let k = 1; k <= missed; k++) {
+    const share = k / (missed + 1);
+    plotSample(bridge ? between(lastLive, live, share) : null, bridge ? between(lastGhost, ghost, share) : null);
+  }
+  plotSample(live, ghost);
   if (frame.an) trace.name = frame.an;
   $("count").textContent = frame.n;
   $("phase").textContent = frame.ex ? `${prettyName(frame.ex)} · phase ${Math.round((frame.ph || 0) * 100)}%` : "";
@@ -356,7 +376,7 @@ async function switchSource(event) {
   $("picker-error").textContent = "";
   try {
     await postJSON("/api/source", spec);
-    trace.live = []; trace.ghost = []; trace.marks = [];
+    Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
     $("count").textContent = "0"; $("exercise").textContent = "waiting for the first rep";
   } catch (error) { $("picker-error").textContent = error.message; }
 }

@@ -48,6 +48,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     )
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
     _range_names_the_plotted_joint(page)
+    _frames_the_page_missed_are_gaps_on_the_plot(page)
     _an_unknown_rep_points_to_the_coach_page(page)
     _cues_are_spoken_when_asked(page)
     _a_rep_row_opens_to_everything_the_coach_said(server, page)
@@ -62,6 +63,22 @@ def _range_names_the_plotted_joint(page) -> None:
     assert page.evaluate(f"romText({squat}, 'right hip')") == "right hip 129°"
     assert page.evaluate(f"romText({squat}, 'right elbow')") == "left hip 130°"
     assert page.evaluate("romText({}, 'right hip')") == "–"
+
+
+def _frames_the_page_missed_are_gaps_on_the_plot(page) -> None:
+    """Frames skipped while the tab was busy take as many samples, so the plot keeps the
+    stream's time: a few are drawn across, more are a gap; a new source's indices start
+    again without one."""
+    played = """() => {
+        const saved = { ...trace }, frame = (i, angle) => ({ i, t: 0, a: [angle, 1], n: 0 });
+        Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
+        try {
+            [[100, 10], [101, 11], [105, 15], [112, 8], [3, 20]].forEach(
+                ([i, a]) => onFrame(frame(i, a)));
+            return trace.live;
+        } finally { Object.assign(trace, saved); }
+    }"""
+    assert page.evaluate(played) == [10, 11, 12, 13, 14, 15, *[None] * 6, 8, 20]
 
 
 def _an_unknown_rep_points_to_the_coach_page(page) -> None:
