@@ -161,6 +161,21 @@ def sanitised(frame: Frame) -> Frame:
     return replace(frame, **changes) if changes else frame
 
 
+def check_playable(spec: SourceSpec) -> None:
+    """Raise (a :class:`~pipeline.errors.KinefitError` naming the file) when a file source
+    could not be played. Asked where a switch is requested, so a bad file is an HTTP 422
+    and the running source goes on; the worker, asked first, stopped it to report the
+    error. A RealSense recording is left to its library, which the web process may lack."""
+    if spec.kind == "replay":
+        from pipeline.io import check_readable
+
+        check_readable(spec.path)
+    elif spec.kind == "video":
+        from pipeline.pose2d.media import read_video
+
+        read_video(spec.path)[1].close()
+
+
 def _sim(spec: SourceSpec) -> Source:
     from pipeline.sim.motion import SessionSpec
     from pipeline.sim.session import stream

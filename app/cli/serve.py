@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     from app.server import create_app, initial_source
     from app.settings import Settings
+    from app.sources import check_playable
     from pipeline.errors import KinefitError
 
     kind, *rest = args.source
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
             host=args.host, port=args.port, viser_port=args.viser_port, data_dir=args.data,
             source=kind, pose_model=args.pose_model, **options,
         )  # fmt: skip
-        initial_source(settings)  # a bad file or exercise fails here, not in the worker
+        check_playable(initial_source(settings))  # a bad file or exercise fails here
         if settings.pose_model is not None:
             from pipeline.pose2d.topdown import load_topdown
 

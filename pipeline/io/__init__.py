@@ -1,5 +1,6 @@
 """Skeleton files in and out: Kinefit's JSON/CSV/NPZ and the real datasets' formats."""
 
+from pipeline.io.formats import check_readable as check_readable
 from pipeline.io.formats import detect_format as detect_format
 from pipeline.io.formats import read_recording as read_recording
 from pipeline.io.formats import read_sequence as read_sequence

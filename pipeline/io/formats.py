@@ -8,6 +8,7 @@ So ``kinefit info FILE`` works on any of them, whatever the file is called.
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from pipeline.io.text import read_bytes, split_fields
 from pipeline.sequence import SkeletonSequence
 
 ZIP_MAGIC = b"PK\x03\x04"
+LARGE_ARCHIVE = 64 << 20  # bytes: an NPZ this big is a recording with images; see check_readable
 
 WRITERS: dict[str, Callable[[SkeletonSequence, Path], None]] = {
     ".json": json_sequence.write_json,
@@ -102,6 +104,24 @@ def read_sequence_and_format(path: str | Path) -> tuple[SkeletonSequence, str]:
         "kinect_export": kinect_export.read_kinect_export,
     }
     return readers[kind](path, text), kind
+
+
+def check_readable(path: str | Path) -> None:
+    """Raise what :func:`read_sequence` would for a file that is no skeleton file or
+    recording, without holding it in memory: checked before a live source is switched to
+    it, so the running source goes on. A large NPZ (a recording with depth and colour
+    images, hundreds of megabytes) has only its list of arrays checked; anything else is
+    read whole (skeleton text files of an hour are a few tens of megabytes)."""
+    path = Path(path)
+    if path.is_file() and path.stat().st_size > LARGE_ARCHIVE and zipfile.is_zipfile(path):
+        with zipfile.ZipFile(path) as archive:
+            names = {name.removesuffix(".npy") for name in archive.namelist()}
+        if "kind" not in names and not {"positions", "fps", "layout"} <= names:
+            raise SequenceFormatError(
+                "NPZ holds neither a skeleton sequence nor a session recording", source=path
+            )
+        return
+    read_sequence_and_format(path)
 
 
 def read_recording(path: str | Path) -> recording.Recording:

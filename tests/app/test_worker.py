@@ -1,6 +1,7 @@
 """The worker loop in a thread with plain queues: frames, reps, bad frames, failing sources,
 switching at run time. (The real server runs it in a spawned process: tests/e2e.)"""
 
+import re
 from dataclasses import replace
 from itertools import islice
 
@@ -9,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from app.sources import SourceSpec
+from pipeline.errors import KinefitError
 from pipeline.io import write_sequence
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -72,6 +74,21 @@ def test_source_specs_are_validated():
     assert SourceSpec(kind="sim", exercise="deadlift").label() == "simulator: deadlift"
     with pytest.raises(ValidationError, match="side"):
         SourceSpec(kind="sim", side="middle")
+
+
+def test_a_file_the_source_cannot_play_is_refused_before_the_switch(tmp_path):
+    """Where a switch is asked for (the API, ``kinefit serve``), so the running source goes
+    on: a text file that is no skeleton, something that is no video."""
+    from app.sources import check_playable
+
+    text = tmp_path / "notes.txt"
+    text.write_text("squats on monday\n")
+    with pytest.raises(KinefitError, match=re.escape(f"{text}:1: header")):
+        check_playable(SourceSpec(kind="replay", path=str(text)))
+    with pytest.raises(KinefitError, match="not a video OpenCV can decode"):
+        check_playable(SourceSpec(kind="video", path=str(text)))
+    check_playable(SourceSpec(kind="replay", path=_replay_file(tmp_path, holes=False)))
+    check_playable(SourceSpec(kind="sim"))
 
 
 def test_the_simulator_source_steps_with_the_limb_asked_for():

@@ -225,6 +225,16 @@ def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
     )
     page.locator("[data-testid=banner]").wait_for(state="hidden", timeout=TIMEOUT_MS)
     httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+    _a_file_that_cannot_be_played_leaves_the_source_running(server)
+
+
+def _a_file_that_cannot_be_played_leaves_the_source_running(server) -> None:
+    sessions = len(httpx.get(f"{server}/api/sessions").json())
+    refused = httpx.post(f"{server}/api/source", json={"kind": "replay", "path": __file__})
+    assert refused.status_code == 422 and "test_dashboard.py:1: " in refused.json()["detail"]
+    status = httpx.get(f"{server}/api/status").json()
+    assert status["state"] != "error" and status["source"]["kind"] == "sim", status
+    assert len(httpx.get(f"{server}/api/sessions").json()) == sessions  # no session begun
 
 
 def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page):

@@ -132,3 +132,22 @@ def test_npz_that_is_not_a_sequence(tmp_path):
     path = tmp_path / "weights.npz"
     np.savez(path, w=np.zeros(3))
     _raises(path, "lacks fps, layout, positions")
+
+
+def test_check_readable_refuses_what_read_sequence_refuses(tmp_path, monkeypatch):
+    """Checked before a live source switches to a file: the same error, naming the file;
+    a large NPZ is judged by its list of arrays without being loaded."""
+    from pipeline.io import check_readable, formats
+
+    check_readable(_good(tmp_path, ".json"))
+    check_readable(_good(tmp_path, ".npz"))
+    passwd = tmp_path / "passwd"
+    passwd.write_text("root:x:0:0:root:/root:/bin/bash\n")
+    with pytest.raises(SequenceFormatError, match=re.escape(f"{passwd}:1: header")):
+        check_readable(passwd)
+    other = tmp_path / "other.npz"
+    np.savez(other, images=np.zeros((4, 4)))
+    monkeypatch.setattr(formats, "LARGE_ARCHIVE", 0)  # every archive counts as large
+    check_readable(_good(tmp_path, ".npz"))
+    with pytest.raises(SequenceFormatError, match="neither a skeleton sequence nor"):
+        check_readable(other)
