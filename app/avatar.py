@@ -160,7 +160,6 @@ class Avatar:
         self._stop = threading.Event()
         self._floor: float | None = None
         self._spot: np.ndarray | None = None
-        self.frames_drawn = 0
         self._build()
         self._thread = threading.Thread(target=self._draw_loop, name="kinefit-avatar", daemon=True)
         self._thread.start()
@@ -245,7 +244,6 @@ class Avatar:
             else:
                 self.ghost.update(np.full((15, 3), np.nan))
         self.server.flush()
-        self.frames_drawn += 1
 
     def _place_ghost(self, ghost: np.ndarray) -> np.ndarray:
         spot = self._spot if self._spot is not None else np.zeros(3)

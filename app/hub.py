@@ -61,7 +61,6 @@ class Hub:
     def __init__(self, maxsize: int = 4) -> None:
         self.maxsize = maxsize
         self._subscribers: set[Subscription] = set()
-        self.published = 0
 
     def subscribe(self) -> Subscription:
         subscription = Subscription(self.maxsize)
@@ -73,7 +72,6 @@ class Hub:
 
     def publish(self, message: Any, droppable: bool = True) -> None:
         """``droppable``: a frame, which a full queue may drop; an event otherwise."""
-        self.published += 1
         for subscription in self._subscribers:
             subscription.put(message, droppable)
 

@@ -72,10 +72,6 @@ class SkeletonSequence:
         return get_layout(self.layout)
 
     @property
-    def joint_names(self) -> tuple[str, ...]:
-        return self.layout_spec.joints
-
-    @property
     def n_frames(self) -> int:
         return self.positions.shape[0]
 

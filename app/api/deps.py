@@ -6,7 +6,6 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
 
-from app.hub import Hub
 from app.library import GuardedLibrary
 from app.live import Live
 from app.settings import Settings
@@ -30,10 +29,6 @@ def _coach(request: Request) -> Coach:
     return request.app.state.coach
 
 
-def _hub(request: Request) -> Hub:
-    return request.app.state.hub
-
-
 def _live(request: Request) -> Live:
     live = request.app.state.live
     if live is None:
@@ -45,5 +40,4 @@ SettingsDep = Annotated[Settings, Depends(_settings)]
 StoreDep = Annotated[Store, Depends(_store)]
 LibraryDep = Annotated[GuardedLibrary, Depends(_library)]
 CoachDep = Annotated[Coach, Depends(_coach)]
-HubDep = Annotated[Hub, Depends(_hub)]
 LiveDep = Annotated[Live, Depends(_live)]

@@ -169,9 +169,6 @@ def _apply(rot: np.ndarray, vec) -> np.ndarray:
     return np.einsum("...ab,...b->...a", rot, np.broadcast_to(vec, (*rot.shape[:-2], 3)))
 
 
-MIRROR_X = np.array([-1.0, 1.0, 1.0])
-
-
 @dataclass
 class PoseTrack:
     """Pose parameters over T frames: ``values[name]`` is a (T,) array (see POSE_PARAMS)."""

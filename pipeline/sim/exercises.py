@@ -65,8 +65,6 @@ def _both_names(*params: str) -> list[str]:
     return [f"{side}_{p}" for side in ("left", "right") for p in params]
 
 
-RELAXED_ARMS = _both(elev=Channel(8, 8), elbow=Channel(10, 10))
-
 EXERCISES: dict[str, Exercise] = {}
 
 

@@ -2,7 +2,7 @@
 
 import asyncio
 
-from app.hub import Hub
+from app.hub import MAX_EVENTS, Hub
 
 
 def test_a_full_queue_drops_its_oldest_message():
@@ -15,6 +15,23 @@ def test_a_full_queue_drops_its_oldest_message():
         return [await slow.get() for _ in range(len(slow))]
 
     assert asyncio.run(scenario()) == [7, 8, 9]
+
+
+def test_events_outlive_frames_and_a_dead_clients_events_stay_bounded():
+    """Frames go first; with none left to drop, events beyond ``MAX_EVENTS`` over the
+    queue's size drop the oldest, counted."""
+
+    async def scenario():
+        hub = Hub(maxsize=2)
+        dead = hub.subscribe()
+        hub.publish("frame")
+        for i in range(MAX_EVENTS + 10):
+            hub.publish(i, droppable=False)
+        return [await dead.get() for _ in range(len(dead))], dead.dropped, dead.lost_events
+
+    kept, dropped, lost = asyncio.run(scenario())
+    assert dropped == 1 and lost == 8
+    assert kept == list(range(8, MAX_EVENTS + 10))  # the newest, in order
 
 
 def test_a_slow_subscriber_does_not_hold_up_a_fast_one():
