@@ -123,7 +123,28 @@ class StoredRep(Rep):
     at: float
 
 
+class Advice(BaseModel):
+    advice: str = Field(description="a cue without its amounts, e.g. 'left knee: bend more'")
+    reps: int = Field(description="how many of the exercise's reps needing correction got it")
+
+
+class ExerciseSummary(BaseModel):
+    exercise: str
+    reps: int
+    standard: int = Field(description="how many of them were standard")
+    mean_score: float
+    work_on: list[Advice] = Field(
+        description="the advice said most often (to at least a fifth of the reps), most first"
+    )
+
+
+class SessionSummary(BaseModel):
+    exercises: list[ExerciseSummary] = Field(description="most reps first")
+    unrecognised: int = Field(description="reps like no enrolled exercise")
+
+
 class SessionDetail(SessionPublic):
+    summary: SessionSummary
     reps: list[StoredRep]
 
 

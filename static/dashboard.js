@@ -286,6 +286,7 @@ async function loadReps(sessionId) {
   if (sessionId == null) return;
   const session = await api(`/api/sessions/${sessionId}`);
   $("reps-title").textContent = `Reps — session ${sessionId}`;
+  showSummary(session.summary);
   const body = $("reps").querySelector("tbody");
   body.innerHTML = "";
   for (const r of [...session.reps].reverse()) {
@@ -299,6 +300,26 @@ async function loadReps(sessionId) {
     body.appendChild(tr);
     if (openReps.has(key)) toggleRepDetail(tr, r); // stays open as new reps redraw the list
   }
+}
+
+function repsText(n) { return n === 1 ? "1 rep" : `${n} reps`; }
+
+// A line per exercise above the reps: how the session went, and the fix said most often.
+function summaryLines(summary) {
+  const lines = summary.exercises.map((e) => {
+    const fix = e.work_on.length ? ` · work on: ${e.work_on.map((w) => `${w.advice} (${w.reps} of ${e.reps})`).join("; ")}` : "";
+    return `${prettyName(e.exercise)}: ${repsText(e.reps)}, ${e.standard} in good form, mean score ${Math.round(e.mean_score)}${fix}`;
+  });
+  if (summary.unrecognised) lines.push(`${repsText(summary.unrecognised)} not recognised`);
+  return lines;
+}
+
+function showSummary(summary) {
+  $("summary").replaceChildren(...summaryLines(summary).map((text) => {
+    const li = document.createElement("li");
+    li.textContent = text;
+    return li;
+  }));
 }
 
 const openReps = new Set(); // "session:number" of the reps whose details are shown

@@ -131,6 +131,10 @@ def test_sessions_and_export(client):
     store.add_rep(session, result[0])
     detail = client.get(f"/api/sessions/{session}").json()
     assert detail["n_reps"] == 1 and detail["reps"][0]["exercise"] == "deep_squat"
+    (summary,) = detail["summary"]["exercises"]
+    assert summary["exercise"] == "deep_squat" and summary["reps"] == 1
+    assert summary["mean_score"] == round(result[0]["score"], 1)
+    assert detail["summary"]["unrecognised"] == 0
     csv = client.get(f"/api/sessions/{session}/export", params={"format": "csv"})
     assert csv.headers["content-type"].startswith("text/csv")
     assert csv.text.splitlines()[0].startswith("number,at,exercise,score")

@@ -48,6 +48,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     )
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
     _range_names_the_plotted_joint(page)
+    _the_session_is_summed_up_above_its_reps(page)
     _frames_the_page_missed_are_gaps_on_the_plot(page)
     _an_unknown_rep_points_to_the_coach_page(page)
     _cues_are_spoken_when_asked(page)
@@ -63,6 +64,30 @@ def _range_names_the_plotted_joint(page) -> None:
     assert page.evaluate(f"romText({squat}, 'right hip')") == "right hip 129°"
     assert page.evaluate(f"romText({squat}, 'right elbow')") == "left hip 130°"
     assert page.evaluate("romText({}, 'right hip')") == "–"
+
+
+def _the_session_is_summed_up_above_its_reps(page) -> None:
+    """A line per exercise (reps, good form, mean score, the fix said most often) and the
+    reps like no exercise; the live session's own is shown."""
+    page.wait_for_function("document.querySelectorAll('#summary li').length >= 1")
+    shown = page.text_content("#summary li")
+    assert " in good form, mean score " in shown, shown
+    summary = {
+        "exercises": [
+            {
+                "exercise": "deep_squat", "reps": 10, "standard": 7, "mean_score": 71.6,
+                "work_on": [{"advice": "left knee: bend more", "reps": 3}],
+            },
+            {"exercise": "lateral_raise", "reps": 1, "standard": 0, "mean_score": 4, "work_on": []},
+        ],
+        "unrecognised": 1,
+    }  # fmt: skip
+    assert page.evaluate("(s) => summaryLines(s)", summary) == [
+        "deep squat: 10 reps, 7 in good form, mean score 72"
+        " · work on: left knee: bend more (3 of 10)",
+        "lateral raise: 1 rep, 0 in good form, mean score 4",
+        "1 rep not recognised",
+    ]
 
 
 def _frames_the_page_missed_are_gaps_on_the_plot(page) -> None:

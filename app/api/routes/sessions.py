@@ -10,7 +10,8 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import JSONResponse, Response
 
 from app.api.deps import StoreDep
-from app.schemas import SessionDetail, SessionPublic
+from app.schemas import Advice, ExerciseSummary, SessionDetail, SessionPublic, SessionSummary
+from pipeline.coach.session_summary import summarise_session
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 CSV_FIELDS = (
@@ -27,7 +28,23 @@ def _detail(store: StoreDep, session_id: int) -> SessionDetail:
     session = store.session(session_id)
     if session is None:
         raise HTTPException(404, f"no session {session_id}")
-    return SessionDetail(**session, reps=store.reps(session_id))
+    reps = store.reps(session_id)
+    return SessionDetail(**session, summary=_summary(reps), reps=reps)
+
+
+def _summary(reps: list[dict]) -> SessionSummary:
+    exercises, unrecognised = summarise_session(reps)
+    return SessionSummary(
+        exercises=[
+            ExerciseSummary(
+                exercise=e.exercise, reps=e.reps, standard=e.standard,
+                mean_score=round(e.mean_score, 1),
+                work_on=[Advice(advice=a, reps=n) for a, n in e.work_on],
+            )
+            for e in exercises
+        ],
+        unrecognised=unrecognised,
+    )  # fmt: skip
 
 
 @router.get("/{session_id}")

@@ -1,0 +1,76 @@
+"""What a training session comes to, per exercise: its reps, how many were standard, the
+mean score, and what to work on.
+
+INPUT: a session's reps as ``kinefit score --json`` gives them (mappings with ``exercise``,
+``score``, ``standard``, ``cues``). OUTPUT: one :class:`ExerciseSummary` per recognised
+exercise, most reps first, and the number of reps recognised as no exercise.
+
+"What to work on" is the advice said most often to the reps that needed correction, with
+its amounts left out: one rep is told "left knee: bend about 15° more" and the next "about
+10° more", and both are the one fix "left knee: bend more" that the person keeps needing.
+Advice said to fewer than a fifth of the exercise's reps is left out as a one-off; so is
+what a standard rep was told (a small correction, not a habit), and the cues that are no
+advice about the body (:data:`NOT_ADVICE`).
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+from pipeline.coach.coach import UNKNOWN
+from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE
+
+AMOUNT = re.compile(r"(?:about )?\d+° ")
+NOT_ADVICE = frozenset({GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE})
+HABIT_SHARE = 0.2  # advice said to at least this share of an exercise's reps is a habit
+MAX_ADVICE = 3
+
+
+@dataclass(frozen=True)
+class ExerciseSummary:
+    exercise: str
+    reps: int
+    standard: int
+    mean_score: float
+    work_on: tuple[tuple[str, int], ...]  # (advice without amounts, reps it was said to)
+
+
+def advice_of(cue: str) -> str:
+    """The cue without its amounts: "left forearm: about 15° further back and 10° lower"
+    → "left forearm: further back and lower"."""
+    return AMOUNT.sub("", cue)
+
+
+def summarise_session(reps: Iterable[Mapping]) -> tuple[list[ExerciseSummary], int]:
+    """The session's summary per recognised exercise, most reps first (ties: by name), and
+    how many reps were recognised as no exercise."""
+    by_exercise: dict[str, list[Mapping]] = {}
+    unknown = 0
+    for rep in reps:
+        if rep["exercise"] == UNKNOWN:
+            unknown += 1
+        else:
+            by_exercise.setdefault(rep["exercise"], []).append(rep)
+    summaries = [_summary(name, mine) for name, mine in by_exercise.items()]
+    summaries.sort(key=lambda s: (-s.reps, s.exercise))
+    return summaries, unknown
+
+
+def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
+    said = Counter(
+        advice
+        for rep in reps
+        if not rep["standard"]
+        for advice in {advice_of(cue) for cue in rep["cues"] if cue not in NOT_ADVICE}
+    )
+    habit = max(1.0, HABIT_SHARE * len(reps))
+    return ExerciseSummary(
+        exercise=exercise,
+        reps=len(reps),
+        standard=sum(bool(rep["standard"]) for rep in reps),
+        mean_score=sum(float(rep["score"]) for rep in reps) / len(reps),
+        work_on=tuple((a, n) for a, n in said.most_common(MAX_ADVICE) if n >= habit),
+    )

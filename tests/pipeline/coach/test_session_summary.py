@@ -1,0 +1,50 @@
+"""A session's summary: reps, good form and mean score per exercise, and the advice said to
+enough of its faulty reps to be a habit, with the amounts left out."""
+
+from pipeline.coach.cues import GOOD_REP, NOT_QUITE
+from pipeline.coach.session_summary import advice_of, summarise_session
+
+
+def rep(exercise: str, score: float, standard: bool, *cues: str) -> dict:
+    return {"exercise": exercise, "score": score, "standard": standard, "cues": list(cues)}
+
+
+def test_advice_keeps_the_words_and_drops_the_amounts():
+    assert advice_of("left knee: bend about 15° more") == "left knee: bend more"
+    assert advice_of("right forearm: about 15° further back and 10° lower") == (
+        "right forearm: further back and lower"
+    )
+    assert advice_of("left arm: raise it about 10° higher") == "left arm: raise it higher"
+    assert advice_of("keep the trunk upright") == "keep the trunk upright"
+
+
+def test_the_fix_a_person_keeps_needing_is_counted_once_per_rep_whatever_its_amount():
+    reps = [
+        rep("deep_squat", 40, False, "left knee: bend about 15° more", "keep the trunk upright"),
+        rep("deep_squat", 45, False, "left knee: bend about 10° more"),
+        rep("deep_squat", 80, True, "left knee: bend about 5° more"),  # standard: no habit
+        rep("deep_squat", 30, False, "left knee: bend about 20° more", NOT_QUITE),
+        *[rep("deep_squat", 85, True, GOOD_REP) for _ in range(6)],
+        rep("lateral_raise", 70, True, GOOD_REP),
+        rep("unknown", 0, False, "not like any enrolled exercise"),
+    ]
+    exercises, unknown = summarise_session(reps)
+    assert unknown == 1
+    assert [e.exercise for e in exercises] == ["deep_squat", "lateral_raise"]  # most reps first
+    squat = exercises[0]
+    assert (squat.reps, squat.standard) == (10, 7)
+    assert squat.mean_score == (40 + 45 + 80 + 30 + 6 * 85) / 10
+    # the trunk was said once in ten reps: a one-off, under a fifth of them
+    assert squat.work_on == (("left knee: bend more", 3),)
+    assert exercises[1].work_on == ()
+
+
+def test_a_short_set_counts_every_fix_and_two_parts_of_one_rep_count_apart():
+    reps = [rep("hurdle_step", 30, False, "right thigh: about 10° higher", "feet: closer together")]
+    (step,), unknown = summarise_session(reps)
+    assert unknown == 0
+    assert step.work_on == (("right thigh: higher", 1), ("feet: closer together", 1))
+
+
+def test_an_empty_session_has_nothing_to_say():
+    assert summarise_session([]) == ([], 0)
