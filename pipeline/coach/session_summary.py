@@ -10,7 +10,8 @@ its amounts left out: one rep is told "left knee: bend about 15° more" and the 
 10° more", and both are the one fix "left knee: bend more" that the person keeps needing.
 Advice said to fewer than a fifth of the exercise's reps is left out as a one-off; so is
 what a standard rep was told (a small correction, not a habit), and the cues that are no
-advice about the body (:data:`NOT_ADVICE`).
+advice about the body (:data:`NOT_ADVICE`). Advice said to as many reps comes in the order
+it was first said (the rep's own order puts its largest deviation first).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
         advice
         for rep in reps
         if not rep["standard"]
-        for advice in {advice_of(cue) for cue in rep["cues"] if cue not in NOT_ADVICE}
+        for advice in dict.fromkeys(advice_of(c) for c in rep["cues"] if c not in NOT_ADVICE)
     )
     habit = max(1.0, HABIT_SHARE * len(reps))
     return ExerciseSummary(
