@@ -18,6 +18,16 @@ the first cue names the error's joint for 0.55 of the reps on the Kinefit-fused 
 (size × weight: 0.38), and 0.34 of correct reps get a correction instead of 0.52; on
 UI-PRMD (README, "Cues") 0.35 instead of 0.23, and 0.51 of correct reps instead of 0.63.
 
+Size is the angle the cue would say (:func:`_sizes`), and the trunk is the root: the
+shoulder and hip angles are measured against it, so a trunk leaning too far shows in them
+too (the hips bend more, level-held arms rise against it) and they count only with what
+is their own beyond the trunk's turn; the trunk's drop of its top is the same fault as its
+lean, so it is said once, by the way it leans. On the form errors of ``kinefit eval sim``'s
+2.5 m sessions (3 test people, every error) the first cue naming a joint names the error's
+joint for 0.66 → 0.80 of the reps on the true skeleton and 0.58 → 0.67 on the Kinefit one
+(a shallow squat: 0.14 → 1.0; a deadlift's half range 0 → 0.44; an arched press 0 →
+0.22); a lateral raise's half range loses one rep in nine (0.78 → 0.67).
+
 Each channel family has its own words; the direction of the change comes from the sign of
 the deviation, its size in degrees (direction components are turned into the angle they
 imply). A mirrored match (done with the other limb than the template's) swaps left and
@@ -30,10 +40,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pipeline.coach.features import CHANNEL_JOINTS, CHANNELS, MIRROR_CHANNELS, STANCE
+from pipeline.coach.features import AXES, CHANNEL_JOINTS, CHANNELS, MIRROR_CHANNELS, STANCE
 from pipeline.coach.templates import Template
 
 MAX_CUES = 2
+AS_IS = np.array([name.endswith("_angle") or name.startswith(STANCE) for name in CHANNELS])
+TRUNK = [CHANNELS.index(f"trunk_{axis}") for axis in AXES]
+TRUNK_RELATIVE = [
+    i for i, name in enumerate(CHANNELS) if name.endswith(("shoulder_angle", "hip_angle"))
+]
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
@@ -132,18 +147,38 @@ def describe(
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
     factor = STANDARD_FACTOR if standard else USUAL_FACTOR
     floor = np.maximum(MIN_DEVIATION, factor * np.nan_to_num(usual))
-    for c in np.argsort(-np.abs(diff), kind="stable"):
+    size = _sizes(diff)
+    spoken = diff.copy()  # what a cue says: of an angle against the trunk, what is its own
+    spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]
+    told = size >= floor
+    trunk_x, trunk_y, trunk_z = TRUNK
+    if told[trunk_x] or told[trunk_z]:  # a lean lowers the trunk's top: one fault, told
+        for axis in (trunk_x, trunk_z):  # by which way it leans, ranked by its larger part
+            size[axis] = max(size[axis], size[trunk_y]) if told[axis] else size[axis]
+        told[trunk_y] = False
+    for c in np.argsort(-size, kind="stable"):
         if len(cues) >= MAX_CUES:
             break
-        if abs(diff[c]) < floor[c]:
+        if not told[c]:
             continue
-        sentence = _sentence(CHANNELS[c], float(diff[c]), mirrored)
+        sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
         if sentence is not None and all(sentence != cue.text for cue in cues):
             _add(cues, Cue(sentence, joints))
     if not cues:
         cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
     return cues
+
+
+def _sizes(diff: np.ndarray) -> np.ndarray:
+    """(C,) how far off each channel is, as the angle its cue would say (radians; the
+    stance in trunk lengths), the angles measured against the trunk less the trunk's own
+    turn: a trunk that leans 30° too far bends the hips 30° more and, arms held level,
+    raises the arms 30° against it; the cue should name the trunk."""
+    size = np.where(AS_IS, np.abs(diff), np.arcsin(np.minimum(np.abs(diff), 1.0)))
+    trunk_turn = 2.0 * np.arcsin(min(float(np.linalg.norm(diff[TRUNK])) / 2.0, 1.0))
+    size[TRUNK_RELATIVE] = np.maximum(size[TRUNK_RELATIVE] - trunk_turn, 0.0)
+    return size
 
 
 def _add(cues: list[Cue], cue: Cue) -> None:

@@ -31,6 +31,31 @@ def test_a_trunk_lean_comes_before_a_smaller_knee_deviation():
     assert cues == ["keep the chest up, lean forward less", "left knee: bend about 10° more"]
 
 
+def _leaning_forward(extra_deg: float) -> np.ndarray:
+    """A squat's bottom with the trunk leant ``extra_deg`` further forward (40° → 40 + extra),
+    arms held level: the hips bend and the arms rise against the trunk by as much."""
+    before, after = np.radians(40.0), np.radians(40.0 + extra_deg)
+    turn = after - before
+    return _diff(
+        trunk_y=np.cos(after) - np.cos(before), trunk_z=np.sin(after) - np.sin(before),
+        left_hip_angle=turn, right_hip_angle=turn,
+        left_shoulder_angle=turn, right_shoulder_angle=turn,
+    )  # fmt: skip
+
+
+def test_a_trunk_lean_is_named_not_the_hips_and_arms_it_bends_against_the_trunk():
+    cues = describe(_leaning_forward(30.0), NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == ["keep the chest up, lean forward less"]  # once: its height is the same fault
+
+
+def test_what_the_hips_or_arms_do_beyond_the_trunks_lean_is_still_told():
+    diff = _leaning_forward(30.0) + _diff(right_shoulder_angle=0.4)
+    cues = describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False)
+    # the arm's own 23°, not the 53° it is off against the leaning trunk, after the lean
+    # (ranked by its 25° drop of the trunk's top, though said by its forward part)
+    assert cues == ["keep the chest up, lean forward less", "right arm: raise it about 25° less"]
+
+
 def test_a_deviation_correct_people_also_show_is_no_cue():
     diff = _diff(left_shoulder_angle=-0.3, left_knee_angle=0.2)
     usual = _diff(left_shoulder_angle=0.25)  # people hold their arms differently here
