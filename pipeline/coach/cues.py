@@ -151,11 +151,7 @@ def describe(
     spoken = diff.copy()  # what a cue says: of an angle against the trunk, what is its own
     spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]
     told = size >= floor
-    trunk_x, trunk_y, trunk_z = TRUNK
-    if told[trunk_x] or told[trunk_z]:  # a lean lowers the trunk's top: one fault, told
-        for axis in (trunk_x, trunk_z):  # by which way it leans, ranked by its larger part
-            size[axis] = max(size[axis], size[trunk_y]) if told[axis] else size[axis]
-        told[trunk_y] = False
+    _trunk_once(size, told)
     for c in np.argsort(-size, kind="stable"):
         if len(cues) >= MAX_CUES:
             break
@@ -179,6 +175,16 @@ def _sizes(diff: np.ndarray) -> np.ndarray:
     trunk_turn = 2.0 * np.arcsin(min(float(np.linalg.norm(diff[TRUNK])) / 2.0, 1.0))
     size[TRUNK_RELATIVE] = np.maximum(size[TRUNK_RELATIVE] - trunk_turn, 0.0)
     return size
+
+
+def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:
+    """A lean lowers the trunk's top: one fault, told (in place) by which way the trunk
+    leans, sideways or forward, at the rank of its larger part."""
+    trunk_x, trunk_y, trunk_z = TRUNK
+    leaning = [axis for axis in (trunk_x, trunk_z) if told[axis]]
+    if leaning:
+        size[leaning] = np.maximum(size[leaning], size[trunk_y])
+        told[trunk_y] = False
 
 
 def _add(cues: list[Cue], cue: Cue) -> None:
