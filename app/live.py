@@ -35,6 +35,7 @@ from app.wire import event_message, frame_message
 
 RESTART_S = (1.0, 30.0)  # first and longest wait before a dead worker is started again
 FIRST_WORDS_S = 60.0  # a new worker's allowance for its imports before it must speak
+LIVE_ONLY = ("withdraws", "end_index")  # a rep message's parts for the pages, not the store
 log = logging.getLogger("kinefit")
 
 
@@ -220,16 +221,17 @@ class Live:
         elif kind == "rep":
             with self._lock:
                 session = self.session_id
-            rep = {k: v for k, v in message.items() if k not in ("type", "count", "withdraws")}
+            rep = {k: v for k, v in message.items() if k not in ("type", "count", *LIVE_ONLY)}
             withdraws = message.get("withdraws")
             if withdraws is not None and self.store.withdraw_rep(session, **withdraws):
                 self.count -= 1  # it was this rep's set-up (LiveCoach.withdrawn)
             row, number = self.store.add_rep(session, rep)  # committed before anyone hears
             if rep["exercise"] != "unknown":
                 self.count += 1
+            live_only = {k: message[k] for k in LIVE_ONLY if message.get(k) is not None}
             self.last_rep = {
                 "type": "rep", "session": session, "count": self.count, "id": row,
-                "number": number, **rep, **({"withdraws": withdraws} if withdraws else {}),
+                "number": number, **rep, **live_only,
             }  # fmt: skip
             self._publish(event_message(self.last_rep))
         elif kind == "status":

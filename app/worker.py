@@ -55,6 +55,7 @@ MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of ca
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
 STALL_S = 1.0  # no frame for this long: report "stalled"
 STALL_GIVE_UP_S = 15.0  # ... and for this long: reopen the source
+SEEN_FRAMES = 512  # frames whose time is kept, to find where a rep ended (it is cut < 1 s later)
 
 
 class Restart(Exception):
@@ -91,6 +92,7 @@ class Pipeline:
         self.floor = FloorTracker()  # the floor the depth images show: the camera's tilt
         self.framing = FramingTracker()  # where the person stands in the camera's view
         self.framed = False  # a frame with a camera's view (an image, keypoints) was seen
+        self._seen: deque[tuple[float, int]] = deque(maxlen=SEEN_FRAMES)  # (time, index)
 
     def _model(self, frame: Frame):
         """The 2D model for the frame's colour image: the plug-in (``--pose-model``) when the
@@ -136,14 +138,15 @@ class Pipeline:
             self.framing.push(camera_space, confidence, frame.camera, has_depth, frame.timestamp)
         positions = self.levelled(frame, camera_space)
         reps = []
+        self._seen.append((frame.timestamp, frame.index))
         for result, set_up in self.live.push_timed(positions, confidence, frame.timestamp):
+            ended = self.live.ended_at(result)
             unseen = []  # what the rep was judged without: no cue about it
             if self.framed:
-                unseen = self.framing.unseen_between(
-                    frame.timestamp - result.tempo_s, frame.timestamp
-                )
+                unseen = self.framing.unseen_between(ended - result.tempo_s, ended)
                 result = result.judged_without(joints_of(unseen))
             rep = result.to_json()
+            rep["end_index"] = self._index_at(ended)  # for the plot's mark: not stored
             if set_up is not None:  # the rep counted last was this one's set-up
                 rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
             if self.framed:
@@ -176,6 +179,12 @@ class Pipeline:
                 template=ghost.template,
             )
         return message, reps
+
+    def _index_at(self, timestamp: float) -> int:
+        """The index of the last frame taken at or before ``timestamp`` (the oldest kept,
+        if none)."""
+        earlier = [index for t, index in self._seen if t <= timestamp]
+        return earlier[-1] if earlier else self._seen[0][1]
 
     def _follows_recognition(self) -> bool:
         """The ghost shows the exercise recognition last named, except on the simulator

@@ -238,12 +238,15 @@ function setUpSpeech() {
   show();
 }
 
-// A dashed line where the trace was when the rep came; not for the rep the server repeats on
+// A dashed line at the frame the rep ended (it is cut a little later, once the movement has
+// come to rest), or where the trace was when it came; not for the rep the server repeats on
 // connect, which ended before this page's trace began.
 function markRep(rep) {
   if (rep.earlier) return;
   if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
-  trace.marks.push({ at: trace.live.length - 1, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
+  const ago = rep.end_index == null || trace.index == null ? 0 : Math.max(0, trace.index - rep.end_index);
+  const at = trace.live.length - 1 - ago;
+  if (at >= 0) trace.marks.push({ at, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
 }
 
 function onRep(rep) {

@@ -72,6 +72,12 @@ class LiveCoach:
         """Reps so far (``unknown`` results are not reps)."""
         return len(self.results)
 
+    def ended_at(self, result: RepResult) -> float:
+        """When ``result``'s rep ended, in the time of the frames pushed with
+        :meth:`push_timed` (s): a rep held for its second half is returned after its end, and
+        what was out of view, or where the dashboard marks it, is of the rep's own frames."""
+        return self._grid.latest - (self.frame - result.end_frame) / self.fps
+
     def push(self, positions: np.ndarray, confidence: np.ndarray) -> RepResult | None:
         return self.push_features(*_features_and_place(positions, confidence))
 

@@ -42,6 +42,11 @@ class Regridder:
     def _time(self) -> float:
         return self._origin + self._k * self.step
 
+    @property
+    def latest(self) -> float:
+        """The time of the last row given (s; before any, the grid's origin)."""
+        return self._origin + max(self._k - 1, 0) * self.step
+
     def rows(self, timestamp: float, values: np.ndarray) -> list[np.ndarray]:
         """The grid rows that fall after the previous frame and up to this one."""
         values = np.asarray(values, dtype=np.float64)

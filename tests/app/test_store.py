@@ -79,7 +79,8 @@ def test_the_app_takes_back_a_withdrawn_rep_from_its_count_and_history(tmp_path)
     live._handle({"type": "rep", "count": 1, **set_up})
     frames = {"start_frame": 52, "end_frame": 126}
     first = {**REP, "exercise": "sit_to_stand", "start_frame": 90, "end_frame": 177}
-    live._handle({"type": "rep", "count": 1, **first, "withdraws": frames})
+    live._handle({"type": "rep", "count": 1, **first, "withdraws": frames, "end_index": 180})
     assert live.count == 1 and live.last_rep["withdraws"] == frames
+    assert live.last_rep["end_index"] == 180  # where the plot marks it
     assert [r["exercise"] for r in store.reps(live.session_id)] == ["sit_to_stand"]
-    assert "withdraws" not in store.reps(live.session_id)[0]
+    assert not {"withdraws", "end_index"} & set(store.reps(live.session_id)[0])

@@ -207,8 +207,10 @@ def test_frames_the_worker_had_no_time_for_leave_the_reps_where_and_as_long_as_t
     slow = Pipeline(spec, Coach(library), library)
     missed = [rep for i in taken[taken < len(frames)] for rep in slow.step(frames[i], 0.0)[1]]
     assert [r["exercise"] for r in missed] == [r["exercise"] for r in full] == ["deep_squat"] * 3
+    assert [r["end_index"] for r in full] == [r["end_frame"] for r in full]  # 30 Hz
     for a, b in zip(missed, full, strict=True):
         assert abs(a["end_frame"] - b["end_frame"]) <= 10
+        assert a["end_index"] in taken and abs(a["end_index"] - b["end_index"]) <= 10
         assert a["tempo_s"] == pytest.approx(b["tempo_s"], rel=0.2)
 
 

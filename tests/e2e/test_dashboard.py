@@ -149,13 +149,18 @@ def _cues_are_spoken_when_asked(page) -> None:
     })"""
     repeated = page.evaluate(first_rep)
     assert repeated["earlier"] is True
+    assert 0 <= repeated["end_index"] <= page.evaluate("trace.index")
     marks = """(rep) => {
         const n = trace.marks.length; markRep(rep); return [n, trace.marks.length];
     }"""
     before, after = page.evaluate(marks, repeated)
     assert after == before, "the repeated rep was marked on the plot where it did not end"
-    before, after = page.evaluate(marks, {**repeated, "earlier": False})
-    assert after == before + 1
+    ended_ten_frames_ago = """(rep) => {
+        markRep({ ...rep, earlier: false, end_index: trace.index - 10 });
+        return [trace.marks.at(-1).at, trace.live.length - 1];
+    }"""
+    at, last = page.evaluate(ended_ten_frames_ago, repeated)
+    assert at == last - 10, "a rep is marked where it ended, not where it came"
     assert (
         page.evaluate(
             "(rep) => { $('spoken').textContent = ''; speak(rep); return $('spoken').textContent }",

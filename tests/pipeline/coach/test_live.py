@@ -45,6 +45,20 @@ def test_live_stream_counts_and_scores_reps_as_they_end(tmp_path):
     assert live.push(np.full((15, 3), np.nan), np.zeros(15)) is None
 
 
+def test_a_rep_says_when_it_ended_in_the_streams_time(tmp_path):
+    """A rep held for its second half is returned after its end: the worker judges what
+    was out of view, and the dashboard marks it, at the end itself."""
+    live = LiveCoach(Coach(_squat_library(tmp_path)))
+    positions, confidence, _ = _sdk_stream(SessionSpec(exercise="deep_squat", reps=1, seed=7))
+    results = []
+    for i, (p, c) in enumerate(zip(positions, confidence, strict=True)):
+        results += [r for r, _ in live.push_timed(p, c, 100.0 + i / 30.0)]  # from 100 s
+    (result,) = results
+    assert live.ended_at(result) == pytest.approx(100.0 + result.end_frame / 30.0)
+    held = replace(result, end_frame=live.frame - 15)
+    assert live.ended_at(held) == pytest.approx(100.0 + live.frame / 30.0 - 0.5)
+
+
 def _sdk_stream(spec: SessionSpec) -> tuple[np.ndarray, np.ndarray, SimulatedSession]:
     session = SimulatedSession(spec)
     positions, confidence = KINECT_V2_25.to_kinefit15(

@@ -53,8 +53,10 @@ def test_a_long_gap_is_not_filled_and_the_grid_starts_again_after_it():
     grid.rows(0.0, _signal(0.0))
     after = 0.1 + MAX_GAP_S
     assert len(grid.rows(after, _signal(after))) == 1  # no invented motion across the gap
+    assert grid.latest == after
     rows = grid.rows(after + 0.1, _signal(after + 0.1))
     np.testing.assert_allclose(rows, [_signal(after + k / 30) for k in (1, 2, 3)], atol=1e-12)
+    assert grid.latest == pytest.approx(after + 3 / 30)
 
 
 def test_a_clock_that_goes_back_starts_the_grid_again():
