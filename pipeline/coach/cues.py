@@ -10,7 +10,11 @@ part make one cue ("right forearm: about 5° higher and 5° further forward").
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
 ``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
 squat differs from person to person; a trunk lean does not), the largest first; for a rep
-judged standard ``STANDARD_FACTOR`` times, so a good rep is not picked at. By size, not by
+judged standard ``STANDARD_FACTOR`` times and at least ``STANDARD_MIN_DEVIATION``, so a good
+rep is not picked at (at ``MIN_DEVIATION`` the simulator's good reps, default library, eight
+exercises, got "right upper arm: about 5° lower" and the like on 17 of 81; now 2; UI-PRMD,
+leave-one-subject-out: 131 of 362 correct reps judged standard got one, now 80, and the
+incorrect reps judged standard whose tip names the error's joint stay 7). By size, not by
 the exercise's channel weights: the weights say how much a channel moves in the exercise,
 and the trunk hardly moves in a squat — which is why a lean there matters. Measured on
 simulated form errors (``kinefit eval sim``'s errors, severity 1, every recognised rep):
@@ -52,6 +56,7 @@ TRUNK_RELATIVE = [
 MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
+STANDARD_MIN_DEVIATION = 0.20  # ... and at least this (≈ 11°): no "about 5°" on a good rep
 GOOD_REP = "good rep"
 NOT_QUITE = "close to the template, but not quite: slow down"  # needs correction, no cue
 OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
@@ -146,7 +151,7 @@ def describe(
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
     factor = STANDARD_FACTOR if standard else USUAL_FACTOR
-    floor = np.maximum(MIN_DEVIATION, factor * np.nan_to_num(usual))
+    floor = np.maximum(STANDARD_MIN_DEVIATION if standard else MIN_DEVIATION, factor * np.nan_to_num(usual))
     size = _sizes(diff)
     spoken = diff.copy()  # what a cue says: of an angle against the trunk, what is its own
     spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]

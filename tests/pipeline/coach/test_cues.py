@@ -75,6 +75,18 @@ def test_a_rep_judged_standard_is_only_told_of_a_far_larger_deviation():
     assert describe(diff, usual, mirrored=False, error=None, standard=True) == ["good rep"]
 
 
+def test_a_rep_judged_standard_is_not_told_of_a_few_degrees():
+    diff = _diff(right_elbow_angle=-0.12)  # 7°: nobody usual to compare with
+    assert describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False) == [
+        "right elbow: bend about 5° less"
+    ]
+    assert describe(diff, NONE_USUAL, mirrored=False, error=None, standard=True) == ["good rep"]
+    larger = _diff(right_elbow_angle=-0.25)
+    assert describe(larger, NONE_USUAL, mirrored=False, error=None, standard=True) == [
+        "right elbow: bend about 15° less"
+    ]
+
+
 def test_sides_swap_back_for_a_mirrored_match():
     diff = _diff(right_shoulder_angle=-0.5)
     cues = describe(diff, NONE_USUAL, mirrored=True, error=None, standard=True)
