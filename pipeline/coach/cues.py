@@ -150,8 +150,10 @@ def describe(
     if error is not None and error.error:
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
-    factor = STANDARD_FACTOR if standard else USUAL_FACTOR
-    floor = np.maximum(STANDARD_MIN_DEVIATION if standard else MIN_DEVIATION, factor * np.nan_to_num(usual))
+    factor, least = (
+        (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
+    )
+    floor = np.maximum(least, factor * np.nan_to_num(usual))
     size = _sizes(diff)
     spoken = diff.copy()  # what a cue says: of an angle against the trunk, what is its own
     spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]
