@@ -5,7 +5,8 @@ path, how far correct people usually differ from each other in each channel (C,)
 the rep was matched mirrored, and the error example it was nearest to (if any). OUTPUT: up
 to ``MAX_CUES`` cues (:class:`Cue`), short sentences such as "left knee: bend about 15° more" or
 "keep the trunk more upright" with the joints each speaks of; two directions of one body
-part make one cue ("right forearm: about 5° higher and 5° further forward").
+part make one cue ("right forearm: about 5° higher and 5° further forward"), and so do both
+sides told the same ("knees: keep them out, in line with the feet").
 
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
 ``USUAL_FACTOR`` times the usual difference between correct people there (arm height in a
@@ -166,7 +167,7 @@ def describe(
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
-        if sentence is not None and all(sentence != cue.text for cue in cues):
+        if sentence is not None:
             _add(cues, Cue(sentence, joints))
     if not cues:
         cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
@@ -195,12 +196,36 @@ def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:
 
 
 def _add(cues: list[Cue], cue: Cue) -> None:
-    """``cue`` as a cue of its own, or joined to the cue about the same body part in the
-    same words: "right forearm: about 5° higher and 5° further forward", not that part
-    named twice."""
+    """``cue`` as a cue of its own (unless said already), or joined to the cue about the
+    same body part in the same words: "right forearm: about 5° higher and 5° further
+    forward", not that part named twice; or, when the other side was told the same, one
+    cue for both ("knees: keep them out, in line with the feet"), leaving room for another."""
+    other = _other_side(cue.text)
+    words = {cue.text, _both_sides(cue.text)} if other else {cue.text}
+    if any(said.text in words for said in cues):
+        return  # said already (two channels of one joint say the same)
     part, sep, rest = cue.text.partition(": about ")
     for i, said in enumerate(cues):
         if sep and said.text.startswith(part + sep):
             cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
+        if other is not None and said.text == other:
+            cues[i] = Cue(_both_sides(cue.text), said.joints | cue.joints)
+            return
     cues.append(cue)
+
+
+def _other_side(text: str) -> str | None:
+    """The same words about the other side's limb (None: the cue names no side)."""
+    side, _ = _side_and_part(text.replace(" ", "_", 1))
+    if not side:
+        return None
+    return {"left": "right", "right": "left"}[side] + text[len(side) :]
+
+
+def _both_sides(text: str) -> str:
+    """A one-side cue said of both limbs: "left knee: keep it out, in line with the foot" →
+    "knees: keep them out, in line with the feet"."""
+    part, _, advice = text.split(" ", 1)[1].partition(": ")
+    advice = advice.replace(" it ", " them ").replace("the foot", "the feet")
+    return f"{part}s: {advice}"

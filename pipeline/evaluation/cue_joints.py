@@ -5,7 +5,8 @@ upper arm: about 40° higher", "keep the trunk upright". A body segment stands f
 that moves it (upper arm → shoulder, forearm → elbow, thigh → hip, shank or shin → knee; "arm" is
 the shoulder angle); trunk and chest cues name the spine, which covers both spine joints.
 A cue matches the error's joint on the side the error is on, or on either side when the
-error acts on both limbs alike (both elbows bent, knees caving). A laxer reading also
+error acts on both limbs alike (both elbows bent, knees caving); a cue about both limbs
+("knees: keep them out, ...") names that joint on either side. A laxer reading also
 counts any joint whose angles the error changes (a shallow squat bends hips and knees
 less; the error names the knee).
 """
@@ -29,8 +30,10 @@ PART_JOINT = {
     "knee": "knee",
 }
 LIMB = re.compile(rf"^(left|right) ({'|'.join(PART_JOINT)})\b")
+BOTH = re.compile(rf"^({'|'.join(PART_JOINT)})s:")  # "knees: keep them out, ..."
 TRUNK = re.compile(r"\b(trunk|chest|back)\b")
 SPINE = "spine"
+BOTH_SIDES = "both"  # a cue about both limbs names "both_knee": either side's knee
 PARAM_JOINT = {  # the simulator's pose parameters (pipeline.sim.body) → the joint moving
     "hip_flex": "hip",
     "hip_abd": "hip",
@@ -52,6 +55,9 @@ def cue_joint(cue: str) -> str | None:
     match = LIMB.match(cue)
     if match:
         return f"{match.group(1)}_{PART_JOINT[match.group(2)]}"
+    match = BOTH.match(cue)
+    if match:
+        return f"{BOTH_SIDES}_{PART_JOINT[match.group(1)]}"
     return SPINE if TRUNK.search(cue) else None
 
 
@@ -87,9 +93,14 @@ def names_error_joint(cues: tuple[str, ...], error: FormError) -> bool:
     if joint is None:
         return False
     same_part = joint.split("_", 1)[-1] == want.split("_", 1)[-1]
-    return joint == want or (both_sides(error) and want != SPINE and same_part)
+    either = both_sides(error) or joint.startswith(BOTH_SIDES)
+    return joint == want or (either and want != SPINE and same_part)
 
 
 def names_moved_joint(cues: tuple[str, ...], error: FormError) -> bool:
     """Whether the first cue that names a joint names one the error changes."""
-    return _first_joint(cues) in moved_joints(error) | {_region(error.joint)}
+    joint = _first_joint(cues)
+    named = {joint} if joint is None or not joint.startswith(BOTH_SIDES) else {
+        joint.replace(BOTH_SIDES, side, 1) for side in ("left", "right")
+    }  # fmt: skip
+    return bool(named & (moved_joints(error) | {_region(error.joint)}))

@@ -87,6 +87,21 @@ def test_a_rep_judged_standard_is_not_told_of_a_few_degrees():
     ]
 
 
+def test_both_sides_told_the_same_make_one_cue_and_leave_room_for_another():
+    diff = _diff(left_thigh_x=-0.3, right_thigh_x=0.3, trunk_z=0.2)  # both knees caving in
+    cues = describe_cues(diff, NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert [cue.text for cue in cues] == [
+        "knees: keep them out, in line with the feet",
+        "keep the chest up, lean forward less",
+    ]
+    assert {"left_knee", "right_knee"} <= cues[0].joints
+    unlike = _diff(left_knee_angle=0.3, right_knee_angle=0.2)  # 15° and 10°: said apart
+    assert describe(unlike, NONE_USUAL, mirrored=False, error=None, standard=False) == [
+        "left knee: bend about 15° more",
+        "right knee: bend about 10° more",
+    ]
+
+
 def test_sides_swap_back_for_a_mirrored_match():
     diff = _diff(right_shoulder_angle=-0.5)
     cues = describe(diff, NONE_USUAL, mirrored=True, error=None, standard=True)
@@ -156,7 +171,8 @@ def test_knees_caving_in_are_told_to_go_out_by_thigh_and_shank_alike():
                     _only(diff, *segments), NONE_USUAL, mirrored=mirrored, error=None,
                     standard=False,
                 )  # fmt: skip
-                assert cues and all(cue.endswith(f"knee: keep it {told}") for cue in cues), cues
+                both = told.replace("the foot", "the feet")
+                assert cues == [f"knees: keep them {both}"], cues  # one cue for both knees
 
 
 def test_an_arm_out_to_the_side_is_told_closer_whichever_limb_matched():
@@ -180,8 +196,8 @@ def test_a_knee_too_far_forward_is_told_back_by_thigh_and_shin_alike():
                      standard=False)  # fmt: skip
     shank = describe(_only(diff, "shank", axis="z"), NONE_USUAL, mirrored=False, error=None,
                      standard=False)  # fmt: skip
-    assert thigh and all(cue.endswith("thigh: about 15° further back") for cue in thigh), thigh
-    assert shank and all(cue.endswith("knee: about 15° further back") for cue in shank), shank
+    assert thigh == ["thighs: about 15° further back"], thigh
+    assert shank == ["knees: about 15° further back"], shank
     far = _standing()
     far[0, joint_index("left_knee"), 2] -= 0.3  # the shin tilted a third of a metre
     diff = _features(far, False) - _features(_standing(), False)

@@ -44,6 +44,10 @@ def test_cue_joints():
     lagging = get_exercise("lateral_raise").form_error("asymmetric_arms")  # right arm only
     assert names_error_joint(("good rep", "right arm: raise it about 30° higher"), lagging)
     assert not names_error_joint(("left arm: raise it about 30° higher",), lagging)
+    assert cue_joint("arms: raise them about 30° higher") == "both_shoulder"
+    assert names_error_joint(("arms: raise them about 30° higher",), lagging)  # the right too
+    assert names_moved_joint(("arms: raise them about 30° higher",), lagging)
+    assert not names_moved_joint(("knees: bend about 10° less",), lagging)
     shallow = get_exercise("deep_squat").form_error("shallow")  # names the knee, moves hips too
     cue = ("left hip: bend about 30° more",)
     assert not names_error_joint(cue, shallow) and names_moved_joint(cue, shallow)
