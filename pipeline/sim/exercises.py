@@ -36,6 +36,9 @@ class FormError:
     joint: str
     scale: dict[str, float] = field(default_factory=dict)  # channel → ROM lost at severity 1
     add: dict[str, float] = field(default_factory=dict)  # channel → offset at peak, severity 1
+    # the knees move, the feet stay planted: each shank's knee_valgus is solved per frame so
+    # its ankle stands where the movement without the mistake puts it
+    planted_feet: bool = False
 
 
 @dataclass(frozen=True)
@@ -201,10 +204,8 @@ _register(
                 "knees_caving",
                 "knees collapse inward",
                 "left_knee",
-                add={
-                    **dict.fromkeys(_both_names("hip_abd"), -22.0),
-                    **dict.fromkeys(_both_names("knee_valgus"), 34.0),
-                },
+                add=dict.fromkeys(_both_names("hip_abd"), -22.0),
+                planted_feet=True,  # a fixed valgus of 34° slid each foot ~13 cm outward
             ),
             FormError(
                 "forward_lean",

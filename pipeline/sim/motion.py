@@ -159,6 +159,9 @@ def _timeline(spec: SessionSpec, exercise: Exercise, rng: np.random.Generator):
     )
 
 
+FEET_ITERATIONS = 6  # secant steps for planted feet: the ankle's x is smooth in the valgus
+
+
 def _walk_in(values: dict[str, np.ndarray], n_walk: int, fps: float, sign: float) -> None:
     """Walk in from the side over the first ``n_walk`` frames, turning to face the sensor."""
     t = np.arange(n_walk) / fps
@@ -188,6 +191,37 @@ def _plant(points: np.ndarray, stance: str, free: np.ndarray) -> np.ndarray:
     return out
 
 
+def _keep_feet(shape: BodyShape, values: dict[str, np.ndarray], plain: dict[str, np.ndarray]):
+    """Set each leg's ``knee_valgus`` (in ``values``, per frame) so that its ankle stays as
+    far out to the side as in ``plain``, the same movement without the mistake: knees that
+    cave in over planted feet angle the shanks out. Solved by the secant method on the
+    forward kinematics, both legs at once (each ankle depends on its own leg only), with the
+    body unturned (the heading turns both poses alike)."""
+    unturned = {"heading": np.zeros_like(values["heading"])}
+    ankles = [K25["ankle_left"], K25["ankle_right"]]
+    names = ["left_knee_valgus", "right_knee_valgus"]
+    out = np.array([[1.0], [-1.0]])  # the left ankle's +x is out, the right's −x
+
+    def outward(pose: dict[str, np.ndarray]) -> np.ndarray:
+        return pose_points(shape, PoseTrack({**pose, **unturned}))[:, ankles, 0].T * out
+
+    def miss(valgus: np.ndarray) -> np.ndarray:
+        return outward({**values, **dict(zip(names, valgus, strict=True))}) - target
+
+    target = outward(plain)
+    low = np.stack([values[n] for n in names])
+    high = low + 10.0
+    f_low, f_high = miss(low), miss(high)
+    for _ in range(FEET_ITERATIONS):
+        slope = f_high - f_low
+        steady = np.abs(slope) > 1e-12
+        step = np.where(steady, f_high * (high - low) / np.where(steady, slope, 1.0), 0.0)
+        low, f_low = high, f_high
+        high = high - step
+        f_high = miss(high)
+    values.update(zip(names, high, strict=True))
+
+
 def generate_motion(spec: SessionSpec) -> Motion:
     """The session of ``spec`` as ground-truth motion (deterministic for the spec)."""
     exercise = get_exercise(spec.exercise)
@@ -206,9 +240,11 @@ def generate_motion(spec: SessionSpec) -> Motion:
         moving += channel.bump * np.sin(np.pi * phase) * rom + offsets * np.sin(np.pi * phase)
         start = NEUTRAL.get(name, 0.0) + setup * (channel.start - NEUTRAL.get(name, 0.0))
         values[name] = start + moving
-    if error:
-        for name, offset in error.add.items():
-            values[name] = values[name] + offset * spec.severity * min_jerk(phase)
+    added = {
+        n: a * spec.severity * min_jerk(phase) for n, a in (error.add if error else {}).items()
+    }
+    for name, offset in added.items():
+        values[name] = values[name] + offset
     idle = setup < 1
     for name, sigma in (("trunk_side", 1.0), ("trunk_flex", 1.0), ("root_x", 0.008)):
         values[name] = values[name] + sway(rng, n, spec.fps, sigma)
@@ -219,6 +255,8 @@ def generate_motion(spec: SessionSpec) -> Motion:
         n_walk = round(WALK_SECONDS * spec.fps)
         _walk_in(values, n_walk, spec.fps, sign=1.0 if rng.uniform() < 0.5 else -1.0)
         free[:n_walk] = True
+    if error and error.planted_feet:
+        _keep_feet(shape, values, {**values, **{n: values[n] - a for n, a in added.items()}})
     points = pose_points(shape, PoseTrack(values))
     points = _plant(points, exercise.stance, free)
     if exercise.one_sided and spec.side == "left":

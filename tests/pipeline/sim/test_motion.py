@@ -1,5 +1,7 @@
 """The simulated body and its motion: determinism, rigid bones, reps, every exercise/error."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -48,6 +50,21 @@ def test_feet_stay_on_the_floor_and_planted():
     np.testing.assert_allclose(ankles[..., 1].min(axis=1), height, atol=1e-9)
     mean_xz = ankles[..., [0, 2]].mean(axis=1)
     assert np.abs(mean_xz - mean_xz[0]).max() < 1e-9
+
+
+@pytest.mark.parametrize("walk_in", (False, True))  # walking in turns the body
+def test_knees_caving_in_leave_the_feet_where_they_stand(walk_in):
+    """The knees go in over planted feet (a fixed valgus slid each foot ~13 cm out)."""
+    spec = SessionSpec(exercise="deep_squat", reps=2, seed=7, walk_in=walk_in)
+    good = generate_motion(spec)
+    bad = generate_motion(replace(spec, form_error="knees_caving"))
+    feet = [K25["ankle_left"], K25["ankle_right"]]
+    np.testing.assert_allclose(bad.points[:, feet, 0], good.points[:, feet, 0], atol=1e-4)
+    np.testing.assert_allclose(bad.points[:, feet], good.points[:, feet], atol=0.005)
+    mid = sum(bad.reps[0]) // 2
+    knees = [K25["knee_left"], K25["knee_right"]]
+    width = [m.points[mid, knees, 0] @ [1.0, -1.0] for m in (bad, good)]
+    assert width[1] - width[0] > 0.25  # the knees 17 cm in, each
 
 
 @pytest.mark.parametrize("exercise", (*PAPER_EXERCISES, "sit_to_stand"))
