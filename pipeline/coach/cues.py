@@ -58,6 +58,9 @@ MIN_DEVIATION = 0.10  # radians (angles) or direction units (≈ 6°)
 USUAL_FACTOR = 1.5  # a deviation must exceed this many times correct people's usual one
 STANDARD_FACTOR = 3.0  # the same for a rep judged standard
 STANDARD_MIN_DEVIATION = 0.20  # ... and at least this (≈ 11°): no "about 5°" on a good rep
+UPRIGHT = "keep the trunk upright"  # its top too low, the lean's direction not clear
+LEAN_FORWARD_LESS = "keep the chest up, lean forward less"
+LEAN_SIDEWAYS_LESS = "keep the trunk upright, do not lean to the side"
 GOOD_REP = "good rep"
 NOT_QUITE = "close to the template, but not quite: slow down"  # needs correction, no cue
 OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
@@ -112,11 +115,11 @@ def _sentence(name: str, diff: float, mirrored: bool) -> str | None:
     segment, axis = part.rsplit("_", 1)
     if segment == "trunk":
         if axis == "z":
-            return "keep the chest up, lean forward less" if more else "lean the trunk forward more"
+            return LEAN_FORWARD_LESS if more else "lean the trunk forward more"
         if axis == "x":
-            return "keep the trunk upright, do not lean to the side"
+            return LEAN_SIDEWAYS_LESS
         # y: how upright; higher than the template's is a trunk that does not lean enough
-        return "lean the trunk further" if more else "keep the trunk upright"
+        return "lean the trunk further" if more else UPRIGHT
     limb = segment.replace("_", " ")
     outward = (axis == "x") and (more == (side == "left"))
     if segment == "shank" and axis != "x":

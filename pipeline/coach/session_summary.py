@@ -22,7 +22,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from pipeline.coach.coach import UNKNOWN
-from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE
+from pipeline.coach.cues import (
+    GOOD_REP,
+    LEAN_FORWARD_LESS,
+    LEAN_SIDEWAYS_LESS,
+    NOT_QUITE,
+    OUT_OF_VIEW_CUE,
+    UPRIGHT,
+)
 
 AMOUNT = re.compile(r"(?:about )?\d+° ")
 NOT_ADVICE = frozenset({GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE})
@@ -68,6 +75,7 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
         for advice in dict.fromkeys(advice_of(c) for c in rep["cues"] if c not in NOT_ADVICE)
     )
     habit = max(1.0, HABIT_SHARE * len(reps))
+    _fold_upright(said, habit)
     return ExerciseSummary(
         exercise=exercise,
         reps=len(reps),
@@ -75,3 +83,14 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
         mean_score=sum(float(rep["score"]) for rep in reps) / len(reps),
         work_on=tuple((a, n) for a, n in said.most_common(MAX_ADVICE) if n >= habit),
     )
+
+
+def _fold_upright(said: Counter, habit: float) -> None:
+    """A trunk whose top was only too low ("keep the trunk upright") is the lean the session
+    shows more plainly elsewhere: counted with the more frequent of the forward and the
+    sideways lean when that one is a habit itself, so one fault is one habit ("keep the
+    chest up, lean forward less (11 of 11)", not that and "keep the trunk upright (8 of
+    11)")."""
+    lean = max((LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS), key=lambda advice: said[advice])
+    if said[UPRIGHT] and said[lean] >= habit:
+        said[lean] += said.pop(UPRIGHT)

@@ -1,7 +1,7 @@
 """A session's summary: reps, good form and mean score per exercise, and the advice said to
 enough of its faulty reps to be a habit, with the amounts left out."""
 
-from pipeline.coach.cues import GOOD_REP, NOT_QUITE
+from pipeline.coach.cues import GOOD_REP, LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS, NOT_QUITE, UPRIGHT
 from pipeline.coach.session_summary import advice_of, summarise_session
 
 
@@ -48,3 +48,17 @@ def test_a_short_set_counts_every_fix_and_two_parts_of_one_rep_count_apart():
 
 def test_an_empty_session_has_nothing_to_say():
     assert summarise_session([]) == ([], 0)
+
+
+def test_a_trunk_only_too_low_counts_with_the_lean_the_session_shows_plainly():
+    forward = [rep("deep_squat", 30, False, LEAN_FORWARD_LESS) for _ in range(3)]
+    low = [rep("deep_squat", 35, False, UPRIGHT, "left knee: bend about 10° more")] * 8
+    (squat,), _ = summarise_session([*forward, *low])
+    assert squat.work_on == ((LEAN_FORWARD_LESS, 11), ("left knee: bend more", 8))
+    one_off = [
+        rep("deep_squat", 30, False, LEAN_SIDEWAYS_LESS),
+        *low,
+        *[rep("deep_squat", 80, True, GOOD_REP)] * 6,
+    ]
+    (squat,), _ = summarise_session(one_off)  # a sideways lean once in 15 reps: no habit
+    assert squat.work_on == ((UPRIGHT, 8), ("left knee: bend more", 8))
