@@ -191,7 +191,9 @@ def _plant(points: np.ndarray, stance: str, free: np.ndarray) -> np.ndarray:
     return out
 
 
-def _keep_feet(shape: BodyShape, values: dict[str, np.ndarray], plain: dict[str, np.ndarray]):
+def _keep_feet(
+    shape: BodyShape, values: dict[str, np.ndarray], plain: dict[str, np.ndarray]
+) -> None:
     """Set each leg's ``knee_valgus`` (in ``values``, per frame) so that its ankle stays as
     far out to the side as in ``plain``, the same movement without the mistake: knees that
     cave in over planted feet angle the shanks out. Solved by the secant method on the
