@@ -204,26 +204,24 @@ def _add(cues: list[Cue], cue: Cue) -> None:
     forward", not that part named twice; or, when the other side was told the same, one
     cue for both ("knees: keep them out, in line with the feet"), leaving room for another."""
     other = _other_side(cue.text)
-    words = {cue.text, _both_sides(cue.text)} if other else {cue.text}
-    if any(said.text in words for said in cues):
+    both = _both_sides(cue.text) if other else None
+    if any(said.text in (cue.text, both) for said in cues):
         return  # said already (two channels of one joint say the same)
     part, sep, rest = cue.text.partition(": about ")
     for i, said in enumerate(cues):
         if sep and said.text.startswith(part + sep):
             cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
-        if other is not None and said.text == other:
-            cues[i] = Cue(_both_sides(cue.text), said.joints | cue.joints)
+        if both and said.text == other:
+            cues[i] = Cue(both, said.joints | cue.joints)
             return
     cues.append(cue)
 
 
 def _other_side(text: str) -> str | None:
     """The same words about the other side's limb (None: the cue names no side)."""
-    side, _ = _side_and_part(text.replace(" ", "_", 1))
-    if not side:
-        return None
-    return {"left": "right", "right": "left"}[side] + text[len(side) :]
+    side = next((s for s in ("left", "right") if text.startswith(s + " ")), "")
+    return _said(side, mirrored=True) + text[len(side) :] if side else None
 
 
 def _both_sides(text: str) -> str:

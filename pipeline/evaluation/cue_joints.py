@@ -100,7 +100,8 @@ def names_error_joint(cues: tuple[str, ...], error: FormError) -> bool:
 def names_moved_joint(cues: tuple[str, ...], error: FormError) -> bool:
     """Whether the first cue that names a joint names one the error changes."""
     joint = _first_joint(cues)
-    named = {joint} if joint is None or not joint.startswith(BOTH_SIDES) else {
-        joint.replace(BOTH_SIDES, side, 1) for side in ("left", "right")
-    }  # fmt: skip
+    if joint is not None and joint.startswith(BOTH_SIDES):  # both sides: either will do
+        named = {joint.replace(BOTH_SIDES, side, 1) for side in ("left", "right")}
+    else:
+        named = {joint}
     return bool(named & (moved_joints(error) | {_region(error.joint)}))
