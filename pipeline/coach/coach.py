@@ -57,6 +57,7 @@ from pipeline.coach.features import (
     CHANNEL_JOINTS,
     CHANNELS,
     LIMB_CHANNELS,
+    START_FRAMES,
     Features,
     compute_features,
     fill_gaps,
@@ -458,7 +459,8 @@ class Coach:
             rep.values, [model.values[i] for i in correct], w, k=1, keep=len(correct), window=window
         )
         alignment = best_correct[0].alignment
-        template = model.templates[correct[best_correct[0].index]]
+        template_index = correct[best_correct[0].index]
+        template = model.templates[template_index]
         value = alignment.value
         nearest_error = None
         if model.errors:
@@ -481,6 +483,8 @@ class Coach:
             mirrored=mirrored,
             error=nearest_error,
             standard=standard,
+            excursion=_excursions(rep.values[:, :c])
+            - _excursions(model.values[template_index][:, :c]),
         )
         return RepResult(
             start,
@@ -508,6 +512,15 @@ def _side(model: ExerciseModel, mirrored: bool) -> str:
 
 def _unknown(start: int, end: int, tempo: float, why: str) -> RepResult:
     return RepResult(start, end, UNKNOWN, "", math.inf, 0.0, False, [why], tempo)
+
+
+def _excursions(values: np.ndarray) -> np.ndarray:
+    """(2, C) how far each channel rises and falls from its start over a rep (NaN for a
+    channel never seen)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        moved = values - np.nanmedian(values[:START_FRAMES], axis=0)
+        return np.stack([np.nanmax(moved, axis=0), -np.nanmin(moved, axis=0)])
 
 
 def _rom(features: Features) -> dict[str, float]:

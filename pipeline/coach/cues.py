@@ -33,6 +33,11 @@ joint for 0.66 → 0.80 of the reps on the true skeleton and 0.58 → 0.67 on th
 (a shallow squat: 0.14 → 1.0; a deadlift's half range 0 → 0.44; an arched press 0 →
 0.22); a lateral raise's half range loses one rep in nine (0.78 → 0.67).
 
+The trunk is also judged by how far it went (:func:`_trunk_excursion`): the mean along the
+path halves a lean that comes and goes with the rep and cancels a swing back and forth, so a
+trunk that went further than the template's one way is told its lean, and one that went
+further both ways "keep the trunk still" (:data:`TRUNK_STILL`).
+
 Each channel family has its own words; the direction of the change comes from the sign of
 the deviation, its size in degrees (direction components are turned into the angle they
 imply). A mirrored match (done with the other limb than the template's) swaps left and
@@ -61,6 +66,7 @@ STANDARD_MIN_DEVIATION = 0.20  # ... and at least this (≈ 11°): no "about 5°
 UPRIGHT = "keep the trunk upright"  # its top too low, the lean's direction not clear
 LEAN_FORWARD_LESS = "keep the chest up, lean forward less"
 LEAN_SIDEWAYS_LESS = "keep the trunk upright, do not lean to the side"
+TRUNK_STILL = "keep the trunk still, do not swing it"  # it moved more than the template's
 GOOD_REP = "good rep"
 NOT_QUITE = "close to the template, but not quite: slow down"  # needs correction, no cue
 OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
@@ -148,12 +154,16 @@ def describe(
     mirrored: bool,
     error: Template | None,
     standard: bool,
+    excursion: np.ndarray | None = None,
 ) -> list[Cue]:
-    """Cues for one rep (see the module docstring); "good rep" when nothing stands out."""
+    """Cues for one rep (see the module docstring); "good rep" when nothing stands out.
+    ``excursion`` (2, C): how much further each channel rose and fell from its start in
+    the rep than in the template, for :func:`_trunk_excursion`."""
     cues = []
     if error is not None and error.error:
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
     diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
+    diff, swung = _trunk_excursion(diff, excursion)
     factor, least = (
         (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
     )
@@ -163,10 +173,17 @@ def describe(
     spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]
     told = size >= floor
     _trunk_once(size, told)
-    for c in np.argsort(-size, kind="stable"):
+    still = swung >= floor[TRUNK].max()
+    if still:  # said instead of the trunk's lean, at its own rank
+        told[TRUNK] = False
+    order = [(float(size[c]), int(c)) for c in np.flatnonzero(told)]
+    if still:
+        order.append((swung, -1))
+    for _, c in sorted(order, key=lambda entry: -entry[0]):
         if len(cues) >= MAX_CUES:
             break
-        if not told[c]:
+        if c < 0:
+            _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
@@ -183,9 +200,36 @@ def _sizes(diff: np.ndarray) -> np.ndarray:
     turn: a trunk that leans 30° too far bends the hips 30° more and, arms held level,
     raises the arms 30° against it; the cue should name the trunk."""
     size = np.where(AS_IS, np.abs(diff), np.arcsin(np.minimum(np.abs(diff), 1.0)))
-    trunk_turn = 2.0 * np.arcsin(min(float(np.linalg.norm(diff[TRUNK])) / 2.0, 1.0))
+    trunk_turn = _turn(diff[TRUNK])
     size[TRUNK_RELATIVE] = np.maximum(size[TRUNK_RELATIVE] - trunk_turn, 0.0)
     return size
+
+
+def _turn(direction_change: np.ndarray) -> float:
+    """The angle (radians) between two unit directions that differ by ``direction_change``."""
+    return 2.0 * np.arcsin(min(float(np.linalg.norm(direction_change)) / 2.0, 1.0))
+
+
+def _trunk_excursion(diff: np.ndarray, excursion: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """The trunk judged by how far it went, not only where it was on average: the mean
+    along the path halves a lean that comes and goes with the rep and cancels a swing
+    back and forth (a lateral raise heaved up with a swinging trunk was told "left knee:
+    bend about 5° more", a deadlift with a rounded back "left hip: ..."). Where the trunk
+    went further than the template's both ways along an axis it swung: that turn is
+    returned (said as :data:`TRUNK_STILL`), if larger than the one-way part and the mean's;
+    where one way further than the mean lean says, that one-way excursion is the trunk's
+    deviation in ``diff`` (said as a lean). ``diff`` as it is and 0 otherwise."""
+    if excursion is None:
+        return diff, 0.0
+    up, down = np.maximum(np.nan_to_num(np.asarray(excursion, dtype=np.float64)[:, TRUNK]), 0.0)
+    both_ways, one_way = np.minimum(up, down), up - down
+    mean = _turn(diff[TRUNK])
+    if _turn(both_ways) >= max(_turn(one_way), mean):
+        return diff, _turn(both_ways)
+    if _turn(one_way) > mean:
+        diff = diff.copy()
+        diff[TRUNK] = one_way
+    return diff, 0.0
 
 
 def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:

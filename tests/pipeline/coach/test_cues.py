@@ -56,6 +56,53 @@ def test_what_the_hips_or_arms_do_beyond_the_trunks_lean_is_still_told():
     assert cues == ["keep the chest up, lean forward less", "right arm: raise it about 25° less"]
 
 
+def _went(up: dict[str, float] | None = None, down: dict[str, float] | None = None) -> np.ndarray:
+    """(2, C) how much further than the template each channel rose and fell from its start."""
+    return np.stack([_diff(**(up or {})), _diff(**(down or {}))])
+
+
+def test_a_trunk_swung_back_and_forth_is_told_to_keep_still_not_a_small_knee_bend():
+    # on average where the template's trunk is, but swinging 20° further each way
+    diff = _diff(trunk_z=0.02, left_knee_angle=0.09, right_knee_angle=0.11)
+    swing = _went(up={"trunk_z": 0.35}, down={"trunk_z": 0.35, "trunk_y": 0.05})
+    cues = describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False, excursion=swing)
+    assert cues[0] == "keep the trunk still, do not swing it"
+    assert describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False)[0] == (
+        "right knee: bend about 5° more"
+    )  # without the excursions the swing goes unsaid
+
+
+def test_a_lean_that_comes_and_goes_with_the_rep_is_told_as_a_lean():
+    # a rounded back: the trunk's top drops 25° further at the bottom, 8° on average
+    diff = _diff(trunk_z=0.12, trunk_y=-0.01, left_hip_angle=0.15)
+    went = _went(up={"trunk_z": 0.42}, down={"trunk_y": 0.09})
+    cues = describe(diff, NONE_USUAL, mirrored=False, error=None, standard=False, excursion=went)
+    assert cues[0] == "keep the chest up, lean forward less"
+    sideways = _went(up={"trunk_x": 0.3})  # an uneven squat, shifting to one side
+    cues = describe(_diff(right_knee_angle=0.15), NONE_USUAL, mirrored=False, error=None,
+                    standard=False, excursion=sideways)  # fmt: skip
+    assert cues[0] == "keep the trunk upright, do not lean to the side"
+
+
+def test_a_trunk_that_went_no_further_than_its_mean_says_is_told_by_its_mean():
+    lean = _diff(trunk_z=0.35)
+    cues = describe(lean, NONE_USUAL, mirrored=False, error=None, standard=False,
+                    excursion=_went(up={"trunk_z": 0.2}))  # fmt: skip
+    assert cues == ["keep the chest up, lean forward less"]
+    cues = describe(_diff(left_knee_angle=0.2), NONE_USUAL, mirrored=False, error=None,
+                    standard=False, excursion=_went(up={"trunk_z": -0.5}))  # fmt: skip
+    assert cues == ["left knee: bend about 10° more"]  # it moved less: nothing to say
+
+
+def test_a_trunk_swing_correct_people_also_show_is_no_cue():
+    usual = NONE_USUAL.copy()
+    usual[[CHANNELS.index(f"trunk_{a}") for a in "xyz"]] = 0.3
+    swing = _went(up={"trunk_z": 0.35}, down={"trunk_z": 0.35})
+    cues = describe(_diff(left_knee_angle=0.2), usual, mirrored=False, error=None,
+                    standard=False, excursion=swing)  # fmt: skip
+    assert cues == ["left knee: bend about 10° more"]
+
+
 def test_a_deviation_correct_people_also_show_is_no_cue():
     diff = _diff(left_shoulder_angle=-0.3, left_knee_angle=0.2)
     usual = _diff(left_shoulder_angle=0.25)  # people hold their arms differently here
