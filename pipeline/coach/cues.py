@@ -67,6 +67,7 @@ UPRIGHT = "keep the trunk upright"  # its top too low, the lean's direction not 
 LEAN_FORWARD_LESS = "keep the chest up, lean forward less"
 LEAN_SIDEWAYS_LESS = "keep the trunk upright, do not lean to the side"
 TRUNK_STILL = "keep the trunk still, do not swing it"  # it moved more than the template's
+LEAN_BACK_LESS = "keep the trunk upright, do not lean back"  # behind where the rep began
 GOOD_REP = "good rep"
 NOT_QUITE = "close to the template, but not quite: slow down"  # needs correction, no cue
 OUT_OF_VIEW_CUE = "part of you was out of the camera's view: step into full view to be judged"
@@ -162,8 +163,8 @@ def describe(
     cues = []
     if error is not None and error.error:
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
-    diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
-    diff, swung = _trunk_excursion(diff, excursion)
+    mean = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
+    diff, swung = _trunk_excursion(mean, excursion)
     factor, least = (
         (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
     )
@@ -186,6 +187,8 @@ def describe(
             _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
+        if c == TRUNK[2] and spoken[c] < 0 and diff is not mean:  # leant back from its start
+            sentence = LEAN_BACK_LESS
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
         if sentence is not None:
             _add(cues, Cue(sentence, joints))
@@ -218,7 +221,8 @@ def _trunk_excursion(diff: np.ndarray, excursion: np.ndarray | None) -> tuple[np
     went further than the template's both ways along an axis it swung: that turn is
     returned (said as :data:`TRUNK_STILL`), if larger than the one-way part and the mean's;
     where one way further than the mean lean says, that one-way excursion is the trunk's
-    deviation in ``diff`` (said as a lean). ``diff`` as it is and 0 otherwise."""
+    deviation in a copy of ``diff`` (said as a lean; one behind where the rep began as
+    :data:`LEAN_BACK_LESS`). ``diff`` itself and 0 otherwise."""
     if excursion is None:
         return diff, 0.0
     up, down = np.maximum(np.nan_to_num(np.asarray(excursion, dtype=np.float64)[:, TRUNK]), 0.0)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pipeline.coach.coach import UNKNOWN
 from pipeline.coach.cues import (
     GOOD_REP,
+    LEAN_BACK_LESS,
     LEAN_FORWARD_LESS,
     LEAN_SIDEWAYS_LESS,
     NOT_QUITE,
@@ -87,10 +88,11 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
 
 def _fold_upright(said: Counter, habit: float) -> None:
     """A trunk whose top was only too low ("keep the trunk upright") is the lean the session
-    shows more plainly elsewhere: counted with the more frequent of the forward and the
-    sideways lean when that one is a habit itself, so one fault is one habit ("keep the
+    shows more plainly elsewhere: counted with the most frequent of the forward, the
+    sideways and the backward lean when that one is a habit itself, so one fault is one habit ("keep the
     chest up, lean forward less (11 of 11)", not that and "keep the trunk upright (8 of
     11)")."""
-    lean = max((LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS), key=lambda advice: said[advice])
+    leans = (LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS, LEAN_BACK_LESS)
+    lean = max(leans, key=lambda advice: said[advice])
     if said[UPRIGHT] and said[lean] >= habit:
         said[lean] += said.pop(UPRIGHT)

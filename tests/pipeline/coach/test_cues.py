@@ -82,6 +82,12 @@ def test_a_lean_that_comes_and_goes_with_the_rep_is_told_as_a_lean():
     cues = describe(_diff(right_knee_angle=0.15), NONE_USUAL, mirrored=False, error=None,
                     standard=False, excursion=sideways)  # fmt: skip
     assert cues[0] == "keep the trunk upright, do not lean to the side"
+    back = _went(down={"trunk_z": 0.3})  # a press heaved up leaning back
+    cues = describe(_diff(trunk_z=-0.05), NONE_USUAL, mirrored=False, error=None,
+                    standard=False, excursion=back)  # fmt: skip
+    assert cues == ["keep the trunk upright, do not lean back"]
+    cues = describe(_diff(trunk_z=-0.3), NONE_USUAL, mirrored=False, error=None, standard=False)
+    assert cues == ["lean the trunk forward more"]  # on average less forward than the template
 
 
 def test_a_trunk_that_went_no_further_than_its_mean_says_is_told_by_its_mean():
