@@ -165,6 +165,7 @@ def describe(
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
     mean = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
     diff, swung = _trunk_excursion(mean, excursion)
+    went_one_way = diff is not mean  # the trunk's deviation is how far it went from its start
     factor, least = (
         (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
     )
@@ -187,7 +188,7 @@ def describe(
             _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
-        if c == TRUNK[2] and spoken[c] < 0 and diff is not mean:  # leant back from its start
+        if c == TRUNK[2] and spoken[c] < 0 and went_one_way:  # behind where the rep began
             sentence = LEAN_BACK_LESS
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
         if sentence is not None:

@@ -89,9 +89,9 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
 def _fold_upright(said: Counter, habit: float) -> None:
     """A trunk whose top was only too low ("keep the trunk upright") is the lean the session
     shows more plainly elsewhere: counted with the most frequent of the forward, the
-    sideways and the backward lean when that one is a habit itself, so one fault is one habit ("keep the
-    chest up, lean forward less (11 of 11)", not that and "keep the trunk upright (8 of
-    11)")."""
+    sideways and the backward lean when that one is a habit itself, so one fault is one
+    habit ("keep the chest up, lean forward less (11 of 11)", not that and "keep the trunk
+    upright (8 of 11)")."""
     leans = (LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS, LEAN_BACK_LESS)
     lean = max(leans, key=lambda advice: said[advice])
     if said[UPRIGHT] and said[lean] >= habit:
