@@ -57,13 +57,12 @@ from pipeline.coach.features import (
     CHANNEL_JOINTS,
     CHANNELS,
     LIMB_CHANNELS,
-    START_FRAMES,
     Features,
     compute_features,
     fill_gaps,
     with_motion,
 )
-from pipeline.coach.form import FormModel, fit_form, form_summary
+from pipeline.coach.form import FormModel, fit_form, form_summary, summarise
 from pipeline.coach.regrid import on_grid
 from pipeline.coach.segmentation import MotionAxis, motion_axes
 from pipeline.coach.sides import movement, moving_like, one_side, one_sided
@@ -515,12 +514,10 @@ def _unknown(start: int, end: int, tempo: float, why: str) -> RepResult:
 
 
 def _excursions(values: np.ndarray) -> np.ndarray:
-    """(2, C) how far each channel rises and falls from its start over a rep (NaN for a
-    channel never seen)."""
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        moved = values - np.nanmedian(values[:START_FRAMES], axis=0)
-        return np.stack([np.nanmax(moved, axis=0), -np.nanmin(moved, axis=0)])
+    """(2, C) how far each channel rises and falls from its start over a rep: the form
+    summary's rise and fall (NaN for a channel never seen)."""
+    _, rise, fall = summarise(values).reshape(3, -1)
+    return np.stack([rise, -fall])
 
 
 def _rom(features: Features) -> dict[str, float]:

@@ -163,9 +163,8 @@ def describe(
     cues = []
     if error is not None and error.error:
         cues.append(Cue(f"looks like the mistake '{error.error.replace('_', ' ')}'"))
-    mean = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
-    diff, swung = _trunk_excursion(mean, excursion)
-    went_one_way = diff is not mean  # the trunk's deviation is how far it went from its start
+    diff = np.nan_to_num(np.asarray(mean_diff, dtype=np.float64))
+    diff, swung, went_one_way = _trunk_excursion(diff, excursion)
     factor, least = (
         (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
     )
@@ -214,7 +213,9 @@ def _turn(direction_change: np.ndarray) -> float:
     return 2.0 * np.arcsin(min(float(np.linalg.norm(direction_change)) / 2.0, 1.0))
 
 
-def _trunk_excursion(diff: np.ndarray, excursion: np.ndarray | None) -> tuple[np.ndarray, float]:
+def _trunk_excursion(
+    diff: np.ndarray, excursion: np.ndarray | None
+) -> tuple[np.ndarray, float, bool]:
     """The trunk judged by how far it went, not only where it was on average: the mean
     along the path halves a lean that comes and goes with the rep and cancels a swing
     back and forth (a lateral raise heaved up with a swinging trunk was told "left knee:
@@ -223,18 +224,20 @@ def _trunk_excursion(diff: np.ndarray, excursion: np.ndarray | None) -> tuple[np
     returned (said as :data:`TRUNK_STILL`), if larger than the one-way part and the mean's;
     where one way further than the mean lean says, that one-way excursion is the trunk's
     deviation in a copy of ``diff`` (said as a lean; one behind where the rep began as
-    :data:`LEAN_BACK_LESS`). ``diff`` itself and 0 otherwise."""
+    :data:`LEAN_BACK_LESS`). Returns the deviations, the swing's turn (0: none) and whether
+    the trunk's deviation is its one-way excursion."""
     if excursion is None:
-        return diff, 0.0
+        return diff, 0.0, False
     up, down = np.maximum(np.nan_to_num(np.asarray(excursion, dtype=np.float64)[:, TRUNK]), 0.0)
     both_ways, one_way = np.minimum(up, down), up - down
-    mean = _turn(diff[TRUNK])
-    if _turn(both_ways) >= max(_turn(one_way), mean):
-        return diff, _turn(both_ways)
-    if _turn(one_way) > mean:
-        diff = diff.copy()
-        diff[TRUNK] = one_way
-    return diff, 0.0
+    swung, went, mean = _turn(both_ways), _turn(one_way), _turn(diff[TRUNK])
+    if swung >= max(went, mean):
+        return diff, swung, False
+    if went <= mean:
+        return diff, 0.0, False
+    diff = diff.copy()
+    diff[TRUNK] = one_way
+    return diff, 0.0, True
 
 
 def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:
