@@ -4,8 +4,8 @@ INPUT: the signed mean difference rep − template per feature channel (C,) alon
 path, how far correct people usually differ from each other in each channel (C,), whether
 the rep was matched mirrored, and the error example it was nearest to (if any). OUTPUT: up
 to ``MAX_CUES`` cues (:class:`Cue`), short sentences such as "left knee: bend about 15° more" or
-"keep the trunk more upright" with the joints each speaks of; two directions of one body
-part make one cue ("right forearm: about 5° higher and 5° further forward"), and so do both
+"keep the trunk upright" with the joints each speaks of; two directions of one body
+part make one cue ("right forearm: about 15° higher and 10° further forward"), and so do both
 sides told the same ("knees: keep them out, in line with the feet").
 
 Which channels: those whose deviation is both larger than ``MIN_DEVIATION`` and more than
@@ -15,7 +15,9 @@ judged standard ``STANDARD_FACTOR`` times and at least ``STANDARD_MIN_DEVIATION`
 rep is not picked at (at ``MIN_DEVIATION`` the simulator's good reps, default library, eight
 exercises, got "right upper arm: about 5° lower" and the like on 17 of 81; now 2; UI-PRMD,
 leave-one-subject-out: 131 of 362 correct reps judged standard got one, now 80, and the
-incorrect reps judged standard whose tip names the error's joint stay 7). By size, not by
+incorrect reps judged standard whose tip names the error's joint stay 7). Beside the
+first cue only a plain fault, at least ``STANDARD_MIN_DEVIATION`` (UI-PRMD: 497 of 551 reps
+that needed correction got a second cue, often "about 5°", now 367). By size, not by
 the exercise's channel weights: the weights say how much a channel moves in the exercise,
 and the trunk hardly moves in a squat — which is why a lean there matters. Measured on
 simulated form errors (``kinefit eval sim``'s errors, severity 1, every recognised rep):
@@ -169,6 +171,7 @@ def describe(
         (STANDARD_FACTOR, STANDARD_MIN_DEVIATION) if standard else (USUAL_FACTOR, MIN_DEVIATION)
     )
     floor = np.maximum(least, factor * np.nan_to_num(usual))
+    beside = np.maximum(floor, STANDARD_MIN_DEVIATION)  # a cue after the first
     size = _sizes(diff)
     spoken = diff.copy()  # what a cue says: of an angle against the trunk, what is its own
     spoken[TRUNK_RELATIVE] = np.sign(diff[TRUNK_RELATIVE]) * size[TRUNK_RELATIVE]
@@ -180,18 +183,22 @@ def describe(
     order = [(float(size[c]), int(c)) for c in np.flatnonzero(told)]
     if still:
         order.append((swung, -1))
-    for _, c in sorted(order, key=lambda entry: -entry[0]):
+    first = len(cues)  # the error example's cue, if any, comes before the joints'
+    for rank, c in sorted(order, key=lambda entry: -entry[0]):
         if len(cues) >= MAX_CUES:
             break
+        # beside the main fault only a plain one: no "about 5°" next to it
+        minor = len(cues) > first and rank < (beside[TRUNK].max() if c < 0 else beside[c])
         if c < 0:
-            _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
+            if not minor:
+                _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         if c == TRUNK[2] and spoken[c] < 0 and went_one_way:  # behind where the rep began
             sentence = LEAN_BACK_LESS
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
         if sentence is not None:
-            _add(cues, Cue(sentence, joints))
+            _add(cues, Cue(sentence, joints), minor)
     if not cues:
         cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
     return cues
@@ -250,24 +257,26 @@ def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:
         told[trunk_y] = False
 
 
-def _add(cues: list[Cue], cue: Cue) -> None:
+def _add(cues: list[Cue], cue: Cue, minor: bool = False) -> None:
     """``cue`` as a cue of its own (unless said already), or joined to the cue about the
-    same body part in the same words: "right forearm: about 5° higher and 5° further
+    same body part in the same words: "right forearm: about 15° higher and 10° further
     forward", not that part named twice; or, when the other side was told the same, one
-    cue for both ("knees: keep them out, in line with the feet"), leaving room for another."""
+    cue for both ("knees: keep them out, in line with the feet"), leaving room for another.
+    A ``minor`` cue only joins the other side's: it is the same fault, not one more."""
     other = _other_side(cue.text)
     both = _both_sides(cue.text) if other else None
     if any(said.text in (cue.text, both) for said in cues):
         return  # said already (two channels of one joint say the same)
     part, sep, rest = cue.text.partition(": about ")
     for i, said in enumerate(cues):
-        if sep and said.text.startswith(part + sep):
+        if sep and said.text.startswith(part + sep) and not minor:
             cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
         if both and said.text == other:
             cues[i] = Cue(both, said.joints | cue.joints)
             return
-    cues.append(cue)
+    if not minor:
+        cues.append(cue)
 
 
 def _other_side(text: str) -> str | None:

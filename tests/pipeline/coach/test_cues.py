@@ -155,6 +155,19 @@ def test_both_sides_told_the_same_make_one_cue_and_leave_room_for_another():
     ]
 
 
+def test_past_the_first_cue_only_a_plain_fault_is_told_beside_it():
+    # a rep that needs correction is told its main fault, not also a 5° one next to it
+    slight = _diff(left_knee_angle=0.35, right_hip_angle=0.12)  # 20° and 7°
+    assert describe(slight, NONE_USUAL, mirrored=False, error=None, standard=False) == [
+        "left knee: bend about 20° more",
+    ]
+    # ... but the other side told the same still joins the first cue
+    both = _diff(left_thigh_x=-0.4, right_thigh_x=0.12)
+    assert describe(both, NONE_USUAL, mirrored=False, error=None, standard=False) == [
+        "knees: keep them out, in line with the feet",
+    ]
+
+
 def test_sides_swap_back_for_a_mirrored_match():
     diff = _diff(right_shoulder_angle=-0.5)
     cues = describe(diff, NONE_USUAL, mirrored=True, error=None, standard=True)
