@@ -19,41 +19,24 @@ arithmetic. Here one LM solve is one call.
   Cholesky solve of (A + μI)h = −g; a failed factorisation or a non-finite step raises μ
   exactly as a failed ``dposv`` does there.
 
-Compiled with ``cache=True``: the machine code is kept next to this file in __pycache__ or,
-where that is read-only, in numba's user cache (``NUMBA_CACHE_DIR`` overrides both), so
-only the first run after an install pays the compile (~7 s on one core; loading it back
-~0.3 s). :func:`warm_up` does either when a ``Kinematics`` (so a ``Fuser``) is built.
+Compiled with ``cache=True`` (:func:`pipeline.jit.cached_jit`), so only the first run
+after an install pays the compile (~7 s on one core; loading it back ~0.3 s).
+:func:`warm_up` does either when a ``Kinematics`` (so a ``Fuser``) is built.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
-from numba import njit
-from numba.core.errors import NumbaWarning
+
+from pipeline.jit import cached_jit
 
 N_JOINTS = 15
 GRADIENT, STEP, ITERATIONS = 0, 1, 2  # :func:`solve`'s stopping reasons
 
 
-def _jit(fn):
-    """``njit(cache=True)``, or uncached where no cache directory is writable: numba then
-    compiles in memory every run instead of failing the import (warned once)."""
-    try:
-        return njit(cache=True)(fn)
-    except RuntimeError:  # numba: "cannot cache function …: no locator available"
-        warnings.warn(
-            "no writable numba cache (set NUMBA_CACHE_DIR): the fusion kernels are compiled "
-            "in memory at every start",
-            NumbaWarning,
-            stacklevel=1,
-        )
-        return njit(fn)
-
-
-@_jit
+@cached_jit
 def _rotation(ax: float, ay: float, az: float, out: np.ndarray) -> None:
     """Rz(az)·Ry(ay)·Rx(ax) into ``out`` (3, 3), as :func:`pipeline.rotations.euler_zyx_matrix`."""
     cx, cy, cz = math.cos(ax), math.cos(ay), math.cos(az)
@@ -69,7 +52,7 @@ def _rotation(ax: float, ay: float, az: float, out: np.ndarray) -> None:
     out[2, 2] = cy * cx
 
 
-@_jit
+@cached_jit
 def forward(theta, angle_index, parents, lengths, rest, positions, frames, angles) -> None:
     """FK for θ into ``positions`` (15, 3), ``frames`` (15, 3, 3), ``angles`` (15, 3)."""
     for j in range(angles.shape[0]):
@@ -97,7 +80,7 @@ def forward(theta, angle_index, parents, lengths, rest, positions, frames, angle
             )
 
 
-@_jit
+@cached_jit
 def point_jacobian(
     positions, frames, angles, angle_index, parents, subtree, rest, with_lengths
 ) -> np.ndarray:
@@ -159,7 +142,7 @@ def point_jacobian(
 #   diag (45,) = diag(d) of Jpᵀ·diag(d)·Jp, prior_diag, prior_sqrt, prior_center (n,)
 
 
-@_jit
+@cached_jit
 def _lengths_of(x, n_theta, body_lengths, fit_lengths, lengths) -> None:
     """The lengths FK uses: the fitted ones at the end of x, else the body's."""
     lengths[0] = 0.0 if fit_lengths else body_lengths[0]
@@ -167,7 +150,7 @@ def _lengths_of(x, n_theta, body_lengths, fit_lengths, lengths) -> None:
         lengths[b] = x[n_theta + b - 1] if fit_lengths else body_lengths[b]
 
 
-@_jit
+@cached_jit
 def energy_cost(
     x, n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,
     observed, weights, previous, before, has_previous, has_before, w_vel, w_acc,
@@ -203,7 +186,7 @@ def energy_cost(
     return 0.5 * cost
 
 
-@_jit
+@cached_jit
 def energy_normal(
     x, n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,
     observed, weights, previous, before, has_previous, has_before, w_vel, w_acc,
@@ -252,7 +235,7 @@ def energy_normal(
             a[q, p] = a[p, q]
 
 
-@_jit
+@cached_jit
 def _posed(x, n_theta, angle_index, parents, body_lengths, rest, fit_lengths):
     """FK of x into fresh buffers: (positions, frames, angles), for the reference solvers'
     residuals and Jacobian (the LM loop reuses its own buffers instead)."""
@@ -263,7 +246,7 @@ def _posed(x, n_theta, angle_index, parents, body_lengths, rest, fit_lengths):
     return positions, frames, angles
 
 
-@_jit
+@cached_jit
 def residuals(
     x, n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,
     observed, weights, previous, before, has_previous, has_before, w_vel, w_acc,
@@ -295,13 +278,13 @@ def residuals(
     return out
 
 
-@_jit
+@cached_jit
 def _scaled_row(jac, row, scale, out, k) -> None:
     for col in range(jac.shape[1]):
         out[k, col] = scale * jac[row, col]
 
 
-@_jit
+@cached_jit
 def stacked_jacobian(
     x, n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,
     observed, weights, previous, before, has_previous, has_before, w_vel, w_acc,
@@ -339,7 +322,7 @@ def stacked_jacobian(
 # ---- Levenberg–Marquardt over the energy -----------------------------------------------
 
 
-@_jit
+@cached_jit
 def _cholesky_solve(m, rhs, h) -> bool:
     """Solve m·h = rhs for symmetric m by Cholesky, in place in ``m`` (lower triangle);
     False if m is not positive definite (a non-positive or NaN pivot, as LAPACK's) or h
@@ -373,7 +356,7 @@ def _cholesky_solve(m, rhs, h) -> bool:
     return True
 
 
-@_jit
+@cached_jit
 def _dot(u, v) -> float:
     total = 0.0
     for i in range(u.shape[0]):
@@ -381,7 +364,7 @@ def _dot(u, v) -> float:
     return total
 
 
-@_jit
+@cached_jit
 def _max_abs(u) -> float:
     """‖u‖∞, NaN if any entry is (as ``np.max(np.abs(u))``)."""
     top = 0.0
@@ -392,7 +375,7 @@ def _max_abs(u) -> float:
     return top
 
 
-@_jit
+@cached_jit
 def solve(
     x0, tau, eps1, eps2, k_max,
     n_theta, angle_index, parents, subtree, body_lengths, rest, fit_lengths,

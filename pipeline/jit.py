@@ -1,0 +1,30 @@
+"""``cached_jit``: numba's ``njit(cache=True)``, for the few inner loops that numpy cannot
+vectorise (the fusion's LM, the coach's DTW with gaps).
+
+Cached, the machine code is kept next to the module in __pycache__ or, where that is
+read-only, in numba's user cache (``NUMBA_CACHE_DIR`` overrides both), so only the first
+run after an install pays the compile. Where no cache directory is writable numba compiles
+in memory every run instead of failing the import (warned once per function).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+from numba import njit
+from numba.core.errors import NumbaWarning
+
+
+def cached_jit(fn: Callable) -> Callable:
+    """``njit(cache=True)(fn)``, or uncached where numba has nowhere to keep its cache."""
+    try:
+        return njit(cache=True)(fn)
+    except RuntimeError:  # numba: "cannot cache function …: no locator available"
+        warnings.warn(
+            f"no writable numba cache (set NUMBA_CACHE_DIR): {fn.__qualname__} is compiled "
+            "in memory at every start",
+            NumbaWarning,
+            stacklevel=2,
+        )
+        return njit(fn)
