@@ -7,7 +7,7 @@ frames, 30 channels, smooth rep-like curves):
 - the median time per call of ``paper_dtw`` and ``aligned_dtw``, beside dtaidistance's own C
   routines on the same pairs as the same-process reference (``dtw.distance_fast`` once per
   channel with |x − y|, no path; ``dtw_ndim.distance_fast`` on the weighted channels);
-- the own NumPy kernel (``_dp``, the fallback for NaN) against the dtaidistance routines the
+- the own compiled kernel (``_dp``, the fallback for NaN) against the dtaidistance routines the
   public functions call when there is no NaN, on the same NaN-free pairs, and both public
   functions on the same pairs with a few missing values (the pathological input: that is
   when the fallback runs);

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE, describe
-from pipeline.coach.dtw import Alignment, nearest
+from pipeline.coach.dtw import Alignment, nearest, warm_up
 from pipeline.coach.features import (
     ANGLES,
     CHANNEL_JOINTS,
@@ -270,6 +270,7 @@ class Coach:
         self._models: dict[str, ExerciseModel] = {}
         self._features: dict[str, np.ndarray] = {}  # per template id, for incremental rebuilds
         self._axes: tuple[dict[str, ExerciseModel], list[MotionAxis]] | None = None
+        warm_up()
 
     @classmethod
     def from_features(

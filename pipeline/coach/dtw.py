@@ -42,11 +42,14 @@ Conventions shared by both:
   renormalised; when no channel is left the value is NaN and ``valid`` is False, never an
   exception. dtaidistance's C kernels let NaN poison the result (they return inf), so a
   channel (paper) or a pair (aligned) with NaN among its used values goes through
-  :func:`_dp`, a NumPy anti-diagonal dynamic programme with the same recursion and rule.
-  On the same NaN-free pairs (30–180 frames, 30 channels) ``bench/dtw.py`` measured it 2.4×
-  slower than dtaidistance for the paper's 30 channels (4.2 against 1.8 ms, the channels
-  batched in one pass) and 23× for one joint path (2.3 against 0.1 ms, nearly all per-step
-  overhead), which is why it is only the fallback.
+  :func:`_dp`, an anti-diagonal dynamic programme with the same recursion and rule,
+  compiled with numba (:mod:`pipeline.jit`). On the same NaN-free pairs (30–180 frames,
+  30 channels) ``bench/dtw.py`` measured it at 1.4 against dtaidistance's 2.1 ms for the
+  paper's 30 channels (batched in one pass) and 0.72 against 0.12 ms for one joint path
+  (the cost matrix and the path's read-back are NumPy around it), so it stays the
+  fallback. As NumPy steps per anti-diagonal it took 4.2-5.7 and 2.3-3.3 ms, and the
+  lift's gappy reps in ``kinefit eval sim`` took 0.06 s to recognise (median; p95 0.15 s),
+  now 0.03 s (p95 0.044 s) with :func:`_squared_cost`'s matrix products.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
   because no path is longer than n + m − 1 cells; every path visits one of any two
   consecutive anti-diagonals and costs are ≥ 0, so once the smallest accumulated cost on
@@ -58,16 +61,15 @@ Fast path, :func:`nearest`: every template is first screened by dependent DTW be
 and template both resampled to 32 frames (a linear time stretch; 32×32 cells in C, about
 25 µs a template), then only the ``keep`` best-screened are aligned, in screen order, each
 abandoned as soon as it cannot beat the k-th best so far; candidates with missing values
-go through :func:`_dp` together in one pass (the kernel's time is per-step overhead, so B
-matrices cost little more than one). A Euclidean screen of the resampled sequences was
+go through :func:`_dp`. A Euclidean screen of the resampled sequences was
 tried first and dropped: on synthetic exercises that share most of their movement it missed
 the DTW-nearest template for 10–50 % of reps even at ``keep`` = 16, the DTW screen for
 none at ``keep`` = 8. A template outside the ``keep`` ranks is never aligned;
 ``bench/dtw.py`` reports how often that loses the exhaustive nearest (``screen_miss_rate``).
 Measured there (one core): a rep against 50 templates, nearest plus the paper's value of
-it, 4.5 ms median (6.8 ms worst of 40 reps), 19 ms (27 ms worst) with a few missing
-values; ``paper_dtw`` against all 50 takes 91 ms, so the paper's value is for the nearest
-candidates, not for the search.
+it, 5.4 ms median (8.2 ms worst of 40 reps), 6.6 ms (9.9 ms worst) with a few missing
+values (19-23 ms before the kernel was compiled); ``paper_dtw`` against all 50 takes
+108 ms, so the paper's value is for the nearest candidates, not for the search.
 
 Input is checked once by the public functions (``ValueError`` quoting the shapes); the
 private kernels assume checked, C-contiguous float64 input.
@@ -75,12 +77,15 @@ private kernels assume checked, C-contiguous float64 input.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from dtaidistance import dtw_cc
+
+from pipeline.jit import cached_jit
 
 SCREEN_FRAMES = 32
 """Length both sequences are resampled to for :func:`nearest`'s screen (reps are 28–180
@@ -286,22 +291,15 @@ def nearest(
     if not ts:
         return ()
     order = [int(i) for i in np.argsort(_screen(a, ts, w), kind="stable")[:keep]]
-    bands = {i: _band(window, len(a), len(ts[i])) for i in order}
-    gappy = [i for i in order if _has_gaps(a, ts[i], w)]
-    batch = _batch_values(a, [ts[i] for i in gappy], w, [bands[i] for i in gappy])
-    values = dict(zip(gappy, batch, strict=True))
+    values: dict[int, float] = {}
     done: dict[int, Alignment] = {}
     for i in order:
-        if i in values:
-            continue
         ranked = sorted(values.values())
-        al = _aligned(a, ts[i], w, bands[i], ranked[k - 1] if len(ranked) >= k else None)
+        band = _band(window, len(a), len(ts[i]))
+        al = _aligned(a, ts[i], w, band, ranked[k - 1] if len(ranked) >= k else None)
         if np.isfinite(al.value):
             values[i], done[i] = al.value, al
-    nearest_k = sorted(values, key=values.__getitem__)[:k]
-    return tuple(
-        Match(i, done[i] if i in done else _aligned(a, ts[i], w, bands[i], None)) for i in nearest_k
-    )
+    return tuple(Match(i, done[i]) for i in sorted(values, key=values.__getitem__)[:k])
 
 
 # --- validation ------------------------------------------------------------------------------
@@ -446,43 +444,18 @@ def _aligned(
 
 
 def _squared_cost(au: np.ndarray, bu: np.ndarray, wu: np.ndarray) -> np.ndarray:
-    """(n, m) Σ_j w_j (a_ij − b_kj)² over the channels present in both frames."""
-    cost = au[:, None, :] - bu[None, :, :]
-    cost[np.isnan(cost)] = 0.0
-    cost *= cost
-    return cost @ wu
+    """(n, m) Σ_j w_j (a_ij − b_kj)² over the channels present in both frames.
 
-
-def _has_gaps(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> bool:
-    """Whether the pair is comparable and a channel it uses has a NaN (the own kernel's job)."""
-    wn = _normalised(w, a, b)
-    if wn is None:
-        return False
-    used = np.flatnonzero(wn > 0)
-    return bool(np.isnan(a[:, used]).any() or np.isnan(b[:, used]).any())
-
-
-def _batch_values(
-    a: np.ndarray, ts: list[np.ndarray], w: np.ndarray, bands: list[tuple[int, int] | None]
-) -> np.ndarray:
-    """(N,) :func:`aligned_dtw` values of ``a`` against comparable templates with gaps, in one
-    :func:`_dp` pass: B matrices cost about as much as one while B is small (the kernel's
-    time goes to per-step overhead), where one pass per template would cost B times."""
-    if not ts:
-        return np.zeros(0)
-    n, longest = len(a), max(len(t) for t in ts)
-    cost = np.full((n, longest, len(ts)), math.inf)
-    for k, (t, band) in enumerate(zip(ts, bands, strict=True)):
-        wn = _normalised(w, a, t)
-        used = np.flatnonzero(wn > 0)
-        c = _squared_cost(a[:, used], t[:, used], wn[used])
-        if band is not None:
-            offset = np.subtract.outer(np.arange(n), np.arange(len(t)))
-            c[(offset < band[0]) | (offset > band[1])] = math.inf
-        cost[:, : len(t), k] = c
-    ends = np.array([len(t) for t in ts])
-    total, length, _ = _dp(cost, None, math.inf, keep=False, ends=ends)
-    return total / length
+    Expanded as Σ w a² [b seen] + Σ w b² [a seen] − 2 Σ w a b with missing values as 0:
+    three (n, C) × (C, m) matrix products instead of an (n, m, C) array. On the lift's
+    gappy reps (120 frames, 45 channels) that array made recognition take 0.17 s, two
+    thirds of it here. Rounding can leave a cell a few 1e-16 below 0, so it is clipped."""
+    a_seen, b_seen = ~np.isnan(au), ~np.isnan(bu)
+    a0, b0 = np.where(a_seen, au, 0.0), np.where(b_seen, bu, 0.0)
+    cost = (a0 * a0 * wu) @ b_seen.T.astype(np.float64)
+    cost += a_seen.astype(np.float64) @ (b0 * b0 * wu).T
+    cost -= 2.0 * (a0 * wu) @ b0.T
+    return np.maximum(cost, 0.0, out=cost)
 
 
 def _abandoned(wn: np.ndarray) -> Alignment:
@@ -530,7 +503,6 @@ def _dp(
     limit: float,
     *,
     keep: bool,
-    ends: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """DTW over B cost matrices at once, one anti-diagonal d = i + j at a time.
 
@@ -545,72 +517,97 @@ def _dp(
     keep : bool
         Keep the whole accumulated matrix (for :func:`_backtrack`), else only three
         anti-diagonals.
-    ends : ndarray (B,) int or None
-        Matrix b ends at column ends[b] − 1 (shorter templates padded, any padding cost);
-        None: all end at m − 1.
 
     Returns
     -------
     total : ndarray (B,)
-        D, the accumulated cost at the end cell (n − 1, ends − 1); inf when abandoned.
+        D, the accumulated cost at the end cell (n − 1, m − 1); inf when abandoned.
     length : ndarray (B,)
         K, the cells on the path the tie rule picks (diagonal, then j − 1, then i − 1).
     acc : ndarray (n + m + 1, n + 1, B) or None
         With ``keep``: acc[d + 2, i + 1] = accumulated cost at (i, d − i), inf outside; row
         0 holds the virtual origin (−1, −1) = 0.
 
-    Every cell of one anti-diagonal depends only on the two before it, so each step is a
-    handful of NumPy operations on contiguous (cells, B) slices; B batches the channels of
-    :func:`paper_dtw`. Exact: the same additions and comparisons as the textbook loop.
+    Every cell of one anti-diagonal depends only on the two before it, so the cells are
+    visited anti-diagonal by anti-diagonal (what the abandoning rule reads) in
+    :func:`_dp_kernel`; B batches the channels of :func:`paper_dtw`. Exact: the same
+    additions and comparisons as the textbook loop.
     """
     n, m, nb = cost.shape
     lo_band, hi_band = (-m, n) if band is None else band
-    flat = cost.reshape(n * m, nb)
-    rows = n + m + 1 if keep else 3
-    acc = np.full((rows, n + 1, nb), math.inf)
+    acc = np.full((n + m + 1 if keep else 3, n + 1, nb), math.inf)
     acc[0, 0] = 0.0
-    length = np.zeros((3, n + 1, nb))
-    start = np.arange(n) * (m - 1)  # flat index of (i, d − i) is start[i] + d
-    smaller = np.empty((n, nb))
-    diag_wins = np.empty((n, nb), dtype=bool)
-    left_wins = np.empty((n, nb), dtype=bool)
-    last_min = np.full(nb, math.inf)
     total, path_length = np.full(nb, math.inf), np.zeros(nb)
-    finish: dict[int, list[int]] = {}
-    for b, end in enumerate(np.full(nb, m) if ends is None else ends):
-        finish.setdefault(n + int(end) - 2, []).append(b)
+    cost = np.ascontiguousarray(cost, dtype=np.float64)
+    if _dp_kernel(cost, lo_band, hi_band, limit, keep, acc, total, path_length):
+        return np.full(nb, math.inf), np.zeros(nb), None
+    return total, path_length, acc if keep else None
+
+
+@functools.cache
+def warm_up() -> None:
+    """Compile (or load from numba's cache) :func:`_dp`'s kernel once per process, on a
+    2 × 2 problem, when a coach is built: else the first rep with a missing value pays it
+    (~0.2 s from the cache, ~3 s after an install), and a live rep's result comes late."""
+    _dp(np.zeros((2, 2, 1)), None, math.inf, keep=True)
+
+
+@cached_jit
+def _dp_kernel(
+    cost: np.ndarray,
+    lo_band: int,
+    hi_band: int,
+    limit: float,
+    keep: bool,
+    acc: np.ndarray,
+    total: np.ndarray,
+    path_length: np.ndarray,
+) -> bool:
+    """:func:`_dp`'s loop, compiled: as NumPy steps per anti-diagonal it cost ~3 ms for
+    one 120 × 120 path (per-step overhead), which made a gappy rep's recognition 0.06 s.
+    Fills ``acc`` (row d + 2 for anti-diagonal d, or d mod 3 without ``keep``; cell i of it
+    at i + 1), ``total`` and ``path_length`` in place; True when abandoned."""
+    n, m, nb = cost.shape
+    rows = acc.shape[0]
+    length = np.zeros((3, n + 1, nb))
+    last_min = np.full(nb, np.inf)
+    now_min = np.empty(nb)
     for d in range(n + m - 1):
         r, r1, r2 = (d + 2) % rows, (d + 1) % rows, d % rows
         q, q1, q2 = (d + 2) % 3, (d + 1) % 3, d % 3
         if not keep:
-            acc[r].fill(math.inf)
+            acc[r] = np.inf
         lo = max(0, d - m + 1, -((-(d + lo_band)) // 2))
         hi = min(n - 1, d, (d + hi_band) // 2)
         if lo > hi:
-            last_min = np.full(nb, math.inf)
+            last_min[:] = np.inf
             continue
-        k = hi + 1 - lo
-        diag, left, up = acc[r2, lo : hi + 1], acc[r1, lo + 1 : hi + 2], acc[r1, lo : hi + 1]
-        low = np.minimum(left, up, out=smaller[:k])
-        dw = np.less_equal(diag, low, out=diag_wins[:k])
-        lw = np.less_equal(left, up, out=left_wins[:k])
-        out = acc[r, lo + 1 : hi + 2]
-        np.minimum(diag, low, out=out)
-        out += flat[start[lo : hi + 1] + d]
-        came = np.where(
-            dw,
-            length[q2, lo : hi + 1],
-            np.where(lw, length[q1, lo + 1 : hi + 2], length[q1, lo : hi + 1]),
-        )
-        np.add(came, 1.0, out=length[q, lo + 1 : hi + 2])
-        if d in finish:
-            total[finish[d]], path_length[finish[d]] = acc[r, n, finish[d]], length[q, n, finish[d]]
-        if limit < math.inf:
-            now_min = out.min(axis=0)
-            if (np.minimum(now_min, last_min) > limit).all():
-                return np.full(nb, math.inf), np.zeros(nb), None
-            last_min = now_min
-    return total, path_length, acc if keep else None
+        now_min[:] = np.inf
+        for i in range(lo, hi + 1):
+            j = d - i
+            for b in range(nb):
+                diag, left, up = acc[r2, i, b], acc[r1, i + 1, b], acc[r1, i, b]
+                low = min(left, up)
+                value = min(diag, low) + cost[i, j, b]
+                acc[r, i + 1, b] = value
+                if diag <= low:
+                    came = length[q2, i, b]
+                elif left <= up:
+                    came = length[q1, i + 1, b]
+                else:
+                    came = length[q1, i, b]
+                length[q, i + 1, b] = came + 1.0
+                now_min[b] = min(now_min[b], value)
+        if d == n + m - 2:
+            total[:], path_length[:] = acc[r, n], length[q, n]
+        if limit < np.inf:
+            beyond = True
+            for b in range(nb):
+                beyond = beyond and min(now_min[b], last_min[b]) > limit
+            if beyond:
+                return True
+            last_min[:] = now_min
+    return False
 
 
 def _backtrack(acc: np.ndarray, n: int, m: int) -> np.ndarray:

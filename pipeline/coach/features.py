@@ -150,8 +150,9 @@ MAX_GAP_FRAMES = 15
 def fill_gaps(values: np.ndarray, max_frames: int = MAX_GAP_FRAMES) -> np.ndarray:
     """(T, C) with each channel's runs of NaN up to ``max_frames`` long filled linearly
     (held at the ends). A joint lost for a moment barely moves the comparison, but one NaN
-    sends DTW down its exact gap kernel, ~8× slower than dtaidistance's C one: 80 % of
-    simulated sensor reps have such a frame. Longer gaps stay NaN (not seen is not seen)."""
+    sends DTW down its own gap kernel, slower than dtaidistance's C one (2-6× for a joint
+    path): 80 % of simulated sensor reps have such a frame. Longer gaps stay NaN (not seen
+    is not seen)."""
     out = np.array(values, dtype=np.float64)
     t = np.arange(len(out))
     for j in np.flatnonzero(np.isnan(out).any(axis=0)):
