@@ -49,7 +49,7 @@ Conventions shared by both:
   (the cost matrix and the path's read-back are NumPy around it), so it stays the
   fallback. As NumPy steps per anti-diagonal it took 4.2-5.7 and 2.3-3.3 ms, and the
   lift's gappy reps in ``kinefit eval sim`` took 0.06 s to recognise (median; p95 0.15 s),
-  now 0.03 s (p95 0.044 s) with :func:`_squared_cost`'s matrix products.
+  now 0.022 s (p95 0.028 s), with :func:`_squared_cost`'s matrix products too.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
   because no path is longer than n + m − 1 cells; every path visits one of any two
   consecutive anti-diagonals and costs are ≥ 0, so once the smallest accumulated cost on
