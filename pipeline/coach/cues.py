@@ -190,8 +190,7 @@ def describe(
         # beside the main fault only a plain one: no "about 5°" next to it
         minor = len(cues) > first and rank < (beside[TRUNK].max() if c < 0 else beside[c])
         if c < 0:
-            if not minor:
-                _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]))
+            _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]), minor)
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         if c == TRUNK[2] and spoken[c] < 0 and went_one_way:  # behind where the rep began

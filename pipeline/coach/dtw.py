@@ -601,10 +601,7 @@ def _dp_kernel(
         if d == n + m - 2:
             total[:], path_length[:] = acc[r, n], length[q, n]
         if limit < np.inf:
-            beyond = True
-            for b in range(nb):
-                beyond = beyond and min(now_min[b], last_min[b]) > limit
-            if beyond:
+            if np.all(np.minimum(now_min, last_min) > limit):
                 return True
             last_min[:] = now_min
     return False
