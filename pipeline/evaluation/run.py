@@ -1,7 +1,7 @@
 """``kinefit eval sim``: every session of a plan through the pipeline, then the tables.
 
-Two stages, each spread over worker processes (run with ``OMP_NUM_THREADS=1`` so each
-takes one core, as the figures in the README were measured): the sessions (simulate,
+Two stages, each spread over worker processes whose BLAS runs on one thread
+(:func:`one_thread`), so each takes one core: the sessions (simulate,
 lift, fuse — the paper's way, Kinefit's live fuser and Kinefit's whole-recording
 path — features), then per source the coach (enrol the template people,
 score the test people's reps, stream their sessions) and the paper's recogniser for the
@@ -14,6 +14,8 @@ import os
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+
+from threadpoolctl import threadpool_limits
 
 from pipeline.evaluation.ablation import paper_recogniser
 from pipeline.evaluation.design import Plan, jobs
@@ -29,6 +31,15 @@ ABLATION_VARIANTS = {  # row → (skeleton source, comparison)
     "kinefit": ("kinefit", "dtw"),
     "kinefit_batch": (BATCH, "dtw"),
 }
+
+
+def one_thread() -> None:
+    """A worker process's BLAS (NumPy's OpenBLAS) on one thread. Left to itself each
+    worker's BLAS starts a thread per core, and two workers on two cores then contend in
+    every matrix product: the raw lift's recognition p95 over the full plan's 612 reps was
+    0.060 s with two such workers at once against 0.031 s with one thread each (median
+    0.027 / 0.024 s; one worker alone 0.031-0.040 s either way)."""
+    threadpool_limits(1)
 
 
 def _slim(results: list[SessionResult], source: str) -> list[tuple[int, SourceSession]]:
@@ -61,7 +72,7 @@ def run_plan(
     load_before = os.getloadavg()[0]
     all_jobs = jobs(plan)
     say(f"{len(all_jobs)} sessions")
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=one_thread) as pool:
         results = list(pool.map(measure_session, all_jobs))
         say("sessions done; scoring")
         score_tasks = []

@@ -334,8 +334,8 @@ def speed_table(rec: Records) -> dict:
         )
     return _table(
         "Speed",
-        "Wall-clock per worker process (the run's worker count, one thread each with "
-        "OMP_NUM_THREADS=1). Recognition: the coach's result "
+        "Wall-clock per worker process (the run's worker count, BLAS on one thread "
+        "each). Recognition: the coach's result "
         "once a rep has ended (features → DTW → recognition, form, cues); per frame: building "
         "the skeleton (SDK map, depth lift, LM fusion) and features, and the live coach "
         "(segmenter + scoring spread over the stream; streamed sources only); per rep: all "

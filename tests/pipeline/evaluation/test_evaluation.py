@@ -1,11 +1,16 @@
-"""The evaluation's pieces: plan, skeleton errors, cue reading, report without matplotlib."""
+"""The evaluation's pieces: plan, skeleton errors, cue reading, report without matplotlib,
+the worker processes' threads."""
+
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from threadpoolctl import threadpool_info
 
 from pipeline.evaluation import plots, report
 from pipeline.evaluation.accuracy import skeleton_errors
 from pipeline.evaluation.cue_joints import cue_joint, names_error_joint, names_moved_joint
 from pipeline.evaluation.design import full_plan, jobs, quick_plan
+from pipeline.evaluation.run import one_thread
 from pipeline.sim.exercises import get_exercise
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -19,6 +24,18 @@ def test_plans_leave_people_out():
         assert templates and tests and not templates & tests
         assert len({j.spec.seed for j in all_jobs}) == len(all_jobs)
         assert all(j.ablation for j in all_jobs if j.role == "template")
+
+
+def _blas_threads(_: int) -> list[int]:
+    return [pool["num_threads"] for pool in threadpool_info()]
+
+
+def test_eval_workers_run_blas_on_one_thread():
+    """Each worker takes one core, as the speed table says (not only when the user sets
+    OMP_NUM_THREADS=1)."""
+    with ProcessPoolExecutor(max_workers=2, initializer=one_thread) as pool:
+        per_worker = list(pool.map(_blas_threads, range(4)))
+    assert all(threads and set(threads) == {1} for threads in per_worker)
 
 
 def test_skeleton_errors():
