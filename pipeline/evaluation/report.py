@@ -48,6 +48,7 @@ a{color:#7dd3fc}.muted{color:#94a3b8}.note{color:#cbd5e1;max-width:960px}
 table{border-collapse:collapse;margin:8px 0;font-variant-numeric:tabular-nums}
 th,td{border-bottom:1px solid #334155;padding:4px 9px;text-align:right;vertical-align:top}
 th{color:#94a3b8;font-weight:600;font-size:12px}td.text,th.text{text-align:left}
+td:not(.text){white-space:nowrap}.wide{overflow-x:auto}
 td.paper,th.paper{color:#fbbf24}td.ours{color:#34d399;font-weight:600}
 td.yes{color:#34d399}td.no{color:#f87171}img{max-width:100%;background:#fff;margin:6px 0}
 .plots{display:grid;grid-template-columns:repeat(auto-fit,minmax(420px,1fr));gap:10px}
@@ -109,7 +110,8 @@ def render_table(table: dict) -> str:
         f'<h2 id="{html.escape(table["title"].lower().replace(" ", "-"))}">'
         f"{html.escape(table['title'])}</h2>"
         f'<p class="note">{html.escape(table["note"])}</p>'
-        f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f'<div class="wide"><table><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(rows)}</tbody></table></div>"
     )
 
 
