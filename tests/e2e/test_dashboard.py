@@ -480,13 +480,14 @@ def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_
         frame = page.locator("#avatar")
         assert frame.evaluate("f => f.offsetWidth") >= 576, path  # what viser lays out for
         assert frame.evaluate("f => f.getBoundingClientRect().right") <= 400, path
-        if path == "/":  # the history's export links were out of sight, its box scrolled
-            page.wait_for_function(
-                "document.querySelectorAll('#sessions tbody tr').length > 0",
-                timeout=TIMEOUT_MS,
-            )
-            history = page.locator("#sessions").locator("xpath=..")
-            assert history.evaluate("e => e.scrollWidth <= e.clientWidth"), "history scrolls"
+        # the history's export links and the templates' Delete were out of sight, in boxes
+        # that scrolled sideways
+        listing = "#sessions" if path == "/" else "#templates"
+        page.wait_for_function(
+            f"document.querySelectorAll('{listing} tbody tr').length > 0", timeout=TIMEOUT_MS
+        )
+        box = page.locator(listing).locator("xpath=..")
+        assert box.evaluate("e => e.scrollWidth <= e.clientWidth"), f"{listing} scrolls"
     screenshot(page, "coach-phone")
 
 
