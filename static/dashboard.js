@@ -114,7 +114,7 @@ function onFrame(frame) {
   }
   plotSample(live, ghost);
   if (frame.an) trace.name = frame.an;
-  $("count").textContent = frame.n;
+  if ($("count").textContent !== String(frame.n)) { $("count").textContent = frame.n; showSet(); }
   $("phase").textContent = frame.ex ? `${prettyName(frame.ex)} · phase ${Math.round((frame.ph || 0) * 100)}%` : "";
 }
 
@@ -238,6 +238,62 @@ function setUpSpeech() {
   show();
 }
 
+// Sets: reps per set, remembered; empty for none. A set is a stretch of the session's count
+// (set n holds reps (n−1)·size+1 … n·size), so it rolls over by itself — nobody walks to the
+// screen between sets — and reads the same after a reload or a rep withdrawn as a set-up.
+const SET_KEY = "kinefit-set-size";
+let restSince = null; // when the rep that finished a set came, for the rest clock
+
+function setSize() {
+  const size = Math.round(Number(localStorage.getItem(SET_KEY) || 0));
+  return size >= 1 ? size : 0;
+}
+
+function setProgress(count, size) {
+  if (!size) return null;
+  const number = Math.max(1, Math.ceil(count / size));
+  const done = count - (number - 1) * size;
+  return { number, done, finished: count > 0 && done === size };
+}
+
+function clock(seconds) {
+  const s = Math.max(0, Math.floor(seconds));
+  return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`;
+}
+
+function showSet() {
+  const count = Number($("count").textContent) || 0, size = setSize();
+  const set = setProgress(count, size), label = $("set-progress"), bar = $("set-bar");
+  bar.classList.toggle("hidden", !set);
+  if (!set) { label.textContent = ""; return; }
+  const rest = set.finished && restSince != null ? ` — rest ${clock((Date.now() - restSince) / 1000)}` : "";
+  label.textContent = set.finished ? `set ${set.number} done${rest}` : `set ${set.number} · ${set.done} of ${size}`;
+  label.classList.toggle("done", set.finished);
+  bar.firstElementChild.style.width = `${(100 * set.done) / size}%`;
+}
+
+// After the rep's own words: "Set 2 done. Rest." when a new rep finishes a set.
+function onSetRep(rep) {
+  const set = setProgress(rep.count, setSize());
+  restSince = set && set.finished && !rep.earlier ? Date.now() : null;
+  if (restSince != null) say(`Set ${set.number} done. Rest.`, { interrupt: false });
+  showSet();
+}
+
+function setUpSets() {
+  const input = $("set-size");
+  input.value = setSize() || "";
+  input.onchange = () => {
+    const size = Math.round(Number(input.value));
+    if (size >= 1 && size <= 100) localStorage.setItem(SET_KEY, String(size));
+    else { localStorage.removeItem(SET_KEY); input.value = ""; }
+    restSince = null;
+    showSet();
+  };
+  setInterval(showSet, 1000); // the rest clock
+  showSet();
+}
+
 // A dashed line at the frame the rep ended (it is cut a little later, once the movement has
 // come to rest), or where the trace was when it came; not for the rep the server repeats on
 // connect, which ended before this page's trace began.
@@ -252,6 +308,7 @@ function markRep(rep) {
 function onRep(rep) {
   showRep(rep);
   speak(rep);
+  onSetRep(rep);
   markRep(rep);
   if (selectedSession === rep.session || selectedSession == null) loadReps(rep.session);
   loadSessions();
@@ -402,6 +459,7 @@ async function switchSource(event) {
     await postJSON("/api/source", spec);
     Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
     $("count").textContent = "0"; $("exercise").textContent = "waiting for the first rep";
+    restSince = null; showSet();
   } catch (error) { $("picker-error").textContent = error.message; }
 }
 
@@ -419,6 +477,7 @@ async function start() {
   selectedSession = status.session;
   loadSessions(); loadReps(status.session);
   setUpSpeech();
+  setUpSets();
   setUpCamera();
   connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => { lastPicture = 0; showPicture({}); onStatus({ ...lastStatus, state: "offline" }); } });
   pollHealth(); setInterval(pollHealth, 5000);

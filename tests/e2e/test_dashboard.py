@@ -54,6 +54,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     _cues_are_spoken_when_asked(page)
     _a_rep_row_opens_to_everything_the_coach_said(server, page)
     _exports_from_the_history(server, page)
+    _sets_roll_over_by_themselves(page)  # last: it reloads the page
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
 
 
@@ -126,6 +127,43 @@ def _an_unknown_rep_points_to_the_coach_page(page) -> None:
     advice = {**unknown, "exercise": "deep_squat", "cues": ["left knee: go about 5° deeper"]}
     assert [c[0] for c in page.evaluate(shown, {**advice, "standard": True})] == ["ok"]
     assert [c[0] for c in page.evaluate(shown, advice)] == [""]  # needs correction: a warning
+
+
+def _sets_roll_over_by_themselves(page) -> None:
+    """A target of reps per set, remembered over a reload; set n is reps (n−1)·size+1 …
+    n·size of the session's count, and the rep that finishes it is told (said too, once
+    speech is on) with a rest clock."""
+    progress = "([count, size]) => setProgress(count, size)"
+    assert page.evaluate(progress, [0, 10]) == {"number": 1, "done": 0, "finished": False}
+    assert page.evaluate(progress, [10, 10]) == {"number": 1, "done": 10, "finished": True}
+    assert page.evaluate(progress, [11, 10]) == {"number": 2, "done": 1, "finished": False}
+    assert page.evaluate(progress, [5, 0]) is None
+    page.click("#speak")  # on
+    page.fill("#set-size", "1")
+    page.dispatch_event("#set-size", "change")
+    count = int(page.text_content("#count"))
+    finished = "$('set-progress').textContent.includes('rest')"
+    page.wait_for_function(
+        f"Number($('count').textContent) > {count} && {finished}", timeout=TIMEOUT_MS
+    )
+    shown, count = page.evaluate("[$('set-progress').textContent, $('count').textContent]")
+    assert shown.startswith(f"set {count} done — rest 0:0"), shown
+    page.wait_for_function(
+        f"$('spoken').textContent.includes('Set {count} done. Rest.')", timeout=TIMEOUT_MS
+    )
+    page.click("#speak")  # and off again
+    page.fill("#set-size", "4")
+    page.dispatch_event("#set-size", "change")
+    page.reload()
+    page.wait_for_function("$('set-progress').textContent.startsWith('set ')")
+    assert page.input_value("#set-size") == "4"
+    assert " of 4" in page.text_content("#set-progress") or "done" in page.text_content(
+        "#set-progress"
+    )
+    page.fill("#set-size", "")
+    page.dispatch_event("#set-size", "change")
+    assert page.text_content("#set-progress") == ""
+    assert "hidden" in page.get_attribute("#set-bar", "class")
 
 
 def _cues_are_spoken_when_asked(page) -> None:
