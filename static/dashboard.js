@@ -272,8 +272,10 @@ function showSet() {
   bar.firstElementChild.style.width = `${(100 * set.done) / size}%`;
 }
 
-// After the rep's own words: "Set 2 done. Rest." when a new rep finishes a set.
+// After the rep's own words: "Set 2 done. Rest." when a new rep finishes a set (a rep like
+// no exercise is not counted, so it finishes nothing).
 function onSetRep(rep) {
+  if (rep.exercise === "unknown") return;
   const set = setProgress(rep.count, setSize());
   restSince = set && set.finished && !rep.earlier ? Date.now() : null;
   if (restSince != null) say(`Set ${set.number} done. Rest.`, { interrupt: false });
