@@ -238,21 +238,31 @@ function setUpSpeech() {
   show();
 }
 
-// Sets: reps per set, remembered; empty for none. A set is a stretch of the session's count
-// (set n holds reps (n−1)·size+1 … n·size), so it rolls over by itself — nobody walks to the
-// screen between sets — and reads the same after a reload or a rep withdrawn as a set-up.
-const SET_KEY = "kinefit-set-size";
+// Sets: reps per set, remembered with the session and count it was set at; empty for none.
+// Sets count from the next rep after the target is set (or from a new session's start): set
+// n holds reps (n−1)·size+1 … n·size of those, so it rolls over by itself — nobody walks to
+// the screen between sets — and reads the same after a reload.
+const SET_KEY = "kinefit-sets"; // {size, session, base}
 let restSince = null; // when the rep that finished a set came, for the rest clock
 
+function setPlan() {
+  try { return JSON.parse(localStorage.getItem(SET_KEY)) || {}; } catch (_) { return {}; }
+}
+
 function setSize() {
-  const size = Math.round(Number(localStorage.getItem(SET_KEY) || 0));
-  return size >= 1 ? size : 0;
+  const size = Math.round(Number(setPlan().size || 0));
+  return size >= 1 && size <= 100 ? size : 0;
+}
+
+function setBase(session = currentSession) {
+  const plan = setPlan();
+  return plan.session === session ? Number(plan.base) || 0 : 0;
 }
 
 function setProgress(count, size) {
   if (!size) return null;
   const number = Math.max(1, Math.ceil(count / size));
-  const done = count - (number - 1) * size;
+  const done = Math.max(0, count - (number - 1) * size);
   return { number, done, finished: count > 0 && done === size };
 }
 
@@ -262,7 +272,7 @@ function clock(seconds) {
 }
 
 function showSet() {
-  const count = Number($("count").textContent) || 0, size = setSize();
+  const count = (Number($("count").textContent) || 0) - setBase(), size = setSize();
   const set = setProgress(count, size), label = $("set-progress"), bar = $("set-bar");
   bar.classList.toggle("hidden", !set);
   if (!set) { label.textContent = ""; return; }
@@ -276,7 +286,7 @@ function showSet() {
 // no exercise is not counted, so it finishes nothing).
 function onSetRep(rep) {
   if (rep.exercise === "unknown") return;
-  const set = setProgress(rep.count, setSize());
+  const set = setProgress(rep.count - setBase(rep.session), setSize());
   restSince = set && set.finished && !rep.earlier ? Date.now() : null;
   if (restSince != null) say(`Set ${set.number} done. Rest.`, { interrupt: false });
   showSet();
@@ -287,8 +297,10 @@ function setUpSets() {
   input.value = setSize() || "";
   input.onchange = () => {
     const size = Math.round(Number(input.value));
-    if (size >= 1 && size <= 100) localStorage.setItem(SET_KEY, String(size));
-    else { localStorage.removeItem(SET_KEY); input.value = ""; }
+    if (size >= 1 && size <= 100) {
+      const base = Number($("count").textContent) || 0;
+      localStorage.setItem(SET_KEY, JSON.stringify({ size, session: currentSession, base }));
+    } else { localStorage.removeItem(SET_KEY); input.value = ""; }
     restSince = null;
     showSet();
   };

@@ -130,9 +130,9 @@ def _an_unknown_rep_points_to_the_coach_page(page) -> None:
 
 
 def _sets_roll_over_by_themselves(page) -> None:
-    """A target of reps per set, remembered over a reload; set n is reps (n−1)·size+1 …
-    n·size of the session's count, and the rep that finishes it is told (said too, once
-    speech is on) with a rest clock."""
+    """A target of reps per set, remembered over a reload; sets count from the next rep
+    (set n is reps (n−1)·size+1 … n·size after the target was set), and the rep that
+    finishes one is told (said too, once speech is on) with a rest clock."""
     progress = "([count, size]) => setProgress(count, size)"
     assert page.evaluate(progress, [0, 10]) == {"number": 1, "done": 0, "finished": False}
     assert page.evaluate(progress, [10, 10]) == {"number": 1, "done": 10, "finished": True}
@@ -146,20 +146,28 @@ def _sets_roll_over_by_themselves(page) -> None:
     page.wait_for_function(
         f"Number($('count').textContent) > {count} && {finished}", timeout=TIMEOUT_MS
     )
-    shown, count = page.evaluate("[$('set-progress').textContent, $('count').textContent]")
-    assert shown.startswith(f"set {count} done — rest 0:0"), shown
+    shown, count, base = page.evaluate(
+        "[$('set-progress').textContent, Number($('count').textContent), setBase()]"
+    )
+    number = count - base
+    assert base >= 0 and number >= 1
+    assert shown.startswith(f"set {number} done — rest 0:0"), shown
     page.wait_for_function(
-        f"$('spoken').textContent.includes('Set {count} done. Rest.')", timeout=TIMEOUT_MS
+        f"$('spoken').textContent.includes('Set {number} done. Rest.')", timeout=TIMEOUT_MS
     )
     page.click("#speak")  # and off again
-    page.fill("#set-size", "4")
-    page.dispatch_event("#set-size", "change")
+    set_four = """() => {
+        $('set-size').value = '4'; $('set-size').dispatchEvent(new Event('change'));
+        return $('set-progress').textContent;
+    }"""  # in one task, so no rep can come between
+    assert page.evaluate(set_four) == "set 1 · 0 of 4"  # from the next rep on
     page.reload()
     page.wait_for_function("$('set-progress').textContent.startsWith('set ')")
     assert page.input_value("#set-size") == "4"
-    assert " of 4" in page.text_content("#set-progress") or "done" in page.text_content(
-        "#set-progress"
-    )
+    count, base = page.evaluate("[Number($('count').textContent), setBase()]")
+    expected = page.evaluate("([n, size]) => setProgress(n, size)", [count - base, 4])
+    shown = page.text_content("#set-progress")
+    assert shown.startswith(f"set {expected['number']} "), shown
     page.fill("#set-size", "")
     page.dispatch_event("#set-size", "change")
     assert page.text_content("#set-progress") == ""
