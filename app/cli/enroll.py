@@ -12,7 +12,10 @@ def register(commands: argparse._SubParsersAction) -> None:
         description="Add each FILE (any format Kinefit reads) as a reference of the exercise"
         " in the template folder DIR (created if new). A file holding several reps is cut"
         " into reps first. With --incorrect the files are examples of the exercise done"
-        " wrongly (optionally a named error, e.g. --error knees_caving).",
+        " wrongly (optionally a named error, e.g. --error knees_caving). The coach calibrates"
+        " its thresholds across persons: name whose move it is with --person, else a file's"
+        " subject (UI-PRMD's sNN) or the file itself is taken as one, and when no file says,"
+        " the coach infers the persons from the reps.",
     )
     parser.add_argument("files", nargs="+", metavar="FILE")
     parser.add_argument(
@@ -21,6 +24,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--templates", required=True, metavar="DIR")
     parser.add_argument("--incorrect", action="store_true", help="examples of mistakes")
     parser.add_argument("--error", metavar="LABEL", help="the mistake's name (with --incorrect)")
+    parser.add_argument("--person", metavar="NAME", help="whose move the files are (all of them)")
     parser.set_defaults(run=run)
 
 
@@ -35,12 +39,17 @@ def run(args: argparse.Namespace) -> int:
     check_name("exercise", args.exercise)
     if args.error:
         check_name("error", args.error)
+    if args.person:
+        check_name("person", args.person)
     sequences = [(path, read_sequence(path)) for path in args.files]  # all readable first
     library = TemplateLibrary(args.templates, create=True)
     added = 0
     for path, seq in sequences:
         subject = seq.metadata.get("subject")
-        group = f"subject-{subject}" if subject is not None else str(path)
+        if args.person:  # whose move it is, for the calibration across persons
+            group = f"person-{args.person}"
+        else:
+            group = f"subject-{subject}" if subject is not None else str(path)
         for start, end in split_reps(seq):
             library.add(
                 seq.slice(start, end + 1) if (start, end) != (0, seq.n_frames - 1) else seq,

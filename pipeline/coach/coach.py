@@ -63,6 +63,7 @@ from pipeline.coach.features import (
     with_motion,
 )
 from pipeline.coach.form import FormModel, fit_form, form_summary, summarise
+from pipeline.coach.persons import persons
 from pipeline.coach.regrid import on_grid
 from pipeline.coach.segmentation import MotionAxis, motion_axes
 from pipeline.coach.sides import movement, moving_like, one_side, one_sided
@@ -215,20 +216,22 @@ def build_model(
     chosen = [i for i, t in enumerate(templates) if t.correct] or list(range(len(templates)))
     correct = [values[i] for i in chosen]
     weights = _movement_weights(correct, config.weight_floor)
-    groups = [t.group for t in templates]
-    uniform = [a.value for a in _nearest_others(values, groups, UNIFORM, config.window)]
-    spread = max(uniform) if uniform else math.inf
-    c = len(CHANNELS)
-    usual = _usual_deviation(
-        _nearest_others(correct, [groups[i] for i in chosen], weights, config.window), c
-    )
     two_class = any(not t.correct for t in templates)  # fit_form fits two classes then
     references = one_side(values)  # a rep is judged against references of one side
     moves = [m for m in (movement(v) for v in references) if m is not None]
     summaries = [form_summary(v[:, LIMB_CHANNELS], two_class) for v in references]
+    groups = [t.group for t in templates]
+    inferred = persons([summaries[i] for i in chosen], [groups[i] for i in chosen])
+    for i, person in zip(chosen, inferred, strict=True):
+        groups[i] = person
+    uniform = [a.value for a in _nearest_others(values, groups, UNIFORM, config.window)]
+    spread = max(uniform) if uniform else math.inf
+    usual = _usual_deviation(
+        _nearest_others(correct, inferred, weights, config.window), len(CHANNELS)
+    )
     form = fit_form(
         [summaries[i] for i in chosen],
-        [templates[i].group for i in chosen],
+        inferred,
         [s for s, t in zip(summaries, templates, strict=True) if not t.correct],
     )
     return ExerciseModel(

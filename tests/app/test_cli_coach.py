@@ -69,3 +69,21 @@ def test_bad_input(tmp_path, capsys):
     captured = capsys.readouterr()
     assert len(captured.out.splitlines()) == 1  # the good file is still scored
     assert "absent.json: no such file" in captured.err  # as every command says it
+
+
+def test_enroll_person_names_the_group(tmp_path, capsys):
+    """--person makes all the files one person's (λ is calibrated across persons); without
+    it each simulator file, which names no subject, is a group of its own."""
+    lib = tmp_path / "lib"
+    files = [_sim(tmp_path, f"sq{s}", exercise="deep_squat", seed=s) for s in (1, 2)]
+    args = ["enroll", *files, "--exercise", "deep_squat", "--templates", str(lib)]
+    assert main([*args, "--person", "Ana 2"]) == 0
+    assert main([*args[:-1], str(tmp_path / "lib2")]) == 0
+    groups = [
+        {t["group"] for t in json.loads((folder / "index.json").read_text())["templates"]}
+        for folder in (lib, tmp_path / "lib2")
+    ]
+    assert groups == [{"person-Ana 2"}, set(files)]
+    capsys.readouterr()
+    assert main([*args, "--person", "../x"]) == 1
+    assert "person name '../x' must be 1-64 letters" in capsys.readouterr().err

@@ -1,0 +1,71 @@
+"""Persons inferred from the references when no file says whose move it is."""
+
+import numpy as np
+
+from pipeline.coach.form import fit_form
+from pipeline.coach.persons import persons, silhouette
+
+D = 12
+
+
+def _people(rng, n_persons: int, reps: int, apart: float = 1.0) -> list[np.ndarray]:
+    """Each person's reps around their own style: people differ more than reps do."""
+    styles = rng.normal(0.0, apart, (n_persons, D))
+    return [styles[p] + rng.normal(0.0, 0.2, D) for p in range(n_persons) for _ in range(reps)]
+
+
+def _same_partition(a: list[str], b: list[str]) -> bool:
+    pairs = {(x, y) for x, y in zip(a, b, strict=True)}
+    return len(pairs) == len(set(a)) == len(set(b))
+
+
+def test_silhouette_is_rousseeuws():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(17, 3))
+    labels = rng.integers(0, 4, 17)
+    labels[0] = 9  # a cluster of one point: silhouette 0 there
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    expected = []
+    for i, own in enumerate(labels):
+        mates = (labels == own) & (np.arange(17) != i)
+        if not mates.any():
+            expected.append(0.0)
+            continue
+        a = d[i, mates].mean()
+        b = min(d[i, labels == c].mean() for c in set(labels) if c != own)
+        expected.append((b - a) / max(a, b))
+    assert np.isclose(silhouette(d, labels), np.mean(expected))
+    assert silhouette(d, np.zeros(17, dtype=int)) == -1.0  # one cluster is no clustering
+
+
+def test_unnamed_references_are_grouped_by_person():
+    rng = np.random.default_rng(1)
+    reps = _people(rng, 4, 10)
+    truth = [f"p{p}" for p in range(4) for _ in range(10)]
+    inferred = persons(reps, [f"file{i}" for i in range(40)])  # every file its own group
+    assert _same_partition(inferred, truth)
+    assert persons(reps, ["api"] * 40) == inferred  # one group for all says nothing either
+
+
+def test_groups_that_tell_persons_apart_are_kept():
+    rng = np.random.default_rng(2)
+    reps = _people(rng, 4, 3)
+    known = [f"p{p}" for p in range(4) for _ in range(3)]
+    assert persons(reps, known) == known  # few reps each, but each a person's
+    few = _people(rng, 2, 7)
+    files = [f"file{i}" for i in range(14)]
+    assert persons(few, files) == files  # too few references to find three persons of five
+
+
+def test_inferred_persons_calibrate_lambda_as_the_real_ones_would():
+    """With every rep its own group λ is a rep against its own person's other reps, too
+    tight for a new person; with the persons inferred it comes out as with them named."""
+    rng = np.random.default_rng(3)
+    reps = _people(rng, 4, 10, apart=0.5)
+    truth = [f"p{p}" for p in range(4) for _ in range(10)]
+    files = [f"file{i}" for i in range(40)]
+    named = fit_form(reps, truth, []).lam
+    per_file = fit_form(reps, files, []).lam
+    inferred = fit_form(reps, persons(reps, files), []).lam
+    assert per_file < 0.8 * named
+    assert abs(inferred - named) < 0.1 * named
