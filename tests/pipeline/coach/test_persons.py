@@ -1,9 +1,14 @@
 """Persons inferred from the references when no file says whose move it is."""
 
 import numpy as np
+import pytest
 
+from pipeline.coach.coach import Coach
+from pipeline.coach.features import compute_features
 from pipeline.coach.form import fit_form
 from pipeline.coach.persons import persons, silhouette
+from pipeline.coach.templates import Template
+from pipeline.io import read_sequence
 
 D = 12
 
@@ -69,3 +74,25 @@ def test_inferred_persons_calibrate_lambda_as_the_real_ones_would():
     inferred = fit_form(reps, persons(reps, files), []).lam
     assert per_file < 0.8 * named
     assert abs(inferred - named) < 0.1 * named
+
+
+@pytest.mark.parametrize("movement", ["m05", "m07"])  # sit to stand, shoulder abduction
+def test_unnamed_uiprmd_references_get_the_threshold_named_ones_do(uiprmd_dir, movement):
+    """Subjects 1-4's correct reps, enrolled with and without their subjects: without, and
+    without inferring them, λ was 2.9 / 3.0 against 9.3 / 4.9 (a rep against its own
+    person's other reps); inferred, 9.3 / 4.6."""
+    files = sorted((uiprmd_dir / "correct" / "Positions").glob(f"{movement}_s0[1-4]_*"))
+    values = []
+    for path in files:
+        k15 = read_sequence(str(path)).to_kinefit15()
+        values.append(compute_features(k15.positions, k15.confidence).values)
+
+    def lam(groups: list[str]) -> float:
+        items = [
+            (Template(f"t{i}", "x", True, None, len(v), 30.0, str(path), group), v)
+            for i, (v, path, group) in enumerate(zip(values, files, groups, strict=True))
+        ]
+        return Coach.from_features(items).models()["x"].form.lam
+
+    named = lam([path.name.split("_")[1] for path in files])
+    assert abs(lam([str(path) for path in files]) - named) < 0.2 * named
