@@ -65,7 +65,8 @@ class TemplateCreate(BaseModel):
     person: str | None = Field(
         None,
         description="who did the move (a name or number, as the exercise's rule): one"
-        " person's references are one group, and λ is calibrated across groups",
+        " person's references are one group, and λ is calibrated across groups (when no"
+        " two groups hold two references, the coach infers the persons from the reps)",
     )
     recording: Trim | None = None
     sequence: dict[str, Any] | None = Field(None, description="DESIGN.md's skeleton JSON")
