@@ -1,4 +1,5 @@
-"""``kinefit eval uiprmd DIR [--json]``: measure the coach (leave-one-subject-out);
+"""``kinefit eval uiprmd DIR [--json] [--no-baseline] [--unnamed]``: measure the coach
+(leave-one-subject-out);
 ``kinefit eval sim [--quick] [--json] [--report DIR] [--exercises NAMES]``: the paper's
 experiments on the simulator, with an HTML report."""
 
@@ -24,6 +25,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     uiprmd.add_argument("folder", metavar="DIR")
     uiprmd.add_argument("--json", action="store_true", help="one JSON object")
     uiprmd.add_argument("--no-baseline", action="store_true", help="skip the paper baseline")
+    uiprmd.add_argument(
+        "--unnamed",
+        action="store_true",
+        help="enrol every file as a group of its own, as files that name no subject are"
+        " (the coach infers the persons)",
+    )
     uiprmd.set_defaults(run=run_uiprmd)
     sim = targets.add_parser(
         "sim",
@@ -54,7 +61,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run_uiprmd(args: argparse.Namespace) -> int:
     from pipeline.coach.evaluation import evaluate_uiprmd
 
-    result = evaluate_uiprmd(args.folder, baseline=not args.no_baseline)
+    result = evaluate_uiprmd(args.folder, baseline=not args.no_baseline, named=not args.unnamed)
     if args.json:
         print(json.dumps(result))
     else:

@@ -62,15 +62,19 @@ def load_uiprmd(folder: str) -> list[Rep]:
     return reps
 
 
-def _template(i: int, rep: Rep) -> Template:
+def _template(i: int, rep: Rep, named: bool) -> Template:
+    """A held-in rep as a template: its subject's, or with ``named`` off a group of its own,
+    as a file that names no subject is enrolled (the coach then infers the persons)."""
     return Template(
         f"t{i}", rep.exercise, rep.correct, None if rep.correct else "incorrect",
-        len(rep.values), 30.0, rep.path, f"subject-{rep.subject}",
+        len(rep.values), 30.0, rep.path, f"subject-{rep.subject}" if named else rep.path,
     )  # fmt: skip
 
 
-def _coach(train: list[Rep], with_errors: bool) -> Coach:
-    items = [(_template(i, r), r.values) for i, r in enumerate(train) if r.correct or with_errors]
+def _coach(train: list[Rep], with_errors: bool, named: bool = True) -> Coach:
+    items = [
+        (_template(i, r, named), r.values) for i, r in enumerate(train) if r.correct or with_errors
+    ]
     return Coach.from_features(items)
 
 
@@ -112,9 +116,10 @@ def _rep_counts(coach: Coach, test: list[Rep]) -> list[int]:
 
 
 def evaluate_uiprmd(
-    folder: str, *, baseline: bool = True, subjects: list[int] | None = None
+    folder: str, *, baseline: bool = True, subjects: list[int] | None = None, named: bool = True
 ) -> dict:
-    """Run the leave-one-subject-out evaluation (see the module docstring)."""
+    """Run the leave-one-subject-out evaluation (see the module docstring); with ``named``
+    off, the templates are enrolled without their subjects."""
     reps = load_uiprmd(folder)
     folds = subjects or sorted({r.subject for r in reps})
     per_fold: list[dict[str, float]] = []
@@ -125,7 +130,7 @@ def evaluate_uiprmd(
         test = [r for r in reps if r.subject == subject]
         fold: dict[str, float] = {}
         for with_errors, suffix in ((False, ""), (True, "_with_errors")):
-            coach = _coach(train, with_errors)
+            coach = _coach(train, with_errors, named)
             if not with_errors:
                 count_errors.extend(_rep_counts(coach, test))
             results = [coach.score_features_array(r.values) for r in test]
@@ -157,6 +162,7 @@ def evaluate_uiprmd(
         name: {key: round(float(np.mean(v)), 4) for key, v in rows.items()}
         for name, rows in sorted(by_exercise.items())
     }
+    summary["subjects_named"] = named
     summary["folds"] = len(folds)
     summary["reps"] = len(reps)
     return summary

@@ -132,6 +132,12 @@ def uiprmd_table(data: dict) -> dict:
         f"subjects, {data.get('reps', '?')} reps; the paper-faithful baseline (joint angles, "
         "per-channel DTW, 1-NN, one global λ) measured in the same run. Largest rep miscount: "
         f"{data.get('rep_count_max_off', '–')}."
+        + (
+            " The templates were enrolled without their subjects (`--unnamed`): the coach"
+            " inferred the persons."
+            if data.get("subjects_named") is False
+            else ""
+        )
     )
     columns = [
         {"key": "figure", "label": "figure", "format": "text"},
