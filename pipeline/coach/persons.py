@@ -23,6 +23,8 @@ principal components or on ranks did no better (0.743 / 0.738 with two allowed).
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import pdist, squareform
@@ -33,8 +35,7 @@ from pipeline.coach.form import MIN_REPS
 def persons_known(groups: list[str]) -> bool:
     """Whether the groups tell persons apart: at least two of them hold two references or
     more, so a rep can be compared with other groups' reps and not only its own group's."""
-    sizes = [groups.count(g) for g in set(groups)]
-    return sum(size >= 2 for size in sizes) >= 2
+    return sum(size >= 2 for size in Counter(groups).values()) >= 2
 
 
 def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
