@@ -1,12 +1,13 @@
 """Who did which reference, when nobody said: persons inferred from the reps themselves.
 
-λ and the cue's usual deviations are calibrated across persons (:mod:`pipeline.coach.form`,
-:func:`pipeline.coach.coach.build_model`): a new person differs from the references more than
-one person's reps differ from each other. Files enrolled without a subject or a person are
-a group each, and then the calibration compares a rep with the rest of the references,
-its own person's other reps among them, and λ comes out too tight for a new person
-(UI-PRMD, leave-one-subject-out, correct references only: 0.689 with every file its own
-group, against 0.775 with the subjects known).
+λ, the spread beyond which a rep is ``unknown`` and the cues' usual deviations are
+calibrated across persons (:mod:`pipeline.coach.form`, :func:`pipeline.coach.coach.build_model`):
+a new person differs from the references more than one person's reps differ from each
+other. Files enrolled without a subject or a person are a group each, and then the
+calibration compares a rep with the rest of the references, its own person's other reps
+among them, and comes out too tight for a new person (UI-PRMD, leave-one-subject-out,
+correct references only, every file its own group: one-class 0.689 and recognition of all
+reps 0.826, against 0.775 and 0.955 with the subjects known).
 
 The reps of one person are far more alike than two people's: on UI-PRMD a correct rep's
 nearest other rep of the same exercise, by its form summary, is the same person's in 86-100 %
@@ -17,8 +18,9 @@ of their own). At least three, since λ is the median over persons of their quan
 two it is their mean, and a cluster that merges three people, measured against one
 person's tight spread, sets it (UI-PRMD hurdle steps, four subjects: λ 14.3 with two
 clusters, 4.5 with the subjects named, 4.5 with four clusters). LOSO as above with the
-clusters as persons: 0.765 (0.735 when two clusters may win). Ward on the first five
-principal components or on ranks did no better (0.743 / 0.738 with two allowed).
+clusters as persons: 0.765 and 0.950 (one-class 0.735 when two clusters may win). Ward
+on the first five principal components or on ranks did no better (0.743 / 0.738 with two
+allowed).
 """
 
 from __future__ import annotations
