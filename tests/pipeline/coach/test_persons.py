@@ -52,6 +52,19 @@ def test_unnamed_references_are_grouped_by_person():
     assert persons(reps, ["api"] * 40) == inferred  # one group for all says nothing either
 
 
+def test_missing_numbers_and_identical_references_do_not_break_it():
+    rng = np.random.default_rng(4)
+    reps = _people(rng, 3, 6)
+    for i, rep in enumerate(reps):
+        rep[i % D] = np.nan  # a channel not seen in this rep
+    reps[0][:] = np.nan  # nor any in this one
+    labels = persons(reps, [f"file{i}" for i in range(18)])
+    truth = [f"p{p}" for p in range(3) for _ in range(6)]
+    assert _same_partition(labels[1:], truth[1:])
+    files = [f"file{i}" for i in range(20)]
+    assert persons([np.ones(D)] * 20, files) == files  # nothing tells anyone apart
+
+
 def test_groups_that_tell_persons_apart_are_kept():
     rng = np.random.default_rng(2)
     reps = _people(rng, 4, 3)
