@@ -115,3 +115,11 @@ def test_report_without_matplotlib(tmp_path, monkeypatch):
 def test_fmt():
     assert report.fmt(None, "pct") == report.fmt(float("nan"), "mm") == "–"
     assert report.fmt(0.9634, "pct") == "96.3 %" and report.fmt(True, "bool") == "yes"
+
+
+def test_uiprmd_table_says_when_the_subjects_were_not_named():
+    figures = {"recognition_correct": 0.99, "folds": 5, "reps": 1000}
+    assert "--unnamed" not in report.uiprmd_table(figures)["note"]
+    unnamed = report.uiprmd_table({**figures, "subjects_named": False})
+    assert "enrolled without their subjects (`--unnamed`)" in unnamed["note"]
+    assert unnamed["rows"][0]["kinefit"] == 0.99
