@@ -221,17 +221,17 @@ def build_model(
     moves = [m for m in (movement(v) for v in references) if m is not None]
     summaries = [form_summary(v[:, LIMB_CHANNELS], two_class) for v in references]
     groups = [t.group for t in templates]
-    inferred = persons([summaries[i] for i in chosen], [groups[i] for i in chosen])
-    for i, person in zip(chosen, inferred, strict=True):
+    correct_persons = persons([summaries[i] for i in chosen], [groups[i] for i in chosen])
+    for i, person in zip(chosen, correct_persons, strict=True):
         groups[i] = person
     uniform = [a.value for a in _nearest_others(values, groups, UNIFORM, config.window)]
     spread = max(uniform) if uniform else math.inf
     usual = _usual_deviation(
-        _nearest_others(correct, inferred, weights, config.window), len(CHANNELS)
+        _nearest_others(correct, correct_persons, weights, config.window), len(CHANNELS)
     )
     form = fit_form(
         [summaries[i] for i in chosen],
-        inferred,
+        correct_persons,
         [s for s, t in zip(summaries, templates, strict=True) if not t.correct],
     )
     return ExerciseModel(
