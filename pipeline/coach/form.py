@@ -22,7 +22,8 @@ plain summary (with the smoothed one 86.1 → 85.4 %).
   the median of those over the persons, so one unusual person cannot loosen it for all
   (LOSO on UI-PRMD: 76 %, against 70 % for the pooled quantile of a 90th-percentile z and
   61 % for the DTW threshold); without persons of several reps each (templates enrolled
-  from files with no subject are a group each), the pooled 80 % quantile;
+  from files with no subject are a group each, unless :mod:`pipeline.coach.persons` infers
+  the persons), the pooled 80 % quantile;
 - with error examples (two classes): an L2-regularised, class-balanced logistic regression
   on the summary numbers (:mod:`pipeline.coach.logistic`) learns which channels and
   directions tell the exercise's mistakes from its correct reps (LOSO on UI-PRMD: 86 %,
