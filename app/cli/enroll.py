@@ -30,7 +30,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.coach.reps import split_reps
-    from pipeline.coach.templates import TemplateLibrary, check_name
+    from pipeline.coach.templates import TemplateLibrary, check_name, group_of
     from pipeline.errors import KinefitError
     from pipeline.io import read_sequence
 
@@ -45,11 +45,7 @@ def run(args: argparse.Namespace) -> int:
     library = TemplateLibrary(args.templates, create=True)
     added = 0
     for path, seq in sequences:
-        subject = seq.metadata.get("subject")
-        if args.person:  # whose move it is, for the calibration across persons
-            group = f"person-{args.person}"
-        else:
-            group = f"subject-{subject}" if subject is not None else str(path)
+        group = group_of(str(path), seq.metadata.get("subject"), args.person)
         for start, end in split_reps(seq):
             library.add(
                 seq.slice(start, end + 1) if (start, end) != (0, seq.n_frames - 1) else seq,

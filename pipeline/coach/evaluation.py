@@ -26,7 +26,7 @@ from pipeline.coach.coach import Coach
 from pipeline.coach.dtw import paper_dtw
 from pipeline.coach.features import ANGLES, CHANNELS, compute_features
 from pipeline.coach.live import LiveCoach
-from pipeline.coach.templates import Template
+from pipeline.coach.templates import Template, group_of
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
 
@@ -67,7 +67,7 @@ def _template(i: int, rep: Rep, named: bool) -> Template:
     as a file that names no subject is enrolled (the coach then infers the persons)."""
     return Template(
         f"t{i}", rep.exercise, rep.correct, None if rep.correct else "incorrect",
-        len(rep.values), 30.0, rep.path, f"subject-{rep.subject}" if named else rep.path,
+        len(rep.values), 30.0, rep.path, group_of(rep.path, rep.subject if named else None),
     )  # fmt: skip
 
 

@@ -50,6 +50,15 @@ class Template:
     group: str = ""  # the person/session it came from: spreads are measured across groups
 
 
+def group_of(source: str, subject: object = None, person: str | None = None) -> str:
+    """Whose move a template is, for the calibration across persons: the person named, else
+    the file's subject (UI-PRMD's sNN), else its file or take (``source``) as one person;
+    :mod:`pipeline.coach.persons` infers the persons when these do not tell them apart."""
+    if person:
+        return f"person-{person}"
+    return f"subject-{subject}" if subject is not None else source
+
+
 def check_name(kind: str, name: str) -> str:
     """Exercise and error names are what people call them ("Deep squat", "lateral-raise",
     "Exercise1"), but never a path or markup: no slash, dot-dot or angle bracket can pass."""

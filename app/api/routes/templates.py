@@ -24,7 +24,7 @@ from app.recorder import RecordingError
 from app.schemas import RecordCommand, RecordState, TemplateCreate, TemplatePublic
 from app.store import Store
 from pipeline.coach.reps import split_reps
-from pipeline.coach.templates import NAME_RULE, TemplateError, check_name
+from pipeline.coach.templates import NAME_RULE, TemplateError, check_name, group_of
 from pipeline.errors import SequenceFormatError
 from pipeline.io import sequence_from_dict, sequence_to_dict
 from pipeline.sequence import SkeletonSequence
@@ -66,7 +66,7 @@ def _add_all(
     person named in ``body``, else ``group``, the take or file they came from, as
     ``kinefit enroll`` groups a file's reps."""
     _check(body)
-    group = f"person-{body.person}" if body.person else group
+    group = group_of(group, person=body.person)
     for seq, source in takes:
         check_sequence(source, seq, max_frames)
         if seq.n_frames < 2:
@@ -150,8 +150,7 @@ async def upload_template(
     if not spans:
         raise HTTPException(422, f"{name}: no rep found to cut (send it whole: split=false)")
     takes = [(seq.slice(a, b + 1), f"{name}:{a}-{b}") for a, b in spans]
-    subject = seq.metadata.get("subject")
-    group = f"subject-{subject}" if subject is not None else name
+    group = group_of(name, seq.metadata.get("subject"))
     return _add_all(store, library, takes, body, settings.max_template_frames, group)
 
 
