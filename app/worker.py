@@ -28,6 +28,7 @@ import contextlib
 import math
 import multiprocessing as mp
 import queue
+import threading
 import time
 from collections import deque
 from multiprocessing.queues import Queue
@@ -259,6 +260,35 @@ class Worker:
     def status(self, spec: SourceSpec, state: str, **extra: Any) -> None:
         self.send({"type": "status", "state": state, "source": spec.model_dump(), **extra})
 
+    @contextlib.contextmanager
+    def busy(self, spec: SourceSpec, doing: str):
+        """Work the frame loop cannot report from while it runs: building the coach's models
+        (a library of 500 reps takes 20 s or more). A thread says so every second, so the web
+        side, which takes a worker silent for ``worker_silent_s`` for hung, does not kill it
+        and start the same build again, for ever."""
+        done = threading.Event()
+        message = {"type": "status", "state": "starting", "doing": doing}
+        message["source"] = spec.model_dump()
+
+        def beat() -> None:
+            while not done.wait(STATUS_EVERY_S):
+                with contextlib.suppress(queue.Full):  # the next beat will do
+                    self.out.put_nowait(message)
+
+        thread = threading.Thread(target=beat, name="worker-busy", daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            done.set()
+            thread.join()
+
+    def fresh_models(self, spec: SourceSpec) -> None:
+        """Refit the coach's models now if the library changed, under :meth:`busy`."""
+        if self.coach.stale:
+            with self.busy(spec, "loading templates"):
+                self.coach.motion_axes()
+
     def poll(self, wait: float = 0.0) -> None:
         """Handle queued commands; raise :class:`Restart` when the source must change or the
         web process is gone (an orphaned worker must not go on using the CPU)."""
@@ -347,6 +377,7 @@ class Worker:
                 delay = clock[0] + frame.timestamp - clock[1] - now
                 if delay > 0:
                     time.sleep(delay)
+            self.fresh_models(spec)
             captured = time.time()
             start = time.perf_counter()
             checked = sanitised(frame)

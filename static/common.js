@@ -83,7 +83,7 @@ function describeState(status) {
     case "stalled": return [`source stalled ${Math.round(status.stalled_s || 0)} s`, "warn"];
     case "error": return [status.retry_s != null ? `source error · retry in ${Math.ceil(status.retry_s)} s` : "source error", "err"];
     case "restarting": return ["worker restarting", "err"];
-    case "starting": return ["starting…", ""];
+    case "starting": return [status.doing ? `${status.doing}…` : "starting…", ""];
     case "offline": return ["server unreachable · reconnecting", "err"];
     default: return [status.state || "–", ""];
   }

@@ -314,6 +314,13 @@ class Coach:
             self._models, self._version = models, version
         return self._models
 
+    @property
+    def stale(self) -> bool:
+        """Whether the library changed since the models were built, so that the next call
+        of :meth:`models` refits them: seconds to minutes for a large library (UI-PRMD's
+        500 correct reps: about 20 s), which a caller that must stay responsive does first."""
+        return self.library is not None and self.library.version != self._version
+
     def _template_features(self, template: Template) -> np.ndarray:
         if template.id not in self._features:
             seq = self.library.sequence(template)

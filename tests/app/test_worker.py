@@ -1,7 +1,10 @@
 """The worker loop in a thread with plain queues: frames, reps, bad frames, failing sources,
 switching at run time. (The real server runs it in a spawned process: tests/e2e.)"""
 
+import contextlib
+import queue
 import re
+import time
 from dataclasses import replace
 from itertools import islice
 
@@ -285,3 +288,43 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
         # ... and no cue speaks of the arms it did not see: the fit's hands there are a guess
         said = [cue for rep in reps for cue in rep["cues"]]
         assert said and not any(word in cue for cue in said for word in ("arm", "elbow")), said
+
+
+def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_busy(templates):
+    """The web side kills a worker silent for ``worker_silent_s`` and starts another, which
+    would build the same models again: a library whose build outlasts the allowance (500
+    reps: 20 s or more) kept the worker from ever running. The build is done before the
+    frame that needs it, while a thread reports the worker busy every second."""
+    import threading
+
+    from app.worker import Worker
+
+    out, commands = queue.Queue(maxsize=64), queue.Queue()
+    worker = Worker(templates, out, commands)
+    busy, entered = worker.busy, []
+
+    def watched(spec, doing):
+        entered.append((doing, worker.coach.stale))
+        return busy(spec, doing)
+
+    worker.busy = watched
+    thread = threading.Thread(target=worker.run, args=(SourceSpec(kind="sim"),), daemon=True)
+    thread.start()
+    try:
+        while out.get(timeout=60)["type"] != "frame":
+            pass
+    finally:
+        commands.put({"cmd": "stop"})
+        while thread.is_alive():
+            with contextlib.suppress(queue.Empty):
+                out.get(timeout=0.1)
+    assert entered == [("loading templates", True)]  # the one build, before the first frame
+    assert not worker.coach.stale
+    worker.out = out = queue.Queue()
+    with busy(SourceSpec(kind="sim"), "loading templates"):
+        time.sleep(2.5)  # work the frame loop could not report from
+    beats = [out.get_nowait() for _ in range(out.qsize())]
+    assert beats and all(b["state"] == "starting" for b in beats)
+    assert all(b["doing"] == "loading templates" and b["source"]["kind"] == "sim" for b in beats)
+    time.sleep(1.5)
+    assert out.empty()  # the thread stops with the work
