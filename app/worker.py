@@ -212,6 +212,10 @@ def picture(color: np.ndarray) -> bytes:
     return data.tobytes() if ok else b""
 
 
+def status_message(spec: SourceSpec, state: str, **extra: Any) -> dict[str, Any]:
+    return {"type": "status", "state": state, "source": spec.model_dump(), **extra}
+
+
 class Worker:
     """The process body; :func:`run` is its entry point."""
 
@@ -258,7 +262,7 @@ class Worker:
             self.outbox.popleft()
 
     def status(self, spec: SourceSpec, state: str, **extra: Any) -> None:
-        self.send({"type": "status", "state": state, "source": spec.model_dump(), **extra})
+        self.send(status_message(spec, state, **extra))
 
     @contextlib.contextmanager
     def busy(self, spec: SourceSpec, doing: str):
@@ -267,8 +271,7 @@ class Worker:
         side, which takes a worker silent for ``worker_silent_s`` for hung, does not kill it
         and start the same build again, for ever."""
         done = threading.Event()
-        message = {"type": "status", "state": "starting", "doing": doing}
-        message["source"] = spec.model_dump()
+        message = status_message(spec, "starting", doing=doing)
 
         def beat() -> None:
             while not done.wait(STATUS_EVERY_S):
