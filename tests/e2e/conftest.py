@@ -23,6 +23,11 @@ import pytest
 CHROMIUM = os.environ.get("KINEFIT_CHROMIUM", "/usr/bin/chromium")
 ARTIFACTS = Path(os.environ.get("KINEFIT_ARTIFACTS", Path(__file__).parent / "artifacts"))
 LOCAL = {"127.0.0.1", "localhost", "::1", "[::1]"}
+# How long a page has for any step: a click, an evaluate, a wait. Without a GPU the avatar's
+# WebGL is drawn in software and the page's frames come slowly; on a busy CI machine one
+# click waited more than Playwright's default 30 s. The tests check what the page does, not
+# how fast a loaded machine lets it.
+TIMEOUT_MS = 90_000
 
 
 def _free_port() -> int:
@@ -88,6 +93,7 @@ def browser():
 def page(browser):
     """A page whose requests to anything but this machine are refused (and recorded)."""
     context = browser.new_context(viewport={"width": 1600, "height": 1000})
+    context.set_default_timeout(TIMEOUT_MS)
     blocked: list[str] = []
 
     def only_local(route):

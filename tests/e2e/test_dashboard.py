@@ -16,18 +16,15 @@ from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from tests.e2e.conftest import screenshot
 
-TIMEOUT_MS = 90_000
-
 
 def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
     page.goto(server)
     page.wait_for_function(
         "() => Number(document.querySelector('[data-testid=rep-count]').textContent) >= 1",
-        timeout=TIMEOUT_MS,
     )
     page.wait_for_function("() => document.querySelector('#score').textContent.trim() !== '–'")
     frame = page.frame_locator("#avatar")
-    frame.locator("canvas").first.wait_for(timeout=TIMEOUT_MS)
+    frame.locator("canvas").first.wait_for()
     connected = False
     for _ in range(100):  # viser counts a client once its first camera message arrives
         if httpx.get(f"{server}/api/status").json()["viewers"] >= 1:
@@ -143,18 +140,14 @@ def _sets_roll_over_by_themselves(page) -> None:
     page.dispatch_event("#set-size", "change")
     count = int(page.text_content("#count"))
     finished = "$('set-progress').textContent.includes('rest')"
-    page.wait_for_function(
-        f"Number($('count').textContent) > {count} && {finished}", timeout=TIMEOUT_MS
-    )
+    page.wait_for_function(f"Number($('count').textContent) > {count} && {finished}")
     shown, count, base = page.evaluate(
         "[$('set-progress').textContent, Number($('count').textContent), setBase()]"
     )
     number = count - base
     assert base >= 0 and number >= 1
     assert shown.startswith(f"set {number} done — rest 0:0"), shown
-    page.wait_for_function(
-        f"$('spoken').textContent.includes('Set {number} done. Rest.')", timeout=TIMEOUT_MS
-    )
+    page.wait_for_function(f"$('spoken').textContent.includes('Set {number} done. Rest.')")
     page.click("#speak")  # and off again
     set_four = """() => {
         $('set-size').value = '4'; $('set-size').dispatchEvent(new Event('change'));
@@ -181,9 +174,7 @@ def _cues_are_spoken_when_asked(page) -> None:
     assert page.get_attribute("#speak", "aria-pressed") == "false"
     page.click("#speak")
     assert page.get_attribute("#speak", "aria-pressed") == "true"
-    page.wait_for_function(
-        "document.getElementById('spoken').textContent !== ''", timeout=TIMEOUT_MS
-    )
+    page.wait_for_function("document.getElementById('spoken').textContent !== ''")
     said, count = page.evaluate("[$('spoken').textContent, $('count').textContent]")
     assert said.startswith(f"said: “Rep {count}, ") and "°" not in said, said
     first_rep = """() => new Promise((resolve) => {
@@ -248,22 +239,22 @@ def _a_rep_row_opens_to_everything_the_coach_said(server, page) -> None:
     )  # fmt: skip
     row.click()
     detail = page.locator(f"#reps tr[data-number='{number}'] + tr.rep-detail")
-    detail.wait_for(timeout=TIMEOUT_MS)
+    detail.wait_for()
     assert detail.locator("li").all_text_contents() == (rep["cues"] or ["good rep"])
     text = detail.text_content()
     assert f"tempo {rep['tempo_s']:.1f} s" in text and "range: " in text and "side: " in text
     count = int(page.text_content("#count"))
-    page.wait_for_function(f"Number($('count').textContent) > {count}", timeout=TIMEOUT_MS)
+    page.wait_for_function(f"Number($('count').textContent) > {count}")
     page.wait_for_timeout(500)  # the list is fetched again after the rep
-    detail.wait_for(timeout=TIMEOUT_MS)
+    detail.wait_for()
     page.locator(f"#reps tr[data-number='{number}']").click()
-    detail.wait_for(state="detached", timeout=TIMEOUT_MS)
+    detail.wait_for(state="detached")
 
 
 def _exports_from_the_history(server, page) -> None:
     """The history's CSV and JSON links download the session with every stored rep."""
     row = page.locator("#sessions tbody tr").first
-    row.wait_for(timeout=TIMEOUT_MS)
+    row.wait_for()
     session = int(row.locator("td").first.text_content())
     stored = [r["id"] for r in httpx.get(f"{server}/api/sessions/{session}").json()["reps"]]
     with page.expect_download() as csv_download:
@@ -283,13 +274,11 @@ def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
-        timeout=TIMEOUT_MS,
     )
     fault = {"kind": "sim", "fault": {"kind": "stall", "after": 15, "seconds": 8.0}}
     httpx.post(f"{server}/api/source", json=fault).raise_for_status()
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('stalled')",
-        timeout=TIMEOUT_MS,
     )
     page.wait_for_function(
         "() => document.querySelector('[data-testid=banner]').textContent.includes('No frame')"
@@ -297,9 +286,8 @@ def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
     screenshot(page, "dashboard-stalled")
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
-        timeout=TIMEOUT_MS,
     )
-    page.locator("[data-testid=banner]").wait_for(state="hidden", timeout=TIMEOUT_MS)
+    page.locator("[data-testid=banner]").wait_for(state="hidden")
     httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
     _a_file_that_cannot_be_played_leaves_the_source_running(server)
 
@@ -320,7 +308,6 @@ def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
-        timeout=TIMEOUT_MS,
     )
     behind = {"state": "running", "fps": 12.0, "source_fps": 30.0, "missed": 540}
     shown = page.evaluate(  # read at once: the worker's own status comes every second
@@ -346,7 +333,6 @@ def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
-        timeout=TIMEOUT_MS,
     )
     title = page.evaluate(  # read at once: the worker's own status comes every second
         """status => {
@@ -358,25 +344,22 @@ def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     assert title.startswith("The camera is pitched 15° down: the skeleton is levelled")
     page.wait_for_function(
         "() => document.querySelector('#source-label').title.startsWith('The camera is level')",
-        timeout=TIMEOUT_MS,
     )
     assert page.locator("[data-testid=banner]").is_hidden()
 
 
 def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.goto(f"{server}/coach")
-    page.locator("#templates tbody tr").first.wait_for(timeout=TIMEOUT_MS)
+    page.locator("#templates tbody tr").first.wait_for()
     page.click("#record-start")
-    page.wait_for_function(
-        "() => Number(document.querySelector('#rec-frames').textContent) >= 45", timeout=TIMEOUT_MS
-    )
+    page.wait_for_function("() => Number(document.querySelector('#rec-frames').textContent) >= 45")
     page.click("#record-stop")
     page.locator("#trim").wait_for(state="visible")
     page.fill("#trim-start", "5")
     page.fill("#rec-exercise", "browser_move")
     page.fill("#rec-person", "bea")
     page.click("#save-take")
-    page.locator("#templates td", has_text="browser_move").first.wait_for(timeout=TIMEOUT_MS)
+    page.locator("#templates td", has_text="browser_move").first.wait_for()
     screenshot(page, "coach")
     listed = httpx.get(f"{server}/api/templates", params={"exercise": "browser_move"}).json()
     assert len(listed) == 1 and listed[0]["n_frames"] >= 40
@@ -403,7 +386,7 @@ def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
     assert added.status_code == 201, added.text
     page.goto(f"{server}/coach")
     row = page.locator("#templates tr", has_text="Label check").first
-    row.wait_for(timeout=TIMEOUT_MS)
+    row.wait_for()
     assert row.locator("img").count() == 0 and page.title() != "owned"
     assert "<img" in row.locator("td.source").text_content()
     for template in added.json():
@@ -423,14 +406,14 @@ def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exer
     )
     page.set_viewport_size({"width": 1280, "height": 900})
     page.goto(f"{server}/coach")
-    page.locator("#templates tbody tr").first.wait_for(timeout=TIMEOUT_MS)
+    page.locator("#templates tbody tr").first.wait_for()
     assert page.is_disabled("#upload-error-name")  # a correct reference has no mistake
     page.set_input_files("#upload input[type=file]", str(take))
     page.fill("#upload input[name=exercise]", "ui_upload")
     page.select_option("#upload-kind", "false")
     page.fill("#upload-error-name", "knees_caving")
     page.click("#upload button[type=submit]")
-    page.locator("#upload-error", has_text="added 1 template").wait_for(timeout=TIMEOUT_MS)
+    page.locator("#upload-error", has_text="added 1 template").wait_for()
     added = httpx.get(f"{server}/api/templates", params={"exercise": "ui_upload"}).json()
     assert [(t["correct"], t["error"]) for t in added] == [(False, "knees_caving")]
     option = page.locator("#template-filter option[value=ui_upload]")
@@ -454,9 +437,7 @@ def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
     page.set_input_files("#score input[type=file]", str(squats))
     page.click("#score button[type=submit]")
     rows = page.locator("#scored tbody tr")
-    page.wait_for_function(
-        "document.querySelectorAll('#scored tbody tr').length === 2", timeout=TIMEOUT_MS
-    )
+    page.wait_for_function("document.querySelectorAll('#scored tbody tr').length === 2")
     assert [rows.nth(i).locator("td").nth(1).text_content() for i in range(2)] == [
         "deep squat",
         "deep squat",
@@ -478,7 +459,6 @@ def test_a_source_with_a_camera_shows_its_picture_and_the_simulator_none(server,
     try:
         page.wait_for_function(
             "() => !$('camera').classList.contains('hidden') && $('camera').naturalWidth === 320",
-            timeout=TIMEOUT_MS,
         )
         page.wait_for_timeout(500)
         screenshot(page, "dashboard-camera")
@@ -488,17 +468,17 @@ def test_a_source_with_a_camera_shows_its_picture_and_the_simulator_none(server,
         page.click("#camera-toggle")
     finally:
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
-    page.wait_for_function("() => $('camera').classList.contains('hidden')", timeout=TIMEOUT_MS)
+    page.wait_for_function("() => $('camera').classList.contains('hidden')")
     assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
 
 
 def test_api_docs_and_the_viser_client_load_offline(server, page):
     page.goto(f"{server}/docs")
-    page.locator(".opblock").first.wait_for(timeout=TIMEOUT_MS)
+    page.locator(".opblock").first.wait_for()
     screenshot(page, "docs")
     port = httpx.get(f"{server}/api/status").json()["viser_port"]
     page.goto(f"http://127.0.0.1:{port}/")
-    page.locator("canvas").first.wait_for(timeout=TIMEOUT_MS)
+    page.locator("canvas").first.wait_for()
     assert not page.blocked, f"a page reached outside: {page.blocked}"
 
 
@@ -521,7 +501,7 @@ def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_
     page.set_viewport_size({"width": 400, "height": 860})
     for path in ("/", "/coach"):
         page.goto(f"{server}{path}")
-        page.wait_for_function("document.getElementById('avatar').src !== ''", timeout=TIMEOUT_MS)
+        page.wait_for_function("document.getElementById('avatar').src !== ''")
         assert page.evaluate("document.documentElement.scrollWidth") <= 400, path
         frame = page.locator("#avatar")
         assert frame.evaluate("f => f.offsetWidth") >= 576, path  # what viser lays out for
@@ -529,9 +509,7 @@ def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_
         # the history's export links and the templates' Delete were out of sight, in boxes
         # that scrolled sideways
         listing = "#sessions" if path == "/" else "#templates"
-        page.wait_for_function(
-            f"document.querySelectorAll('{listing} tbody tr').length > 0", timeout=TIMEOUT_MS
-        )
+        page.wait_for_function(f"document.querySelectorAll('{listing} tbody tr').length > 0")
         box = page.locator(listing).locator("xpath=..")
         assert box.evaluate("e => e.scrollWidth <= e.clientWidth"), f"{listing} scrolls"
     screenshot(page, "coach-phone")
@@ -548,7 +526,6 @@ def test_the_source_picker_shows_the_running_source_after_a_reload(server, page)
         page.goto(server)
         page.wait_for_function(
             "() => document.getElementById('exercise-select').options.length > 0",
-            timeout=TIMEOUT_MS,
         )
         shown = page.evaluate(
             "() => { const f = document.getElementById('picker').elements;"
@@ -566,7 +543,6 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
     page.goto(server)
     page.wait_for_function(
         "() => document.getElementById('exercise-select').options.length > 0",
-        timeout=TIMEOUT_MS,
     )
     try:
         page.select_option("#exercise-select", "shoulder_press")
@@ -575,14 +551,12 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
         page.wait_for_function(
             "() => document.querySelector('[data-testid=framing]').textContent"
             ".startsWith('Step back: your ')",
-            timeout=TIMEOUT_MS,
         )
         assert page.locator("[data-testid=framing]").is_visible()
         assert "1.5 m" in page.locator("#source-label").text_content()
         page.wait_for_function(  # and the reps say what they were judged without
             "() => [...document.querySelectorAll('#cues li')].some((li) => li.textContent"
             ".startsWith('Judged without your ') && li.textContent.includes('hands'))",
-            timeout=TIMEOUT_MS,
         )
         page.evaluate("window.scrollTo(0, 0)")
         screenshot(page, "dashboard-step-back")
@@ -590,5 +564,4 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
     page.wait_for_function(
         "() => document.querySelector('[data-testid=framing]').classList.contains('hidden')",
-        timeout=TIMEOUT_MS,
     )
