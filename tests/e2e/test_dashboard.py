@@ -270,22 +270,38 @@ def _exports_from_the_history(server, page) -> None:
     assert [r["id"] for r in exported["reps"]][: len(stored)] == stored  # nothing lost on the way
 
 
+# Every text the state pill and the banner show, in order, in window.shown: a stall of a few
+# seconds can come and go while a page drawn without a GPU is blocked (for 20 s here, with
+# both cores busy), and a wait for it to be on the page now would miss it.
+RECORD_STATE_TEXTS = """
+window.shown = [];
+addEventListener("DOMContentLoaded", () => {
+  for (const id of ["state", "banner"]) {
+    const element = document.getElementById(id);
+    const record = () => window.shown.push(`${id}: ${element.textContent}`);
+    const what = { childList: true, characterData: true, subtree: true };
+    new MutationObserver(record).observe(element, what);
+  }
+});
+"""
+
+
 def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
+    page.add_init_script(RECORD_STATE_TEXTS)
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
     )
     fault = {"kind": "sim", "fault": {"kind": "stall", "after": 15, "seconds": 8.0}}
     httpx.post(f"{server}/api/source", json=fault).raise_for_status()
+    stalled = "shown.findIndex((s) => s.startsWith('state: ') && s.includes('stalled'))"
+    page.wait_for_function(f"() => {stalled} >= 0")
     page.wait_for_function(
-        "() => document.querySelector('[data-testid=state]').textContent.includes('stalled')",
+        "() => shown.some((s) => s.startsWith('banner: ') && s.includes('No frame'))"
     )
+    screenshot(page, "dashboard-stalled")  # still stalled unless the page was slow to say so
     page.wait_for_function(
-        "() => document.querySelector('[data-testid=banner]').textContent.includes('No frame')"
-    )
-    screenshot(page, "dashboard-stalled")
-    page.wait_for_function(
-        "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
+        f"() => shown.slice({stalled}).some((s) => s.startsWith('state: ') && s.includes('live'))"
     )
     page.locator("[data-testid=banner]").wait_for(state="hidden")
     httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
