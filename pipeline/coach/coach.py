@@ -295,23 +295,22 @@ class Coach:
         """The exercise models, refreshed whenever the library changed on disk: only the
         exercises whose templates changed are refitted (features are cached per template),
         then the separations between exercises, which depend on all of them."""
-        if self.library is None:
+        if not self.stale:
             return self._models
         version = self.library.version
-        if version != self._version:
-            models = {}
-            for name in self.library.exercises():
-                templates = self.library.templates(name)
-                old = self._models.get(name)
-                if old is not None and old.templates == templates:
-                    models[name] = old
-                    continue
-                values = [self._template_features(t) for t in templates]
-                models[name] = build_model(name, templates, values, self.config)
-            known = {t.id for t in self.library.templates()}
-            self._features = {k: v for k, v in self._features.items() if k in known}
-            _set_separations(models, self.config)
-            self._models, self._version = models, version
+        models = {}
+        for name in self.library.exercises():
+            templates = self.library.templates(name)
+            old = self._models.get(name)
+            if old is not None and old.templates == templates:
+                models[name] = old
+                continue
+            values = [self._template_features(t) for t in templates]
+            models[name] = build_model(name, templates, values, self.config)
+        known = {t.id for t in self.library.templates()}
+        self._features = {k: v for k, v in self._features.items() if k in known}
+        _set_separations(models, self.config)
+        self._models, self._version = models, version
         return self._models
 
     @property
