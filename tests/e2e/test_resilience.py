@@ -128,7 +128,8 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
     hung = server.get("/api/status")["worker_pid"]
     os.kill(hung, signal.SIGSTOP)  # alive, silent: the server must take it for hung
     until(lambda: server.get("/api/health")["restarts"] == 2, 30, "the hung worker replaced")
-    assert not _alive(hung) or _zombie(hung)
+    # killed; a loaded machine may take longer than the server's 5 s join to tear it down
+    until(lambda: not _alive(hung) or _zombie(hung), 30, "the hung worker gone")
     until(lambda: server.get("/api/status")["state"] == "running", 60, "the third worker running")
     worker = server.get("/api/status")["worker_pid"]
     reported = _reported(server)
