@@ -70,18 +70,29 @@ def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.n
     for line_no, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
-        fields = split_fields(line)
+        fields = line.split(",")  # as split_fields, but unstripped: float() strips itself
+        if len(fields) > 1 and not fields[-1].strip():
+            fields.pop()
         if len(fields) != n_columns:
             raise SequenceFormatError(
                 f"expected {n_columns} columns, found {len(fields)}", source=source, line=line_no
             )
-        rows.append(
-            [
-                parse_number(f, source=source, line=line_no, column=c)
-                for c, f in enumerate(fields, start=1)
-            ]
-        )
+        rows.append(_parse_row(fields, source=source, line=line_no))
         line_numbers.append(line_no)
     if not rows:
         raise SequenceFormatError("no data rows (empty file)", source=source)
     return np.array(rows, dtype=np.float64), np.array(line_numbers)
+
+
+def _parse_row(fields: list[str], *, source: Path, line: int) -> list[float]:
+    """One row's numbers. ``float`` itself takes surrounding spaces and 'nan' in any case,
+    so a row of plain numbers needs one call per field (UI-PRMD's 1000 files, 10.6 million
+    numbers: 25 → 6 s); only a row it refuses (an empty field, or a real error) goes
+    through :func:`parse_number`, which says which field is wrong."""
+    try:
+        return [float(f) for f in fields]
+    except ValueError:
+        return [
+            parse_number(f.strip(), source=source, line=line, column=c)
+            for c, f in enumerate(fields, start=1)
+        ]
