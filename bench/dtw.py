@@ -7,10 +7,12 @@ frames, 30 channels, smooth rep-like curves):
 - the median time per call of ``paper_dtw`` and ``aligned_dtw``, beside dtaidistance's own C
   routines on the same pairs as the same-process reference (``dtw.distance_fast`` once per
   channel with |x − y|, no path; ``dtw_ndim.distance_fast`` on the weighted channels);
-- the own compiled kernel (``_dp``, the fallback for NaN) against the dtaidistance routines the
-  public functions call when there is no NaN, on the same NaN-free pairs, and both public
-  functions on the same pairs with a few missing values (the pathological input: that is
-  when the fallback runs);
+- the own compiled kernels against dtaidistance's C on the same NaN-free pairs: the paper's
+  30 channels in one pass (``_dp``, which ``paper_dtw`` uses for a channel with NaN) against
+  ``warping_path`` per channel (what it uses otherwise), and one joint path (the cost matrix
+  by matrix products and ``_path_kernel``, what ``aligned_dtw`` uses for every pair) against
+  ``warping_path_ndim`` (what it used until session 33); and both public functions on the
+  same pairs with a few missing values;
 - scoring one rep against 50 templates (10 synthetic exercises that share a common movement,
   × 5 time-warped, noisy templates each): ``nearest`` (screen + ≤ 8 alignments with early
   abandoning) plus the paper's value of the nearest, the same with a few missing values,
@@ -39,7 +41,14 @@ from collections.abc import Callable
 import numpy as np
 from dtaidistance import dtw, dtw_cc, dtw_ndim
 
-from pipeline.coach.dtw import _backtrack, _dp, aligned_dtw, nearest, paper_dtw
+from pipeline.coach.dtw import (
+    _dp,
+    _path_kernel,
+    _squared_cost,
+    aligned_dtw,
+    nearest,
+    paper_dtw,
+)
 
 CHANNELS = 30
 
@@ -103,13 +112,11 @@ def main() -> None:
 
     def own_paper(i: int) -> None:
         a, b = pairs[i]
-        _dp(np.abs(a[:, None, :] - b[None, :, :]), None, np.inf, keep=False)
+        _dp(np.abs(a[:, None, :] - b[None, :, :]), None, np.inf)
 
     def own_aligned(i: int) -> None:
         a, b = pairs[i]
-        cost = ((a[:, None, :] - b[None, :, :]) ** 2 @ wn)[:, :, None]
-        _, _, acc = _dp(cost, None, np.inf, keep=True)
-        _backtrack(acc[:, :, 0], len(a), len(b))
+        _path_kernel(_squared_cost(a, b, wn), -len(b), len(a), np.inf)
 
     idx = [(i, None) for i in range(n_pairs)]
     result: dict[str, object] = {

@@ -16,10 +16,13 @@ from numba import njit
 from numba.core.errors import NumbaWarning
 
 
-def cached_jit(fn: Callable) -> Callable:
-    """``njit(cache=True)(fn)``, or uncached where numba has nowhere to keep its cache."""
+def cached_jit(fn: Callable | None = None, **options: object) -> Callable:
+    """``njit(cache=True, **options)(fn)``, or uncached where numba has nowhere to keep its
+    cache; ``@cached_jit(fastmath=...)`` passes numba's options on."""
+    if fn is None:
+        return lambda f: cached_jit(f, **options)
     try:
-        return njit(cache=True)(fn)
+        return njit(cache=True, **options)(fn)
     except RuntimeError:  # numba: "cannot cache function …: no locator available"
         warnings.warn(
             f"no writable numba cache (set NUMBA_CACHE_DIR): {fn.__qualname__} is compiled "
@@ -27,4 +30,4 @@ def cached_jit(fn: Callable) -> Callable:
             NumbaWarning,
             stacklevel=2,
         )
-        return njit(fn)
+        return njit(**options)(fn)

@@ -41,27 +41,31 @@ Conventions shared by both:
   touches that frame; a channel all-NaN in either input gets weight 0 and the others are
   renormalised; when no channel is left the value is NaN and ``valid`` is False, never an
   exception. dtaidistance's C kernels let NaN poison the result (they return inf), so a
-  channel (paper) or a pair (aligned) with NaN among its used values goes through
-  :func:`_dp`, an anti-diagonal dynamic programme with the same recursion and rule,
-  compiled with numba (:mod:`pipeline.jit`). On the same NaN-free pairs (30–180 frames,
-  30 channels) ``bench/dtw.py`` measured it at 1.4 against dtaidistance's 2.1 ms for the
-  paper's 30 channels (batched in one pass) and 0.72 against 0.12 ms for one joint path
-  (the cost matrix and the path's read-back are NumPy around it), so it stays the
-  fallback. As NumPy steps per anti-diagonal it took 4.2-5.7 and 2.3-3.3 ms, and the
-  lift's gappy reps in ``kinefit eval sim`` took 0.06 s to recognise (median; p95 0.15 s),
-  now 0.022 s (p95 0.028 s), with :func:`_squared_cost`'s matrix products too.
+  channel of :func:`paper_dtw` with NaN among its values goes through :func:`_dp`, an
+  anti-diagonal dynamic programme with the same recursion and rule, compiled with numba
+  (:mod:`pipeline.jit`); on NaN-free pairs (30–180 frames, 30 channels) ``bench/dtw.py``
+  measured it at 1.4 against dtaidistance's 2.1 ms for the paper's 30 channels in one pass
+  (5.3 against 5.8 ms in session 33): close, so the C routine stays the rule there.
+- :func:`aligned_dtw` takes its per-step costs from matrix products
+  (:func:`_squared_cost`) and its path from :func:`_path_kernel`, compiled, NaN or not.
+  Until session 33 a NaN-free pair went through dtaidistance's ``warping_path_ndim``,
+  whose sum over the channels per cell took ~0.9 ms a pair (100 × 110 frames, 45
+  channels, on a slow day here) against ~0.3 ms for costs and path now, with the same
+  paths (600 random pairs with and without gaps and bands) and values equal to rounding.
+  Building a coach over UI-PRMD's 400 references took 41 s, 20 s now, with the screen
+  below compiled too.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
   because no path is longer than n + m − 1 cells; every path visits one of any two
-  consecutive anti-diagonals and costs are ≥ 0, so once the smallest accumulated cost on
-  two consecutive anti-diagonals exceeds that, the pair is dropped (dtaidistance gets the
-  same threshold on D as ``max_dist`` and prunes in C). The result is ``inf`` exactly when
-  the value exceeds ``max_value``.
+  consecutive anti-diagonals (and every row) and costs are ≥ 0, so once the smallest
+  accumulated cost on two consecutive anti-diagonals (:func:`_dp`) or on one row
+  (:func:`_path_kernel`) exceeds that, the pair is dropped. The result is ``inf`` exactly
+  when the value exceeds ``max_value``.
 
 Fast path, :func:`nearest`: every template is first screened by dependent DTW between rep
-and template both resampled to 32 frames (a linear time stretch; 32×32 cells in C, about
-25 µs a template), then only the ``keep`` best-screened are aligned, in screen order, each
-abandoned as soon as it cannot beat the k-th best so far; candidates with missing values
-go through :func:`_dp`. A Euclidean screen of the resampled sequences was
+and template both resampled to 32 frames (a linear time stretch; 32×32 cells, all
+templates in one compiled call, :func:`_screen_kernel`), then only the ``keep``
+best-screened are aligned, in screen order, each abandoned as soon as it cannot beat the
+k-th best so far. A Euclidean screen of the resampled sequences was
 tried first and dropped: on synthetic exercises that share most of their movement it missed
 the DTW-nearest template for 10–50 % of reps even at ``keep`` = 16, the DTW screen for
 none at ``keep`` = 8. A template outside the ``keep`` ranks is never aligned;
@@ -69,7 +73,8 @@ none at ``keep`` = 8. A template outside the ``keep`` ranks is never aligned;
 Measured there (one core): a rep against 50 templates, nearest plus the paper's value of
 it, 5.4 ms median (8.2 ms worst of 40 reps), 6.6 ms (9.9 ms worst) with a few missing
 values (19-23 ms before the kernel was compiled); ``paper_dtw`` against all 50 takes
-108 ms, so the paper's value is for the nearest candidates, not for the search.
+108 ms, so the paper's value is for the nearest candidates, not for the search (session
+20's machine; on session 33's, about 3× slower that day, see the README).
 
 Input is checked once by the public functions (``ValueError`` quoting the shapes); the
 private kernels assume checked, C-contiguous float64 input.
@@ -391,7 +396,7 @@ def _paper(a: np.ndarray, b: np.ndarray, w: np.ndarray, band: tuple[int, int] | 
     if with_gaps.size:
         cost = np.abs(a[:, None, with_gaps] - b[None, :, with_gaps])
         cost[np.isnan(cost)] = 0.0
-        total, length, _ = _dp(cost, band, math.inf, keep=False)
+        total, length = _dp(cost, band, math.inf)
         per[with_gaps] = total / length
     return PaperDTW(float(wn[used] @ per[used]), per, wn, True)
 
@@ -411,24 +416,10 @@ def _aligned(
     used = np.flatnonzero(wn > 0)
     au, bu, wu = a[:, used], b[:, used], wn[used]
     limit = math.inf if max_value is None else max_value * (n + m - 1) * _ABANDON_SLACK
-    if np.isnan(au).any() or np.isnan(bu).any():
-        total, _, acc = _dp(_squared_cost(au, bu, wu)[:, :, None], band, limit, keep=True)
-        if not np.isfinite(total[0]):
-            return _abandoned(wn)
-        path = _backtrack(acc[:, :, 0], n, m)
-    else:
-        scale = np.sqrt(wu)
-        steps, dist = dtw_cc.warping_path_ndim(  # its C code assumes C order
-            np.ascontiguousarray(au * scale),
-            np.ascontiguousarray(bu * scale),
-            ndim=len(used),
-            include_distance=True,
-            window=_dtai_window(band, n, m),
-            max_dist=0.0 if math.isinf(limit) else math.sqrt(limit),
-        )
-        if not np.isfinite(dist):
-            return _abandoned(wn)
-        path = np.asarray(steps, dtype=np.int64)
+    lo_band, hi_band = (-m, n) if band is None else band
+    path = _path_kernel(_squared_cost(au, bu, wu), lo_band, hi_band, limit)
+    if not len(path):
+        return _abandoned(wn)
     diff = a[path[:, 0]] - b[path[:, 1]]
     present = ~np.isnan(diff)
     diff0 = np.where(present, diff, 0.0)
@@ -447,15 +438,58 @@ def _squared_cost(au: np.ndarray, bu: np.ndarray, wu: np.ndarray) -> np.ndarray:
     """(n, m) Σ_j w_j (a_ij − b_kj)² over the channels present in both frames.
 
     Expanded as Σ w a² [b seen] + Σ w b² [a seen] − 2 Σ w a b with missing values as 0:
-    three (n, C) × (C, m) matrix products instead of an (n, m, C) array. On the lift's
+    matrix products instead of an (n, m, C) array or a sum over C per cell. On the lift's
     gappy reps (120 frames, 45 channels) that array made recognition take 0.17 s, two
-    thirds of it here. Rounding can leave a cell a few 1e-16 below 0, so it is clipped."""
+    thirds of it here; dtaidistance's per-cell sum took ~0.8 ms a pair (100 × 110 frames,
+    45 channels) where the products take ~0.1 ms. Rounding can leave a cell a few 1e-16
+    below 0, so it is clipped."""
     a_seen, b_seen = ~np.isnan(au), ~np.isnan(bu)
+    if a_seen.all() and b_seen.all():
+        cost = ((au * au) @ wu)[:, None] + ((bu * bu) @ wu)[None, :]
+        cost -= 2.0 * (au * wu) @ bu.T
+        return np.maximum(cost, 0.0, out=cost)
     a0, b0 = np.where(a_seen, au, 0.0), np.where(b_seen, bu, 0.0)
     cost = (a0 * a0 * wu) @ b_seen.T.astype(np.float64)
     cost += a_seen.astype(np.float64) @ (b0 * b0 * wu).T
     cost -= 2.0 * (a0 * wu) @ b0.T
     return np.maximum(cost, 0.0, out=cost)
+
+
+@cached_jit
+def _path_kernel(cost: np.ndarray, lo_band: int, hi_band: int, limit: float) -> np.ndarray:
+    """The warping path through ``cost`` (n, m) within lo_band ≤ i − j ≤ hi_band, by the
+    module's tie rule; empty when abandoned: every path crosses every row, so once a row's
+    smallest accumulated cost exceeds ``limit`` the total does too. Row by row, the
+    accumulated matrix kept for the path's read-back, which is compiled too (in Python
+    its ~200 steps cost more than the matrix)."""
+    n, m = cost.shape
+    acc = np.full((n + 1, m + 1), np.inf)
+    acc[0, 0] = 0.0
+    for i in range(n):
+        row_min = np.inf
+        for j in range(max(0, i - hi_band), min(m - 1, i - lo_band) + 1):
+            value = min(acc[i, j], acc[i + 1, j], acc[i, j + 1]) + cost[i, j]
+            acc[i + 1, j + 1] = value
+            row_min = min(row_min, value)
+        if row_min > limit:
+            return np.zeros((0, 2), np.int64)
+    if not acc[n, m] <= limit:
+        return np.zeros((0, 2), np.int64)
+    path = np.empty((n + m - 1, 2), np.int64)
+    i, j, k = n - 1, m - 1, 0
+    while True:
+        path[k, 0], path[k, 1] = i, j
+        k += 1
+        if i == 0 and j == 0:
+            break
+        diag, left, up = acc[i, j], acc[i + 1, j], acc[i, j + 1]
+        if diag <= left and diag <= up:
+            i, j = i - 1, j - 1
+        elif left <= up:
+            j -= 1
+        else:
+            i -= 1
+    return path[:k][::-1].copy()
 
 
 def _abandoned(wn: np.ndarray) -> Alignment:
@@ -479,31 +513,82 @@ def _resample(x: np.ndarray, n: int) -> np.ndarray:
 
 def _screen(a: np.ndarray, templates: list[np.ndarray], w: np.ndarray) -> np.ndarray:
     """(N,) dependent-DTW distance √D between ``a`` and each template, both resampled to
-    :data:`SCREEN_FRAMES` frames and scaled by √w, in C. A value still missing after
-    resampling is copied from the other sequence at the same relative time (0 when both
-    miss it), so it contributes nothing, as in the full measures."""
+    :data:`SCREEN_FRAMES` frames and scaled by √w. A value still missing after resampling
+    is copied from the other sequence at the same relative time (0 when both miss it), so
+    it contributes nothing, as in the full measures.
+
+    One compiled call for all templates (:func:`_screen_kernel`): resampling each template
+    with NumPy and calling dtaidistance per template cost ~0.3 ms a template in Python
+    steps, more than the 32 × 32 cells themselves (a coach of UI-PRMD's 400 references
+    took 19 of its 36 s to build here; a rep's recognition among them 0.1 s)."""
     used = np.flatnonzero(w > 0)
-    every = len(used) == len(w)
     scale = np.sqrt(w[used])
-    rep = _resample(a if every else a[:, used], SCREEN_FRAMES) * scale
+    rep = _resample(a[:, used], SCREEN_FRAMES) * scale
+    lengths = np.array([len(t) for t in templates], dtype=np.int64)
+    starts = np.concatenate(([0], np.cumsum(lengths)))
     out = np.empty(len(templates))
-    for i, t in enumerate(templates):
-        x, y = rep, _resample(t if every else t[:, used], SCREEN_FRAMES) * scale
-        if np.isnan(x).any() or np.isnan(y).any():
-            x = np.where(np.isnan(x), y, x)
-            y = np.where(np.isnan(y), x, y)
-            x, y = np.where(np.isnan(x), 0.0, x), np.where(np.isnan(y), 0.0, y)
-        out[i] = dtw_cc.distance_ndim(np.ascontiguousarray(x), np.ascontiguousarray(y))
+    _screen_kernel(rep, np.concatenate(templates), starts, used, scale, out)
     return out
+
+
+@cached_jit(fastmath={"reassoc", "contract"})
+def _screen_kernel(
+    rep: np.ndarray,
+    flat: np.ndarray,
+    starts: np.ndarray,
+    used: np.ndarray,
+    scale: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`_screen` for templates stacked in ``flat``, template t in rows starts[t] to
+    starts[t + 1]: each resampled as :func:`_resample` does (the same arithmetic), filled,
+    and compared as dtaidistance's ``distance_ndim`` (squared differences summed over the
+    channels in order, the same recursion), so the values are those of the NumPy version."""
+    frames, channels = rep.shape
+    x, y = np.empty((frames, channels)), np.empty((frames, channels))
+    acc = np.empty((frames + 1, frames + 1))
+    for t in range(len(starts) - 1):
+        first, m = starts[t], starts[t + 1] - starts[t]
+        step = (m - 1) / (frames - 1)
+        for k in range(frames):
+            at = k * step if k < frames - 1 else float(m - 1)
+            i0 = min(int(at), m - 2)
+            f = at - i0
+            for c in range(channels):
+                lo, hi = flat[first + i0, used[c]], flat[first + i0 + 1, used[c]]
+                v = (1.0 - f) * lo + f * hi
+                if np.isnan(v):
+                    if np.isnan(lo) and not np.isnan(hi) and f > 0:
+                        v = hi
+                    elif np.isnan(hi) and not np.isnan(lo) and f < 1:
+                        v = lo
+                v *= scale[c]
+                r = rep[k, c]
+                if np.isnan(r) and np.isnan(v):
+                    x[k, c], y[k, c] = 0.0, 0.0
+                elif np.isnan(r):
+                    x[k, c], y[k, c] = v, v
+                elif np.isnan(v):
+                    x[k, c], y[k, c] = r, r
+                else:
+                    x[k, c], y[k, c] = r, v
+        acc[:, :] = np.inf
+        acc[0, 0] = 0.0
+        for i in range(frames):
+            for j in range(frames):
+                cell = 0.0
+                for c in range(channels):
+                    e = x[i, c] - y[j, c]
+                    cell += e * e
+                acc[i + 1, j + 1] = cell + min(acc[i, j], acc[i, j + 1], acc[i + 1, j])
+        out[t] = math.sqrt(acc[frames, frames])
 
 
 def _dp(
     cost: np.ndarray,
     band: tuple[int, int] | None,
     limit: float,
-    *,
-    keep: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+) -> tuple[np.ndarray, np.ndarray]:
     """DTW over B cost matrices at once, one anti-diagonal d = i + j at a time.
 
     Parameters
@@ -514,9 +599,6 @@ def _dp(
     limit : float
         Abandon (return inf totals) once every matrix's accumulated cost on two consecutive
         anti-diagonals exceeds it.
-    keep : bool
-        Keep the whole accumulated matrix (for :func:`_backtrack`), else only three
-        anti-diagonals.
 
     Returns
     -------
@@ -524,9 +606,6 @@ def _dp(
         D, the accumulated cost at the end cell (n − 1, m − 1); inf when abandoned.
     length : ndarray (B,)
         K, the cells on the path the tie rule picks (diagonal, then j − 1, then i − 1).
-    acc : ndarray (n + m + 1, n + 1, B) or None
-        With ``keep``: acc[d + 2, i + 1] = accumulated cost at (i, d − i), inf outside; row
-        0 holds the virtual origin (−1, −1) = 0.
 
     Every cell of one anti-diagonal depends only on the two before it, so the cells are
     visited anti-diagonal by anti-diagonal (what the abandoning rule reads) in
@@ -535,21 +614,23 @@ def _dp(
     """
     n, m, nb = cost.shape
     lo_band, hi_band = (-m, n) if band is None else band
-    acc = np.full((n + m + 1 if keep else 3, n + 1, nb), math.inf)
+    acc = np.full((3, n + 1, nb), math.inf)
     acc[0, 0] = 0.0
     total, path_length = np.full(nb, math.inf), np.zeros(nb)
     cost = np.ascontiguousarray(cost, dtype=np.float64)
-    if _dp_kernel(cost, lo_band, hi_band, limit, keep, acc, total, path_length):
-        return np.full(nb, math.inf), np.zeros(nb), None
-    return total, path_length, acc if keep else None
+    if _dp_kernel(cost, lo_band, hi_band, limit, acc, total, path_length):
+        return np.full(nb, math.inf), np.zeros(nb)
+    return total, path_length
 
 
 @functools.cache
 def warm_up() -> None:
-    """Compile (or load from numba's cache) :func:`_dp`'s kernel once per process, on a
-    2 × 2 problem, when a coach is built: else the first rep with a missing value pays it
-    (~0.2 s from the cache, ~3 s after an install), and a live rep's result comes late."""
-    _dp(np.zeros((2, 2, 1)), None, math.inf, keep=True)
+    """Compile (or load from numba's cache) the kernels once per process, on tiny
+    problems, when a coach is built: else the first rep pays it (~0.2 s from the cache,
+    seconds after an install), and a live rep's result comes late."""
+    _dp(np.zeros((2, 2, 1)), None, math.inf)
+    _path_kernel(np.zeros((2, 2)), -2, 2, math.inf)
+    _screen(np.zeros((2, 1)), [np.zeros((2, 1))], np.ones(1))
 
 
 @cached_jit
@@ -558,25 +639,21 @@ def _dp_kernel(
     lo_band: int,
     hi_band: int,
     limit: float,
-    keep: bool,
     acc: np.ndarray,
     total: np.ndarray,
     path_length: np.ndarray,
 ) -> bool:
     """:func:`_dp`'s loop, compiled: as NumPy steps per anti-diagonal it cost ~3 ms for
     one 120 × 120 path (per-step overhead), which made a gappy rep's recognition 0.06 s.
-    Fills ``acc`` (row d + 2 for anti-diagonal d, or d mod 3 without ``keep``; cell i of it
-    at i + 1), ``total`` and ``path_length`` in place; True when abandoned."""
+    Fills ``acc`` (row d mod 3 for anti-diagonal d; cell i of it at i + 1), ``total`` and
+    ``path_length`` in place; True when abandoned."""
     n, m, nb = cost.shape
-    rows = acc.shape[0]
     length = np.zeros((3, n + 1, nb))
     last_min = np.full(nb, np.inf)
     now_min = np.empty(nb)
     for d in range(n + m - 1):
-        r, r1, r2 = (d + 2) % rows, (d + 1) % rows, d % rows
-        q, q1, q2 = (d + 2) % 3, (d + 1) % 3, d % 3
-        if not keep:
-            acc[r] = np.inf
+        r, r1, r2 = (d + 2) % 3, (d + 1) % 3, d % 3
+        acc[r] = np.inf
         lo = max(0, d - m + 1, -((-(d + lo_band)) // 2))
         hi = min(n - 1, d, (d + hi_band) // 2)
         if lo > hi:
@@ -591,33 +668,17 @@ def _dp_kernel(
                 value = min(diag, low) + cost[i, j, b]
                 acc[r, i + 1, b] = value
                 if diag <= low:
-                    came = length[q2, i, b]
+                    came = length[r2, i, b]
                 elif left <= up:
-                    came = length[q1, i + 1, b]
+                    came = length[r1, i + 1, b]
                 else:
-                    came = length[q1, i, b]
-                length[q, i + 1, b] = came + 1.0
+                    came = length[r1, i, b]
+                length[r, i + 1, b] = came + 1.0
                 now_min[b] = min(now_min[b], value)
         if d == n + m - 2:
-            total[:], path_length[:] = acc[r, n], length[q, n]
+            total[:], path_length[:] = acc[r, n], length[r, n]
         if limit < np.inf:
             if np.all(np.minimum(now_min, last_min) > limit):
                 return True
             last_min[:] = now_min
     return False
-
-
-def _backtrack(acc: np.ndarray, n: int, m: int) -> np.ndarray:
-    """The path through ``_dp``'s kept matrix (one batch column), by the same tie rule."""
-    i, d = n - 1, n + m - 2
-    cells: list[tuple[int, int]] = []
-    while d >= 0:
-        cells.append((i, d - i))
-        diag, left, up = acc[d, i], acc[d + 1, i + 1], acc[d + 1, i]
-        if diag <= left and diag <= up:
-            i, d = i - 1, d - 2
-        elif left <= up:
-            d -= 1
-        else:
-            i, d = i - 1, d - 1
-    return np.array(cells[::-1], dtype=np.int64)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.coach.dtw import aligned_dtw, nearest, paper_dtw, resample
+from pipeline.coach.dtw import SCREEN_FRAMES, _screen, aligned_dtw, nearest, paper_dtw, resample
 
 INF = math.inf
 
@@ -290,6 +290,30 @@ def test_resample_leaves_out_a_missing_neighbour():
     out = resample(seq, 11)[:, 0]  # samples at 0, 0.5, 1, 1.5, …, 5
     np.testing.assert_array_equal(np.isnan(out), [0, 0, 1, 0, 0, 0, 1, 1, 1, 0, 0])
     assert out[1] == 0 and out[3] == 2 and out[9] == 5 and out[10] == 5
+
+
+def _ref_screen(a, b, w):
+    """√D of dependent DTW between the two resampled to the screen's length and scaled by
+    √w, a value missing in one taken from the other (0 where both miss it)."""
+    x, y = (resample(s, SCREEN_FRAMES) * np.sqrt(w) for s in (a, b))
+    x, y = np.where(np.isnan(x), y, x), np.where(np.isnan(y), x, y)
+    x, y = np.nan_to_num(x), np.nan_to_num(y)
+    cost = [[float(((xi - yj) ** 2).sum()) for yj in y] for xi in x]
+    return math.sqrt(_reference(cost, None)[0])
+
+
+@pytest.mark.parametrize("with_gaps", [False, True])
+def test_the_screen_matches_its_brute_force_definition(with_gaps):
+    rng = np.random.default_rng(5)
+    rep = _curve(70, phase=0.4)
+    templates = [_curve(int(rng.integers(2, 150)), phase=p) for p in rng.uniform(0, 3, 9)]
+    w = np.array([0.5, 0.0, 2.0])  # a channel left out by its weight
+    if with_gaps:
+        for seq in (rep, *templates):
+            seq[rng.random(seq.shape) < 0.2] = np.nan
+        templates[0][:, 2] = np.nan  # a channel one template never has
+    expected = [_ref_screen(rep[:, [0, 2]], t[:, [0, 2]], w[[0, 2]]) for t in templates]
+    np.testing.assert_allclose(_screen(rep, templates, w), expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize("with_gaps", [False, True])
