@@ -35,6 +35,7 @@ within 0.5 s.
 
 from __future__ import annotations
 
+import statistics
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -116,7 +117,12 @@ class Hysteresis:
         self.remainder = False  # the active rep began at such a dip: the rest of that rep?
 
     def typical_amplitude(self) -> float:
-        return float(np.median(self.amplitudes)) if self.amplitudes and self.adaptive else 0.0
+        """The median of the last reps' amplitudes; asked at every frame, so by
+        ``statistics.median`` (the same value as NumPy's, ~50× quicker on seven numbers:
+        NumPy's took a third of cutting KIMORE's five sets into reps)."""
+        return (
+            float(statistics.median(self.amplitudes)) if self.amplitudes and self.adaptive else 0.0
+        )
 
     def push(self, frame: int, level: float) -> RepSpan | None:
         cfg = self.config
