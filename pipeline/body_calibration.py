@@ -19,6 +19,7 @@ seen for two seconds).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -115,9 +116,12 @@ def observed_lengths(observations: list[Observation], min_confidence: float = 0.
         for obs in observations:
             c = min(obs.confidence[parent], obs.confidence[child])
             if c >= min_confidence:
-                values.append(np.linalg.norm(obs.positions[child] - obs.positions[parent]))
+                bone = obs.positions[child] - obs.positions[parent]
+                values.append(math.sqrt(bone.dot(bone)))  # np.linalg.norm's sum, less its checks
                 weights.append(c)
-        if values:
+        if len(values) == 1:  # the fuser asks for one observation at a time, every frame
+            out[child] = values[0]
+        elif values:
             out[child] = weighted_median(np.array(values), np.array(weights))
     return out
 
