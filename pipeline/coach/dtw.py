@@ -51,7 +51,7 @@ Conventions shared by both:
   Until session 33 a NaN-free pair went through dtaidistance's ``warping_path_ndim``,
   whose sum over the channels per cell took ~0.9 ms a pair (100 × 110 frames, 45
   channels, on a slow day here) against ~0.3 ms for costs and path now, with the same
-  paths (600 random pairs with and without gaps and bands) and values equal to rounding.
+  paths and values (600 random pairs with and without gaps, bands and abandoning).
   Building a coach over UI-PRMD's 400 references took 41 s, 20 s now, with the screen
   below compiled too.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
@@ -440,7 +440,7 @@ def _squared_cost(au: np.ndarray, bu: np.ndarray, wu: np.ndarray) -> np.ndarray:
     Expanded as Σ w a² [b seen] + Σ w b² [a seen] − 2 Σ w a b with missing values as 0:
     matrix products instead of an (n, m, C) array or a sum over C per cell. On the lift's
     gappy reps (120 frames, 45 channels) that array made recognition take 0.17 s, two
-    thirds of it here; dtaidistance's per-cell sum took ~0.8 ms a pair (100 × 110 frames,
+    thirds of it here; dtaidistance's per-cell sum took ~0.9 ms a pair (100 × 110 frames,
     45 channels) where the products take ~0.1 ms. Rounding can leave a cell a few 1e-16
     below 0, so it is clipped."""
     a_seen, b_seen = ~np.isnan(au), ~np.isnan(bu)
