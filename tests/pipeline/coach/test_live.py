@@ -161,21 +161,32 @@ def test_one_persons_kimore_library_counts_an_arm_lift_set_as_arm_lifts(tmp_path
     assert [r.exercise for r in results] == ["kimore_1"] * len(split_reps(lifts))
 
 
-@pytest.mark.parametrize("number", [1, 2, 3, 4, 5])
-def test_one_persons_kimore_library_names_each_sets_reps_its_own_exercise(
-    tmp_path, kimore_dir, number
-):
-    """All five KIMORE sets of one person enrolled as five exercises, each set scored.
-    The trunk-rotation set's reps alternated with pelvis turns (4 of its 9 reps) while its
-    references overlapped each other by up to half; then one, the arms going up before the
-    set, was taken for a pelvis turn, until the segmenter held the trunk's axes at their
-    rest while the trunk turned the other way."""
-    library = TemplateLibrary(tmp_path / "templates", create=True)
-    sets = {n: read_sequence(kimore_dir / f"JointPositionExercise{n}.csv") for n in range(1, 6)}
-    for n, seq in sets.items():
+@pytest.fixture(scope="module")
+def kimore_sets(kimore_dir) -> dict[int, SkeletonSequence]:
+    return {n: read_sequence(kimore_dir / f"JointPositionExercise{n}.csv") for n in range(1, 6)}
+
+
+@pytest.fixture(scope="module")
+def kimore_library(tmp_path_factory, kimore_sets) -> TemplateLibrary:
+    """All five KIMORE sets of one person enrolled as five exercises, once for the module
+    (the enrolment, each set cut into its reps, was most of each test's time)."""
+    library = TemplateLibrary(tmp_path_factory.mktemp("kimore") / "templates", create=True)
+    for n, seq in kimore_sets.items():
         for start, end in split_reps(seq):
             library.add(seq.slice(start, end + 1), f"kimore_{n}", group="kimore-person")
-    names = [r.exercise for r in score_file(Coach(library), sets[number])]
+    return library
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4, 5])
+def test_one_persons_kimore_library_names_each_sets_reps_its_own_exercise(
+    kimore_library, kimore_sets, number
+):
+    """Each set scored against all five KIMORE sets of one person. The trunk-rotation set's
+    reps alternated with pelvis turns (4 of its 9 reps) while its references overlapped
+    each other by up to half; then one, the arms going up before the set, was taken for a
+    pelvis turn, until the segmenter held the trunk's axes at their rest while the trunk
+    turned the other way."""
+    names = [r.exercise for r in score_file(Coach(kimore_library), kimore_sets[number])]
     assert len(names) >= 4
     assert all(name == f"kimore_{number}" for name in names)
 
