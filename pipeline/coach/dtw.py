@@ -541,9 +541,10 @@ def _screen_kernel(
     out: np.ndarray,
 ) -> None:
     """:func:`_screen` for templates stacked in ``flat``, template t in rows starts[t] to
-    starts[t + 1]: each resampled as :func:`_resample` does (the same arithmetic), filled,
-    and compared as dtaidistance's ``distance_ndim`` (squared differences summed over the
-    channels in order, the same recursion), so the values are those of the NumPy version."""
+    starts[t + 1]: each resampled as :func:`_resample` does, filled, and compared as
+    dtaidistance's ``distance_ndim`` (squared differences summed over the channels, the
+    same recursion). The sum may be reassociated (``fastmath`` reassoc, not the NaN
+    flags), so the values equal the per-template NumPy version's to rounding (1e-14)."""
     frames, channels = rep.shape
     x, y = np.empty((frames, channels)), np.empty((frames, channels))
     acc = np.empty((frames + 1, frames + 1))

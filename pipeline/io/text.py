@@ -87,8 +87,9 @@ def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.n
 def _parse_row(fields: list[str], *, source: Path, line: int) -> list[float]:
     """One row's numbers. ``float`` itself takes surrounding spaces and 'nan' in any case,
     so a row of plain numbers needs one call per field (UI-PRMD's 1000 files, 10.6 million
-    numbers: 25 → 6 s); only a row it refuses (an empty field, or a real error) goes
-    through :func:`parse_number`, which says which field is wrong."""
+    numbers: parsing 25 → 7 s under the profiler, loading 16.5 → 12.5 s); only a row it
+    refuses (an empty field, or a real error) goes through :func:`parse_number`, which
+    says which field is wrong."""
     try:
         return [float(f) for f in fields]
     except ValueError:

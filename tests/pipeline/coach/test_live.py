@@ -146,24 +146,24 @@ def test_an_unknown_result_is_returned_but_is_not_a_rep_live_or_in_score_file(tm
     assert [r.exercise for r in score_file(coach, seq)] == ["deep_squat"] * 3
 
 
-def test_one_persons_kimore_library_counts_an_arm_lift_set_as_arm_lifts(tmp_path, kimore_dir):
+@pytest.fixture(scope="module")
+def kimore_sets(kimore_dir) -> dict[int, SkeletonSequence]:
+    return {n: read_sequence(kimore_dir / f"JointPositionExercise{n}.csv") for n in range(1, 6)}
+
+
+def test_one_persons_kimore_library_counts_an_arm_lift_set_as_arm_lifts(tmp_path, kimore_sets):
     """Several detectors propose one rep; a part of it (the arms overhead, as in the trunk
     tilt) must not decide the whole rep's recognition: with the arm lift, trunk tilt and
     pelvis turn enrolled from one person, every rep of the arm-lift set was counted as a
     half-rep of the other two."""
     library = TemplateLibrary(tmp_path / "templates", create=True)
     for number in (1, 2, 4):
-        seq = read_sequence(kimore_dir / f"JointPositionExercise{number}.csv")
+        seq = kimore_sets[number]
         for start, end in split_reps(seq):
             library.add(seq.slice(start, end + 1), f"kimore_{number}", group="kimore-person")
-    lifts = read_sequence(kimore_dir / "JointPositionExercise1.csv")
+    lifts = kimore_sets[1]
     results = score_file(Coach(library), lifts)
     assert [r.exercise for r in results] == ["kimore_1"] * len(split_reps(lifts))
-
-
-@pytest.fixture(scope="module")
-def kimore_sets(kimore_dir) -> dict[int, SkeletonSequence]:
-    return {n: read_sequence(kimore_dir / f"JointPositionExercise{n}.csv") for n in range(1, 6)}
 
 
 @pytest.fixture(scope="module")
