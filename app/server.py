@@ -32,6 +32,13 @@ from app.store import Store
 from pipeline.coach.coach import Coach
 
 STATIC = Path(__file__).resolve().parents[1] / "static"
+# The two pages with the avatar ask to be keyed by origin, not by site. Ports do not make a
+# site, so without this Chromium runs the page and viser's avatar iframe (the same host,
+# another port) in one process, on one main thread. Where WebGL is drawn in software (no
+# GPU) the avatar then took that thread: a click on the coach page waited ~18 s. Keyed by
+# origin, the iframe gets a process of its own and the click takes 0.1 s. The header only
+# forbids ``document.domain``, which the pages do not use.
+PAGE_HEADERS = {"Origin-Agent-Cluster": "?1"}
 
 
 def initial_source(settings: Settings) -> SourceSpec:
@@ -140,11 +147,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.get("/", include_in_schema=False)
     def dashboard() -> FileResponse:
-        return FileResponse(STATIC / "index.html")
+        return FileResponse(STATIC / "index.html", headers=PAGE_HEADERS)
 
     @app.get("/coach", include_in_schema=False)
     def coach_page() -> FileResponse:
-        return FileResponse(STATIC / "coach.html")
+        return FileResponse(STATIC / "coach.html", headers=PAGE_HEADERS)
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     app.openapi = lambda: _with_bearer(app, private=settings.private)

@@ -37,6 +37,12 @@ def test_health_and_openapi_docs_served_locally(client):
     assert "/api/templates" in client.get("/openapi.json").json()["paths"]
 
 
+def test_the_pages_with_the_avatar_ask_to_be_keyed_by_origin(client):
+    """So a browser runs viser's iframe in a process of its own (see tests/e2e)."""
+    for path in ("/", "/coach"):
+        assert client.get(path).headers["origin-agent-cluster"] == "?1", path
+
+
 def test_default_templates_are_enrolled_and_listed(client):
     exercises = {e["name"]: e for e in client.get("/api/exercises").json()}
     for name in ("deep_squat", "shoulder_press", "lateral_raise", "arnold_press", "deadlift"):

@@ -498,6 +498,21 @@ def test_api_docs_and_the_viser_client_load_offline(server, page):
     assert not page.blocked, f"a page reached outside: {page.blocked}"
 
 
+def test_the_avatar_draws_in_a_process_of_its_own(server, page):
+    """Without a GPU the avatar's WebGL is drawn in software. In the page's process it took
+    the page's main thread: a click on the coach page waited ~18 s. The two pages ask to be
+    keyed by origin, so Chromium gives viser's iframe (same host, another port) a process of
+    its own: an out-of-process frame is a target of its own to the DevTools protocol."""
+    port = httpx.get(f"{server}/api/status").json()["viser_port"]
+    devtools = page.context.new_cdp_session(page)
+    for path in ("/", "/coach"):
+        page.goto(f"{server}{path}")
+        page.frame_locator("#avatar").locator("canvas").first.wait_for()
+        targets = devtools.send("Target.getTargets")["targetInfos"]
+        frames = [t["url"] for t in targets if t["type"] == "iframe"]
+        assert f"http://127.0.0.1:{port}/" in frames, (path, targets)
+
+
 def test_every_page_links_every_page_and_a_missing_report_says_how_to_make_one(server, page):
     for path in ("/", "/coach", "/report/"):
         page.goto(f"{server}{path}")
