@@ -19,7 +19,6 @@ seen for two seconds).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -51,6 +50,7 @@ CHAIN_SPREAD = PROPORTION_SPREAD * AVERAGE_LENGTHS[CHAIN[1]] / AVERAGE_CHAIN
 NEW_PERSON_RATIO = 0.25  # observed bones this far off the held ones (median) ...
 NEW_PERSON_FRAMES = 60  # ... for longer than this: another person
 
+BONE_PARENTS, BONE_CHILDREN = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
 LengthSample = tuple[np.ndarray, np.ndarray, np.ndarray]  # lengths, weights, exposures (15,)
 ChainSample = tuple[float, float, float]  # the same for the spine base to head distance
 
@@ -71,8 +71,7 @@ def view_weight(positions: np.ndarray) -> np.ndarray:
     depth errors, a bone square to the view from the precise 2D positions.
     """
     out = np.zeros(len(JOINTS))
-    parents, children = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
-    out[children] = _squareness(positions[parents], positions[children])
+    out[BONE_CHILDREN] = _squareness(positions[BONE_PARENTS], positions[BONE_CHILDREN])
     return out
 
 
@@ -109,20 +108,25 @@ def proportional_lengths(
 
 
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
-    """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen)."""
+    """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen).
+
+    Whole arrays, not a loop per bone and observation: the fuser asks three times a frame.
+    The values are :func:`weighted_median`'s, to the bit (``vecdot`` sums as
+    ``np.linalg.norm`` does for one vector; an unseen length sorts last with no weight)."""
     out = np.full(len(JOINTS), np.nan)
-    for parent, child in BONES:
-        values, weights = [], []
-        for obs in observations:
-            c = min(obs.confidence[parent], obs.confidence[child])
-            if c >= min_confidence:
-                bone = obs.positions[child] - obs.positions[parent]
-                values.append(math.sqrt(bone.dot(bone)))  # np.linalg.norm's sum, less its checks
-                weights.append(c)
-        if len(values) == 1:  # the fuser asks for one observation at a time, every frame
-            out[child] = values[0]
-        elif values:
-            out[child] = weighted_median(np.array(values), np.array(weights))
+    if not observations:
+        return out
+    confidence = np.stack([obs.confidence for obs in observations])
+    positions = np.stack([obs.positions for obs in observations])
+    bone_confidence = np.minimum(confidence[:, BONE_PARENTS], confidence[:, BONE_CHILDREN])
+    bones = positions[:, BONE_CHILDREN] - positions[:, BONE_PARENTS]
+    seen = bone_confidence >= min_confidence
+    lengths = np.where(seen, np.sqrt(np.vecdot(bones, bones)), np.inf)
+    order = np.argsort(lengths, axis=0)
+    cumulative = np.cumsum(np.take_along_axis(np.where(seen, bone_confidence, 0.0), order, 0), 0)
+    middle = np.argmax(cumulative >= 0.5 * cumulative[-1], axis=0)
+    median = np.take_along_axis(np.take_along_axis(lengths, order, 0), middle[None], 0)[0]
+    out[BONE_CHILDREN] = np.where(seen.any(axis=0), median, np.nan)
     return out
 
 

@@ -7,9 +7,11 @@ import pytest
 from pipeline.body_calibration import (
     NEW_PERSON_FRAMES,
     BodyCalibration,
+    observed_lengths,
     pelvis_directions,
     proportional_lengths,
     view_weight,
+    weighted_median,
 )
 from pipeline.kinematics import BodyModel
 from pipeline.observation import Observation
@@ -52,6 +54,35 @@ def test_proportional_lengths_scale_the_average_body_by_the_weighted_ratio():
     np.testing.assert_allclose(
         proportional_lengths(known, trunk_unseen, (chain, 10.0)), 0.95 * average
     )
+
+
+def test_observed_lengths_are_the_weighted_median_of_each_bone_over_the_sources(truth):
+    """Against the definition, bone by bone: one to three sources, some joints unsure or
+    missing (NaN), equal confidences and lengths."""
+    rng = np.random.default_rng(4)
+    for trial in range(300):
+        observations = []
+        for _ in range(1 + trial % 3):
+            positions = truth[trial % len(truth)] + rng.normal(0, 0.02, (15, 3))
+            positions[rng.random(15) < 0.1] = np.nan
+            confidence = rng.choice([0.2, 0.5, 0.7, 0.7, 1.0], 15)
+            observations.append(Observation("s", positions, confidence))
+        if trial % 5 == 0 and len(observations) > 1:  # two sources that agree exactly
+            observations[1] = Observation(
+                "t", observations[0].positions, observations[0].confidence
+            )
+        expected = np.full(15, np.nan)
+        for parent, child in BONES:
+            values, weights = [], []
+            for obs in observations:
+                c = min(obs.confidence[parent], obs.confidence[child])
+                if c >= 0.5:
+                    values.append(np.linalg.norm(obs.positions[child] - obs.positions[parent]))
+                    weights.append(c)
+            if values:
+                expected[child] = weighted_median(np.array(values), np.array(weights))
+        got = observed_lengths(observations)
+        assert np.array_equal(got, expected, equal_nan=True), (trial, got - expected)
 
 
 def test_view_weight_favours_bones_square_to_the_camera():
