@@ -19,6 +19,7 @@ seen for two seconds).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -108,25 +109,20 @@ def proportional_lengths(
 
 
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
-    """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen).
-
-    Whole arrays, not a loop per bone and observation: the fuser asks three times a frame.
-    The values are :func:`weighted_median`'s, to the bit (``vecdot`` sums as
-    ``np.linalg.norm`` does for one vector; an unseen length sorts last with no weight)."""
+    """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen)."""
     out = np.full(len(JOINTS), np.nan)
-    if not observations:
-        return out
-    confidence = np.stack([obs.confidence for obs in observations])
-    positions = np.stack([obs.positions for obs in observations])
-    bone_confidence = np.minimum(confidence[:, BONE_PARENTS], confidence[:, BONE_CHILDREN])
-    bones = positions[:, BONE_CHILDREN] - positions[:, BONE_PARENTS]
-    seen = bone_confidence >= min_confidence
-    lengths = np.where(seen, np.sqrt(np.vecdot(bones, bones)), np.inf)
-    order = np.argsort(lengths, axis=0)
-    cumulative = np.cumsum(np.take_along_axis(np.where(seen, bone_confidence, 0.0), order, 0), 0)
-    middle = np.argmax(cumulative >= 0.5 * cumulative[-1], axis=0)
-    median = np.take_along_axis(np.take_along_axis(lengths, order, 0), middle[None], 0)[0]
-    out[BONE_CHILDREN] = np.where(seen.any(axis=0), median, np.nan)
+    for parent, child in BONES:
+        values, weights = [], []
+        for obs in observations:
+            c = min(obs.confidence[parent], obs.confidence[child])
+            if c >= min_confidence:
+                bone = obs.positions[child] - obs.positions[parent]
+                values.append(math.sqrt(bone.dot(bone)))  # np.linalg.norm's sum, less its checks
+                weights.append(c)
+        if len(values) == 1:  # the fuser asks for one observation at a time, every frame
+            out[child] = values[0]
+        elif values:
+            out[child] = weighted_median(np.array(values), np.array(weights))
     return out
 
 

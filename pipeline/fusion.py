@@ -522,7 +522,7 @@ class Fuser:
         metres, so it grows with z. Both are equal at ``reference_distance_m``.
         """
         z = obs.positions[:, 2]
-        seen = z[np.isfinite(z)].tolist()  # statistics.median: np.nanmedian's value, 30x faster
+        seen = z[np.isfinite(z)].tolist()  # statistics.median: np.nanmedian's value, 20x faster
         distance = statistics.median(seen) if seen else 0.0
         ratio = max(distance / self.config.reference_distance_m, 1.0)
         return ratio**2 if obs.source == KINECT else ratio
