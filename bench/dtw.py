@@ -42,6 +42,7 @@ import numpy as np
 from dtaidistance import dtw, dtw_cc, dtw_ndim
 
 from pipeline.coach.dtw import (
+    TemplateBank,
     _dp,
     _path_kernel,
     _squared_cost,
@@ -149,8 +150,10 @@ def main() -> None:
         for _ in range(n_reps)
     ]
 
+    bank = TemplateBank(templates)  # as the coach holds its templates
+
     def score(rep: np.ndarray) -> None:
-        best = nearest(rep, templates, w)[0]
+        best = nearest(rep, bank, w)[0]
         paper_dtw(rep, templates[best.index], w)
 
     misses = 0
@@ -166,7 +169,7 @@ def main() -> None:
         "score_rep_50_nan_ms": statistics.median(score_nan_ms),
         "score_rep_50_nan_ms_max": max(score_nan_ms),
         "nearest_all_50_ms": statistics.median(
-            median_ms(lambda rep=rep: nearest(rep, templates, w, keep=50), 1) for rep in reps
+            median_ms(lambda rep=rep: nearest(rep, bank, w, keep=50), 1) for rep in reps
         ),
         "aligned_dtw_all_50_ms": statistics.median(
             median_ms(lambda rep=rep: [aligned_dtw(rep, t, w) for t in templates], 1)

@@ -44,6 +44,7 @@ own rate, 0.950 on the grid, 0.955 at the 30 Hz they were recorded at; form 0.76
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field, replace
@@ -51,7 +52,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE, describe
-from pipeline.coach.dtw import Alignment, nearest, warm_up
+from pipeline.coach.dtw import Alignment, TemplateBank, nearest, warm_up
 from pipeline.coach.features import (
     ANGLES,
     CHANNEL_JOINTS,
@@ -168,6 +169,17 @@ class ExerciseModel:
     def errors(self) -> list[int]:
         return [i for i, t in enumerate(self.templates) if not t.correct]
 
+    @functools.cached_property
+    def correct_bank(self) -> TemplateBank:
+        """The correct references' features, ready for every rep's search (:meth:`correct`
+        order)."""
+        return TemplateBank([self.values[i] for i in self.correct])
+
+    @functools.cached_property
+    def error_bank(self) -> TemplateBank:
+        """The error examples' features, likewise (:meth:`errors` order)."""
+        return TemplateBank([self.values[i] for i in self.errors])
+
 
 def _movement_weights(values: list[np.ndarray], floor: float) -> np.ndarray:
     spread = np.array([np.nanstd(v, axis=0) for v in values])
@@ -273,6 +285,7 @@ class Coach:
         self._models: dict[str, ExerciseModel] = {}
         self._features: dict[str, np.ndarray] = {}  # per template id, for incremental rebuilds
         self._axes: tuple[dict[str, ExerciseModel], list[MotionAxis]] | None = None
+        self._recognition: tuple[dict[str, ExerciseModel], list[str], TemplateBank] | None = None
         warm_up()
 
     @classmethod
@@ -424,8 +437,7 @@ class Coach:
     def _recognise(
         self, features: Features, models: dict[str, ExerciseModel], *, strict: bool = True
     ) -> tuple[str | None, bool]:
-        bank = [(name, v) for name, m in models.items() for v in m.values]
-        values = [v for _, v in bank]
+        names, values = self._bank(models)
         k = min(self.config.neighbours, len(values))
         candidates: list[tuple[float, str, bool]] = []
         for mirrored, rep in ((False, features), (True, features.mirrored())):
@@ -433,7 +445,7 @@ class Coach:
                 rep.values, values, UNIFORM, k=k, keep=max(k, min(self.config.keep, len(values))),
                 window=self.config.window,
             ):  # fmt: skip
-                candidates.append((match.alignment.value, bank[match.index][0], mirrored))
+                candidates.append((match.alignment.value, names[match.index], mirrored))
         if not candidates:
             return None, False
         candidates.sort()
@@ -452,6 +464,15 @@ class Coach:
             return None, False
         return name, mirrored
 
+    def _bank(self, models: dict[str, ExerciseModel]) -> tuple[list[str], TemplateBank]:
+        """Every template's exercise and features, for recognition: built once per set of
+        models (a new one comes when the library changes), not for every rep."""
+        if self._recognition is None or self._recognition[0] is not models:
+            names = [name for name, m in models.items() for _ in m.values]
+            bank = TemplateBank([v for m in models.values() for v in m.values])
+            self._recognition = (models, names, bank)
+        return self._recognition[1], self._recognition[2]
+
     def _judge(
         self,
         model: ExerciseModel,
@@ -464,9 +485,8 @@ class Coach:
     ) -> RepResult:
         w, window = model.weights, self.config.window
         correct = model.correct
-        best_correct = nearest(
-            rep.values, [model.values[i] for i in correct], w, k=1, keep=len(correct), window=window
-        )
+        best_correct = nearest(rep.values, model.correct_bank, w, k=1, keep=len(correct),
+                               window=window)  # fmt: skip
         alignment = best_correct[0].alignment
         template_index = correct[best_correct[0].index]
         template = model.templates[template_index]
@@ -474,9 +494,7 @@ class Coach:
         nearest_error = None
         if model.errors:
             errs = model.errors
-            match = nearest(
-                rep.values, [model.values[i] for i in errs], w, k=1, keep=len(errs), window=window
-            )
+            match = nearest(rep.values, model.error_bank, w, k=1, keep=len(errs), window=window)
             if match and match[0].alignment.value < value:
                 nearest_error = model.templates[errs[match[0].index]]
         turned = moving_like(rep.values, model.form_movement)

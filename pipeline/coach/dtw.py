@@ -63,7 +63,8 @@ Conventions shared by both:
 
 Fast path, :func:`nearest`: every template is first screened by dependent DTW between rep
 and template both resampled to 32 frames (a linear time stretch; 32×32 cells, all
-templates in one compiled call, :func:`_screen_kernel`), then only the ``keep``
+templates in one compiled call, :func:`_screen_kernel`, each template resampled once in
+its :class:`TemplateBank`), then only the ``keep``
 best-screened are aligned, in screen order, each abandoned as soon as it cannot beat the
 k-th best so far. A Euclidean screen of the resampled sequences was
 tried first and dropped: on synthetic exercises that share most of their movement it missed
@@ -250,9 +251,40 @@ def resample(seq: np.ndarray, n: int) -> np.ndarray:
     return _resample(seq, int(n))
 
 
+class TemplateBank:
+    """Templates checked, stacked and resampled for :func:`nearest`'s screen once, for
+    every search among them.
+
+    Per search, checking each template, stacking them for the compiled screen and
+    resampling each to :data:`SCREEN_FRAMES` frames took ~60 % of the screen's time: for
+    UI-PRMD's ~340 references of a held-out fold, ~6 ms checks, ~4 ms stacking and ~6 ms
+    resampling of ~22 ms a search. The templates are held, not copied (a copy of each
+    cost more than the search it served while a coach is built): a bank is of templates
+    that no longer change, and a changed template needs a new bank.
+    """
+
+    def __init__(self, templates: Sequence[np.ndarray], channels: int | None = None) -> None:
+        """``channels``: how many each template must have (else the first one's)."""
+        checked: list[np.ndarray] = []
+        for i, t in enumerate(templates):
+            like = None if channels is None else (0, channels)
+            checked.append(_check_sequence(f"templates[{i}]", t, like))
+            channels = checked[-1].shape[1]
+        self.templates: tuple[np.ndarray, ...] = tuple(checked)
+        self.channels = channels or 0
+        lengths = np.array([len(t) for t in checked], dtype=np.int64)
+        starts = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
+        flat = np.concatenate(checked) if checked else np.zeros((0, self.channels))
+        self.screen = np.empty((len(checked), SCREEN_FRAMES, self.channels))
+        _resample_kernel(flat, starts, self.screen)
+
+    def __len__(self) -> int:
+        return len(self.templates)
+
+
 def nearest(
     a: np.ndarray,
-    templates: Sequence[np.ndarray],
+    templates: Sequence[np.ndarray] | TemplateBank,
     weights: np.ndarray,
     *,
     k: int = 1,
@@ -270,8 +302,9 @@ def nearest(
     ----------
     a : ndarray (n, C)
         The rep.
-    templates : sequence of ndarray (m_t, C)
-        Templates, any lengths ≥ 2.
+    templates : sequence of ndarray (m_t, C), or TemplateBank
+        Templates, any lengths ≥ 2; a :class:`TemplateBank` of them when the same
+        templates are searched again and again (the coach's, for every rep).
     weights : ndarray (C,)
         Per-channel weights ≥ 0, not all 0.
     k : int
@@ -288,14 +321,19 @@ def nearest(
     """
     a = _check_sequence("a", a)
     w = _check_weights(weights, a.shape[1])
-    ts = [_check_sequence(f"templates[{i}]", t, a.shape) for i, t in enumerate(templates)]
+    bank = templates
+    if not isinstance(bank, TemplateBank):
+        bank = TemplateBank(bank, a.shape[1])
+    elif len(bank) and bank.channels != a.shape[1]:
+        raise ValueError(f"the bank's templates have {bank.channels} channels, a has {a.shape}")
     window = _check_window(window)
     for name, value, least in (("k", k, 1), ("keep", keep, k)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least:
             raise ValueError(f"{name} must be an int ≥ {least}, got {value!r}")
-    if not ts:
+    if not len(bank):
         return ()
-    order = [int(i) for i in np.argsort(_screen(a, ts, w), kind="stable")[:keep]]
+    ts = bank.templates
+    order = [int(i) for i in np.argsort(_screen(a, bank, w), kind="stable")[:keep]]
     values: dict[int, float] = {}
     done: dict[int, Alignment] = {}
     for i in order:
@@ -511,43 +549,32 @@ def _resample(x: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _screen(a: np.ndarray, templates: list[np.ndarray], w: np.ndarray) -> np.ndarray:
+def _screen(a: np.ndarray, bank: TemplateBank, w: np.ndarray) -> np.ndarray:
     """(N,) dependent-DTW distance √D between ``a`` and each template, both resampled to
     :data:`SCREEN_FRAMES` frames and scaled by √w. A value still missing after resampling
     is copied from the other sequence at the same relative time (0 when both miss it), so
     it contributes nothing, as in the full measures.
 
-    One compiled call for all templates (:func:`_screen_kernel`): resampling each template
-    with NumPy and calling dtaidistance per template cost ~0.3 ms a template in Python
-    steps, more than the 32 × 32 cells themselves (a coach of UI-PRMD's 400 references
-    took 19 of its 36 s to build here; a rep's recognition among them 0.1 s)."""
+    One compiled call for all templates (:func:`_screen_kernel`), resampled beforehand
+    (:class:`TemplateBank`): resampling each template with NumPy and calling dtaidistance
+    per template cost ~0.3 ms a template in Python steps, more than the 32 × 32 cells
+    themselves (a coach of UI-PRMD's 400 references took 19 of its 36 s to build here; a
+    rep's recognition among them 0.1 s)."""
     used = np.flatnonzero(w > 0)
     scale = np.sqrt(w[used])
     rep = _resample(a[:, used], SCREEN_FRAMES) * scale
-    lengths = np.array([len(t) for t in templates], dtype=np.int64)
-    starts = np.concatenate(([0], np.cumsum(lengths)))
-    out = np.empty(len(templates))
-    _screen_kernel(rep, np.concatenate(templates), starts, used, scale, out)
+    out = np.empty(len(bank))
+    _screen_kernel(rep, bank.screen, used, scale, out)
     return out
 
 
 @cached_jit(fastmath={"reassoc", "contract"})
-def _screen_kernel(
-    rep: np.ndarray,
-    flat: np.ndarray,
-    starts: np.ndarray,
-    used: np.ndarray,
-    scale: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """:func:`_screen` for templates stacked in ``flat``, template t in rows starts[t] to
-    starts[t + 1]: each resampled as :func:`_resample` does, filled, and compared as
-    dtaidistance's ``distance_ndim`` (squared differences summed over the channels, the
-    same recursion). The sum may be reassociated (``fastmath`` reassoc, not the NaN
-    flags), so the values equal the per-template NumPy version's to rounding (1e-14)."""
-    frames, channels = rep.shape
-    x, y = np.empty((frames, channels)), np.empty((frames, channels))
-    acc = np.empty((frames + 1, frames + 1))
+def _resample_kernel(flat: np.ndarray, starts: np.ndarray, out: np.ndarray) -> None:
+    """Each template stacked in ``flat`` (template t in rows starts[t] to starts[t + 1])
+    resampled to ``out[t]`` as :func:`_resample` does, a gap filled from its one finite
+    neighbour (compiled with the screen's flags, so its values are the ones the screen
+    computed itself before session 34, to the bit)."""
+    frames, channels = out.shape[1], out.shape[2]
     for t in range(len(starts) - 1):
         first, m = starts[t], starts[t + 1] - starts[t]
         step = (m - 1) / (frames - 1)
@@ -556,14 +583,36 @@ def _screen_kernel(
             i0 = min(int(at), m - 2)
             f = at - i0
             for c in range(channels):
-                lo, hi = flat[first + i0, used[c]], flat[first + i0 + 1, used[c]]
+                lo, hi = flat[first + i0, c], flat[first + i0 + 1, c]
                 v = (1.0 - f) * lo + f * hi
                 if np.isnan(v):
                     if np.isnan(lo) and not np.isnan(hi) and f > 0:
                         v = hi
                     elif np.isnan(hi) and not np.isnan(lo) and f < 1:
                         v = lo
-                v *= scale[c]
+                out[t, k, c] = v
+
+
+@cached_jit(fastmath={"reassoc", "contract"})
+def _screen_kernel(
+    rep: np.ndarray,
+    screen: np.ndarray,
+    used: np.ndarray,
+    scale: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`_screen` for templates resampled in ``screen`` (T, frames, C'): the ``used``
+    channels scaled, filled and compared as dtaidistance's ``distance_ndim`` (squared
+    differences summed over the channels, the same recursion). The sum may be
+    reassociated (``fastmath`` reassoc, not the NaN flags), so the values equal the
+    per-template NumPy version's to rounding (1e-14)."""
+    frames, channels = rep.shape
+    x, y = np.empty((frames, channels)), np.empty((frames, channels))
+    acc = np.empty((frames + 1, frames + 1))
+    for t in range(screen.shape[0]):
+        for k in range(frames):
+            for c in range(channels):
+                v = screen[t, k, used[c]] * scale[c]
                 r = rep[k, c]
                 if np.isnan(r) and np.isnan(v):
                     x[k, c], y[k, c] = 0.0, 0.0
@@ -631,7 +680,7 @@ def warm_up() -> None:
     seconds after an install), and a live rep's result comes late."""
     _dp(np.zeros((2, 2, 1)), None, math.inf)
     _path_kernel(np.zeros((2, 2)), -2, 2, math.inf)
-    _screen(np.zeros((2, 1)), [np.zeros((2, 1))], np.ones(1))
+    _screen(np.zeros((2, 1)), TemplateBank([np.zeros((2, 1))]), np.ones(1))
 
 
 @cached_jit

@@ -5,7 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.coach.dtw import SCREEN_FRAMES, _screen, aligned_dtw, nearest, paper_dtw, resample
+from pipeline.coach.dtw import (
+    SCREEN_FRAMES,
+    TemplateBank,
+    _screen,
+    aligned_dtw,
+    nearest,
+    paper_dtw,
+    resample,
+)
 
 INF = math.inf
 
@@ -313,7 +321,7 @@ def test_the_screen_matches_its_brute_force_definition(with_gaps):
             seq[rng.random(seq.shape) < 0.2] = np.nan
         templates[0][:, 2] = np.nan  # a channel one template never has
     expected = [_ref_screen(rep[:, [0, 2]], t[:, [0, 2]], w[[0, 2]]) for t in templates]
-    np.testing.assert_allclose(_screen(rep, templates, w), expected, rtol=1e-12)
+    np.testing.assert_allclose(_screen(rep, TemplateBank(templates), w), expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize("with_gaps", [False, True])
@@ -341,6 +349,32 @@ def test_nearest_finds_the_stretched_template_and_agrees_with_exhaustive(with_ga
             sorted(aligned_dtw(rep, t, w, window=0.1).value for t in templates)[:3], rel=1e-12
         )
     assert nearest(_curve(40), [], w) == ()
+
+
+def test_a_bank_of_templates_finds_what_the_templates_find():
+    """The coach searches banks built once; they must answer as the plain list does."""
+    rng = np.random.default_rng(12)
+    templates = [_curve(int(rng.integers(2, 120)), phase=p) for p in rng.uniform(0, 3, 15)]
+    for t in templates[::3]:
+        t[rng.random(t.shape) < 0.2] = np.nan
+    bank = TemplateBank(templates)
+    assert len(bank) == 15 and bank.channels == 3
+    w = np.array([1.0, 0.0, 0.5])
+    for phase in rng.uniform(0, 3, 6):
+        rep = _curve(int(rng.integers(20, 150)), phase=phase)
+        for k, keep in ((1, 8), (3, 15)):
+            plain, banked = (
+                nearest(rep, templates, w, k=k, keep=keep),
+                nearest(rep, bank, w, k=k, keep=keep),
+            )
+            assert [(m.index, m.alignment.value) for m in banked] == [
+                (m.index, m.alignment.value) for m in plain
+            ]
+    with pytest.raises(ValueError, match=r"the bank's templates have 3 channels, a has \(40, 2\)"):
+        nearest(_curve(40)[:, :2], bank, w[:2])
+    with pytest.raises(ValueError, match=r"templates\[1\] has shape \(5, 2\)"):
+        TemplateBank([_curve(10), np.zeros((5, 2))])
+    assert nearest(_curve(40), TemplateBank([]), w) == ()
 
 
 # --- bad input -------------------------------------------------------------------------------
