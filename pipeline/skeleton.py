@@ -13,6 +13,7 @@ Adding a layout is one table entry in :data:`LAYOUTS` (see the README).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,21 +128,47 @@ class Layout:
     def to_kinefit15(
         self, positions: np.ndarray, confidence: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Map (T, J, D) points (3D positions or 2D pixels) and (T, J) confidence to kinefit15."""
-        index = {name: i for i, name in enumerate(self.joints)}
+        """Map (T, J, D) points (3D positions or 2D pixels) and (T, J) confidence to kinefit15.
+
+        A step per group rank and size (:attr:`_steps`), not per joint and group: the live
+        worker maps every frame twice (the sensor skeleton, the 2D keypoints), and a loop
+        over the 15 joints cost ~1.7 ms a frame. Each group is still averaged by ``mean``
+        over the same axis, so the values are the loop's to the bit."""
         n_frames = positions.shape[0]
         out_pos = np.full((n_frames, len(JOINTS), *positions.shape[2:]), np.nan)
         out_conf = np.zeros((n_frames, len(JOINTS)))
         present = confidence > 0
-        for k, groups in enumerate(self.sources):
-            todo = np.ones(n_frames, dtype=bool)
-            for group in groups:
-                cols = [index[name] for name in group]
-                usable = todo & present[:, cols].all(axis=1)
-                out_pos[usable, k] = positions[usable][:, cols].mean(axis=1)
-                out_conf[usable, k] = confidence[usable][:, cols].min(axis=1)
-                todo &= ~usable
+        todo = np.ones((n_frames, len(JOINTS)), dtype=bool)
+        for targets, members in self._steps:
+            usable = todo[:, targets] & present[:, members].all(axis=2)  # (T, K)
+            out_pos[:, targets] = np.where(
+                usable.reshape(*usable.shape, *[1] * (positions.ndim - 2)),
+                positions[:, members].mean(axis=2),
+                out_pos[:, targets],
+            )
+            out_conf[:, targets] = np.where(
+                usable, confidence[:, members].min(axis=2), out_conf[:, targets]
+            )
+            todo[:, targets] &= ~usable
         return out_pos, out_conf
+
+    @functools.cached_property
+    def _steps(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """(kinefit15 joints (K,), their groups' joint indices (K, size)) per group rank and
+        size, rank by rank: a joint's second group is tried only where its first is not
+        complete."""
+        index = {name: i for i, name in enumerate(self.joints)}
+        steps = []
+        for rank in range(max(len(groups) for groups in self.sources)):
+            by_size: dict[int, list[tuple[int, list[int]]]] = {}
+            for k, groups in enumerate(self.sources):
+                if rank < len(groups):
+                    cols = [index[name] for name in groups[rank]]
+                    by_size.setdefault(len(cols), []).append((k, cols))
+            for entries in by_size.values():
+                targets = np.array([k for k, _ in entries])
+                steps.append((targets, np.array([cols for _, cols in entries])))
+        return tuple(steps)
 
 
 def _same(joints: tuple[str, ...]) -> tuple[Source, ...]:

@@ -106,3 +106,31 @@ def test_head_falls_back_to_the_nose_when_an_ear_is_hidden():
     np.testing.assert_array_equal(out[0, joint_index("head")], pos[0, COCO18.joints.index("nose")])
     ears = [COCO18.joints.index(e) for e in ("left_ear", "right_ear")]
     np.testing.assert_allclose(out[1, joint_index("head")], pos[1, ears].mean(axis=0))
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS.values()), ids=list(LAYOUTS))
+def test_the_mapping_is_its_per_joint_definition_to_the_bit(layout):
+    """Per kinefit15 joint, the first group whose joints are all present, averaged, its
+    confidence the group's lowest: sequences and single frames, 2D and 3D, float32 and
+    float64, joints missing or unsure."""
+    rng = np.random.default_rng(7)
+    index = {name: i for i, name in enumerate(layout.joints)}
+    for trial in range(40):
+        frames, dims = (1, 25)[trial % 2], (2, 3)[trial % 3 > 0]
+        dtype = (np.float32, np.float64)[trial % 4 > 1]
+        positions = rng.normal(size=(frames, layout.n_joints, dims)).astype(dtype)
+        positions[rng.random(positions.shape[:2]) < 0.05] = np.nan
+        confidence = rng.choice([0.0, 0.3, 1.0], positions.shape[:2]).astype(dtype)
+        expected_pos = np.full((frames, 15, dims), np.nan)
+        expected_conf = np.zeros((frames, 15))
+        for t in range(frames):
+            for k, groups in enumerate(layout.sources):
+                for group in groups:
+                    cols = [index[name] for name in group]
+                    if (confidence[t, cols] > 0).all():
+                        expected_pos[t, k] = positions[t, cols].mean(axis=0)
+                        expected_conf[t, k] = confidence[t, cols].min()
+                        break
+        got_pos, got_conf = layout.to_kinefit15(positions, confidence)
+        np.testing.assert_array_equal(got_pos, expected_pos)
+        np.testing.assert_array_equal(got_conf, expected_conf)
