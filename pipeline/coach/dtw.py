@@ -263,15 +263,17 @@ class TemplateBank:
     that no longer change, and a changed template needs a new bank.
     """
 
-    def __init__(self, templates: Sequence[np.ndarray], channels: int | None = None) -> None:
-        """``channels``: how many each template must have (else the first one's)."""
+    def __init__(
+        self, templates: Sequence[np.ndarray], like: tuple[int, ...] | None = None
+    ) -> None:
+        """``like``: a shape (a rep's) whose channels every template must have; else the
+        first template's."""
         checked: list[np.ndarray] = []
         for i, t in enumerate(templates):
-            like = None if channels is None else (0, channels)
             checked.append(_check_sequence(f"templates[{i}]", t, like))
-            channels = checked[-1].shape[1]
+            like = like or checked[-1].shape
         self.templates: tuple[np.ndarray, ...] = tuple(checked)
-        self.channels = channels or 0
+        self.channels = like[1] if like else 0
         lengths = np.array([len(t) for t in checked], dtype=np.int64)
         starts = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
         flat = np.concatenate(checked) if checked else np.zeros((0, self.channels))
@@ -323,7 +325,7 @@ def nearest(
     w = _check_weights(weights, a.shape[1])
     bank = templates
     if not isinstance(bank, TemplateBank):
-        bank = TemplateBank(bank, a.shape[1])
+        bank = TemplateBank(bank, a.shape)
     elif len(bank) and bank.channels != a.shape[1]:
         raise ValueError(f"the bank's templates have {bank.channels} channels, a has {a.shape}")
     window = _check_window(window)
