@@ -275,7 +275,7 @@ class TemplateBank:
         self.templates: tuple[np.ndarray, ...] = tuple(checked)
         self.channels = like[1] if like else 0
         lengths = np.array([len(t) for t in checked], dtype=np.int64)
-        starts = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
+        starts = np.concatenate(([0], np.cumsum(lengths)))
         flat = np.concatenate(checked) if checked else np.zeros((0, self.channels))
         self.screen = np.empty((len(checked), SCREEN_FRAMES, self.channels))
         _resample_kernel(flat, starts, self.screen)
