@@ -10,7 +10,7 @@ frames, 30 channels, smooth rep-like curves):
 - the own compiled kernels against dtaidistance's C on the same NaN-free pairs: the paper's
   30 channels in one pass (``_dp``, which ``paper_dtw`` uses for a channel with NaN) against
   ``warping_path`` per channel (what it uses otherwise), and one joint path (the cost matrix
-  by matrix products and ``_path_kernel``, what ``aligned_dtw`` uses for every pair) against
+  terms by matrix products and ``_path_kernel``, what ``aligned_dtw`` uses for every pair) against
   ``warping_path_ndim`` (what it used until session 33); and both public functions on the
   same pairs with a few missing values;
 - scoring one rep against 50 templates (10 synthetic exercises that share a common movement,
@@ -43,9 +43,9 @@ from dtaidistance import dtw, dtw_cc, dtw_ndim
 
 from pipeline.coach.dtw import (
     TemplateBank,
+    _cost_terms,
     _dp,
     _path_kernel,
-    _squared_cost,
     aligned_dtw,
     nearest,
     paper_dtw,
@@ -117,7 +117,7 @@ def main() -> None:
 
     def own_aligned(i: int) -> None:
         a, b = pairs[i]
-        _path_kernel(_squared_cost(a, b, wn), -len(b), len(a), np.inf)
+        _path_kernel(*_cost_terms(a, b, wn, complete=True), -len(b), len(a), np.inf)
 
     idx = [(i, None) for i in range(n_pairs)]
     result: dict[str, object] = {

@@ -197,12 +197,13 @@ def _nearest_others(
     the nearest other reference."""
     out = []
     several = len(set(groups)) > 1
+    bank = TemplateBank(values)
     for i, v in enumerate(values):
         others = [
-            u for j, u in enumerate(values) if j != i and (not several or groups[j] != groups[i])
+            j for j in range(len(values)) if j != i and (not several or groups[j] != groups[i])
         ]
         if others:
-            match = nearest(v, others, weights, k=1, keep=len(others), window=window)
+            match = nearest(v, bank.subset(others), weights, k=1, keep=len(others), window=window)
             if match:
                 out.append(match[0].alignment)
     return out
@@ -256,10 +257,12 @@ def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> N
     """How far each exercise's templates lie from the nearest template of another exercise:
     a rep half-way there is still more this exercise than any other, so "unknown" starts
     beyond half of it (or beyond the exercise's own spread, whichever is larger)."""
+    owners = [name for name, m in models.items() for _ in m.values]
+    bank = TemplateBank([v for m in models.values() for v in m.values])
     for name, model in models.items():
         model.separation = math.inf
-        others = [v for other, m in models.items() if other != name for v in m.values]
-        if not others:
+        others = bank.subset([i for i, owner in enumerate(owners) if owner != name])
+        if not len(others):
             continue
         values = []
         for v in model.values[:: max(1, len(model.values) // 10)]:

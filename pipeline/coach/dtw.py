@@ -47,13 +47,17 @@ Conventions shared by both:
   measured it at 1.4 against dtaidistance's 2.1 ms for the paper's 30 channels in one pass
   (5.3 against 5.8 ms in session 33): close, so the C routine stays the rule there.
 - :func:`aligned_dtw` takes its per-step costs from matrix products
-  (:func:`_squared_cost`) and its path from :func:`_path_kernel`, compiled, NaN or not.
+  (:func:`_cost_terms`) and its path from :func:`_path_kernel`, compiled, NaN or not.
   Until session 33 a NaN-free pair went through dtaidistance's ``warping_path_ndim``,
   whose sum over the channels per cell took ~0.9 ms a pair (100 × 110 frames, 45
   channels, on a slow day here) against ~0.3 ms for costs and path now, with the same
   paths and values (600 random pairs with and without gaps, bands and abandoning).
-  Building a coach over UI-PRMD's 400 references took 41 s, 20 s now, with the screen
-  below compiled too.
+  Building a coach over UI-PRMD's 400 references took 41 s, 20 s with the screen below
+  compiled too. Session 35 (a held-out fold's coach, the same values to the bit): 11.5 →
+  9.2 s, 25.8 → 18.4 s with the error examples, by summing the cost terms in the path's
+  kernel, dropping a pair there once its path's mean cost is past the bound, NaN
+  profiles kept per sequence, no screen when every template is aligned anyway, and
+  :meth:`TemplateBank.subset` for the calibration's searches among the others.
 - Early abandoning (``max_value``): D*/K* > max_value whenever D* > max_value·(n + m − 1),
   because no path is longer than n + m − 1 cells; every path visits one of any two
   consecutive anti-diagonals (and every row) and costs are ≥ 0, so once the smallest
@@ -98,7 +102,11 @@ SCREEN_FRAMES = 32
 frames; 32 keeps the shape of one repetition)."""
 
 _ABANDON_SLACK = 1.0 + 1e-9
-"""Abandon only when the bound is exceeded by more than rounding (the final check is exact)."""
+_ABANDON_FLOOR = 1e-12
+"""Abandon only when a bound is exceeded by more than rounding: the kernel's costs come from
+matrix products (:func:`_cost_terms`), whose rounding is ~1e-15 of Σ w·(a² + b²) a cell
+(features of a few units), so the bound is loosened by 1e-9 of itself and 1e-12; the final
+check on a value recomputed along the path from the differences is exact."""
 
 
 @dataclass(frozen=True)
@@ -223,7 +231,8 @@ def aligned_dtw(
     w = _check_weights(weights, a.shape[1])
     if max_value is not None and not max_value >= 0:
         raise ValueError(f"max_value must be ≥ 0 or None, got {max_value!r}")
-    return _aligned(a, b, w, _band(_check_window(window), len(a), len(b)), max_value)
+    band = _band(_check_window(window), len(a), len(b))
+    return _aligned(a, b, w, band, max_value, _gaps(a), _gaps(b))
 
 
 def resample(seq: np.ndarray, n: int) -> np.ndarray:
@@ -279,9 +288,22 @@ class TemplateBank:
         flat = np.concatenate(checked) if checked else np.zeros((0, self.channels))
         self.screen = np.empty((len(checked), SCREEN_FRAMES, self.channels))
         _resample_kernel(flat, starts, self.screen)
+        self.gaps = [_gaps(t) for t in checked]
 
     def __len__(self) -> int:
         return len(self.templates)
+
+    def subset(self, indices: Sequence[int]) -> TemplateBank:
+        """The bank of the templates at ``indices`` (in that order), without checking or
+        resampling them again: a coach's calibration searches each reference among all the
+        others but its own person's, ~40 searches an exercise, and building a bank of the
+        others for each took ~15 % of the coach's build (UI-PRMD)."""
+        bank = object.__new__(TemplateBank)
+        bank.templates = tuple(self.templates[i] for i in indices)
+        bank.channels = self.channels
+        bank.screen = self.screen[np.asarray(indices, dtype=np.int64)]
+        bank.gaps = [self.gaps[i] for i in indices]
+        return bank
 
 
 def nearest(
@@ -335,13 +357,18 @@ def nearest(
     if not len(bank):
         return ()
     ts = bank.templates
-    order = [int(i) for i in np.argsort(_screen(a, bank, w), kind="stable")[:keep]]
+    if keep >= len(bank):  # all aligned: the order only sets how soon the bound is tight
+        order = list(range(len(bank)))
+    else:
+        order = [int(i) for i in np.argsort(_screen(a, bank, w), kind="stable")[:keep]]
+    a_gaps = _gaps(a)
     values: dict[int, float] = {}
     done: dict[int, Alignment] = {}
     for i in order:
         ranked = sorted(values.values())
         band = _band(window, len(a), len(ts[i]))
-        al = _aligned(a, ts[i], w, band, ranked[k - 1] if len(ranked) >= k else None)
+        bound = ranked[k - 1] if len(ranked) >= k else None
+        al = _aligned(a, ts[i], w, band, bound, a_gaps, bank.gaps[i])
         if np.isfinite(al.value):
             values[i], done[i] = al.value, al
     return tuple(Match(i, done[i]) for i in sorted(values, key=values.__getitem__)[:k])
@@ -404,9 +431,18 @@ def _band(window: int | float | None, n: int, m: int) -> tuple[int, int] | None:
 # --- kernels: checked input only -------------------------------------------------------------
 
 
-def _normalised(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """Weights with all-NaN channels of a or b zeroed, summing to 1; None if nothing is left."""
-    seen = ~np.isnan(a).all(axis=0) & ~np.isnan(b).all(axis=0)
+def _gaps(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(C,) each channel of ``x`` all-NaN, and (C,) holding any NaN: worked out once per
+    sequence, not once per pair (a coach's calibration aligns each reference with ~60
+    others; per pair they took ~15 % of its time)."""
+    missing = np.isnan(x)
+    return missing.all(axis=0), missing.any(axis=0)
+
+
+def _normalised(w: np.ndarray, a_empty: np.ndarray, b_empty: np.ndarray) -> np.ndarray | None:
+    """Weights with all-NaN channels of a or b (``a_empty``, ``b_empty``) zeroed, summing to
+    1; None if nothing is left."""
+    seen = ~a_empty & ~b_empty
     w = np.where(seen, w, 0.0)
     total = w.sum()
     return w / total if total > 0 else None
@@ -420,7 +456,7 @@ def _dtai_window(band: tuple[int, int] | None, n: int, m: int) -> int:
 def _paper(a: np.ndarray, b: np.ndarray, w: np.ndarray, band: tuple[int, int] | None) -> PaperDTW:
     n, m = len(a), len(b)
     per = np.full(a.shape[1], np.nan)
-    wn = _normalised(w, a, b)
+    wn = _normalised(w, np.isnan(a).all(axis=0), np.isnan(b).all(axis=0))
     if wn is None:
         return PaperDTW(math.nan, per, np.zeros_like(w), False)
     used = np.flatnonzero(wn > 0)
@@ -447,17 +483,24 @@ def _aligned(
     w: np.ndarray,
     band: tuple[int, int] | None,
     max_value: float | None,
+    a_gaps: tuple[np.ndarray, np.ndarray],
+    b_gaps: tuple[np.ndarray, np.ndarray],
 ) -> Alignment:
+    """``a_gaps``, ``b_gaps``: :func:`_gaps` of a and b."""
     n, m, c = len(a), len(b), a.shape[1]
-    wn = _normalised(w, a, b)
+    wn = _normalised(w, a_gaps[0], b_gaps[0])
     if wn is None:
         nan = np.full(c, np.nan)
         return Alignment(math.nan, np.zeros((0, 2), np.int64), nan, nan, np.zeros(c), False)
     used = np.flatnonzero(wn > 0)
-    au, bu, wu = a[:, used], b[:, used], wn[used]
-    limit = math.inf if max_value is None else max_value * (n + m - 1) * _ABANDON_SLACK
+    if len(used) == c:  # the same values as the copies a[:, used], b[:, used] would hold
+        au, bu, wu = a, b, wn
+    else:
+        au, bu, wu = a[:, used], b[:, used], wn[used]
+    complete = not (a_gaps[1][used].any() or b_gaps[1][used].any())
+    mean_limit = math.inf if max_value is None else max_value * _ABANDON_SLACK + _ABANDON_FLOOR
     lo_band, hi_band = (-m, n) if band is None else band
-    path = _path_kernel(_squared_cost(au, bu, wu), lo_band, hi_band, limit)
+    path = _path_kernel(*_cost_terms(au, bu, wu, complete), lo_band, hi_band, mean_limit)
     if not len(path):
         return _abandoned(wn)
     diff = a[path[:, 0]] - b[path[:, 1]]
@@ -474,41 +517,62 @@ def _aligned(
     return Alignment(value, path, mean_abs, mean_diff, wn, True)
 
 
-def _squared_cost(au: np.ndarray, bu: np.ndarray, wu: np.ndarray) -> np.ndarray:
-    """(n, m) Σ_j w_j (a_ij − b_kj)² over the channels present in both frames.
+def _cost_terms(
+    au: np.ndarray, bu: np.ndarray, wu: np.ndarray, complete: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three (n, m) terms whose sum first + second − cross is the per-step cost
+    Σ_j w_j (a_ij − b_kj)² over the channels present in both frames.
 
     Expanded as Σ w a² [b seen] + Σ w b² [a seen] − 2 Σ w a b with missing values as 0:
     matrix products instead of an (n, m, C) array or a sum over C per cell. On the lift's
     gappy reps (120 frames, 45 channels) that array made recognition take 0.17 s, two
     thirds of it here; dtaidistance's per-cell sum took ~0.9 ms a pair (100 × 110 frames,
-    45 channels) where the products take ~0.1 ms. Rounding can leave a cell a few 1e-16
-    below 0, so it is clipped."""
+    45 channels) where the products take ~0.1 ms. :func:`_path_kernel` adds the terms up
+    cell by cell, as it reaches them: summed here in NumPy they took two thirds of a
+    pair's ~0.14 ms of costs (the products themselves ~0.04 ms), mostly for pairs that
+    are then abandoned. ``complete``: neither holds a NaN; then the first two terms are
+    a column (n, 1) and a row (1, m)."""
+    if complete:
+        return ((au * au) @ wu)[:, None], ((bu * bu) @ wu)[None, :], 2.0 * (au * wu) @ bu.T
     a_seen, b_seen = ~np.isnan(au), ~np.isnan(bu)
-    if a_seen.all() and b_seen.all():
-        cost = ((au * au) @ wu)[:, None] + ((bu * bu) @ wu)[None, :]
-        cost -= 2.0 * (au * wu) @ bu.T
-        return np.maximum(cost, 0.0, out=cost)
     a0, b0 = np.where(a_seen, au, 0.0), np.where(b_seen, bu, 0.0)
-    cost = (a0 * a0 * wu) @ b_seen.T.astype(np.float64)
-    cost += a_seen.astype(np.float64) @ (b0 * b0 * wu).T
-    cost -= 2.0 * (a0 * wu) @ b0.T
-    return np.maximum(cost, 0.0, out=cost)
+    first = (a0 * a0 * wu) @ b_seen.T.astype(np.float64)
+    second = a_seen.astype(np.float64) @ (b0 * b0 * wu).T
+    return first, second, 2.0 * (a0 * wu) @ b0.T
 
 
 @cached_jit
-def _path_kernel(cost: np.ndarray, lo_band: int, hi_band: int, limit: float) -> np.ndarray:
-    """The warping path through ``cost`` (n, m) within lo_band ≤ i − j ≤ hi_band, by the
-    module's tie rule; empty when abandoned: every path crosses every row, so once a row's
-    smallest accumulated cost exceeds ``limit`` the total does too. Row by row, the
-    accumulated matrix kept for the path's read-back, which is compiled too (in Python
-    its ~200 steps cost more than the matrix)."""
-    n, m = cost.shape
+def _path_kernel(
+    first: np.ndarray,
+    second: np.ndarray,
+    cross: np.ndarray,
+    lo_band: int,
+    hi_band: int,
+    mean_limit: float,
+) -> np.ndarray:
+    """The warping path through the per-step costs first + second − cross (from
+    :func:`_cost_terms`: cross (n, m), first and second broadcast against it as NumPy
+    would, each (n, m), a column (n, 1) or a row (1, m); rounding can leave a cell a few
+    1e-16 below 0, so it is clipped)
+    within lo_band ≤ i − j ≤ hi_band, by the module's tie rule; empty when abandoned,
+    that is when its mean cost along the path
+    exceeds ``mean_limit``: every path crosses every row and has at most n + m − 1 cells,
+    so once a row's smallest accumulated cost exceeds ``mean_limit`` · (n + m − 1) the
+    total does too, and at the end the path's own length decides. Without that last check
+    ~95 % of the pairs a coach's calibration aligns (UI-PRMD) went on to have their value
+    recomputed only to be dropped. Row by row, the accumulated matrix kept for the path's
+    read-back, which is compiled too (in Python its ~200 steps cost more than the matrix)."""
+    n, m = cross.shape
+    fi, fj = min(first.shape[0] - 1, 1), min(first.shape[1] - 1, 1)  # 0 along a broadcast axis
+    si, sj = min(second.shape[0] - 1, 1), min(second.shape[1] - 1, 1)
+    limit = mean_limit * (n + m - 1)
     acc = np.full((n + 1, m + 1), np.inf)
     acc[0, 0] = 0.0
     for i in range(n):
         row_min = np.inf
         for j in range(max(0, i - hi_band), min(m - 1, i - lo_band) + 1):
-            value = min(acc[i, j], acc[i + 1, j], acc[i, j + 1]) + cost[i, j]
+            cost = max(first[i * fi, j * fj] + second[i * si, j * sj] - cross[i, j], 0.0)
+            value = min(acc[i, j], acc[i + 1, j], acc[i, j + 1]) + cost
             acc[i + 1, j + 1] = value
             row_min = min(row_min, value)
         if row_min > limit:
@@ -529,6 +593,8 @@ def _path_kernel(cost: np.ndarray, lo_band: int, hi_band: int, limit: float) -> 
             j -= 1
         else:
             i -= 1
+    if acc[n, m] > mean_limit * k:
+        return np.zeros((0, 2), np.int64)
     return path[:k][::-1].copy()
 
 
@@ -681,7 +747,9 @@ def warm_up() -> None:
     problems, when a coach is built: else the first rep pays it (~0.2 s from the cache,
     seconds after an install), and a live rep's result comes late."""
     _dp(np.zeros((2, 2, 1)), None, math.inf)
-    _path_kernel(np.zeros((2, 2)), -2, 2, math.inf)
+    for complete in (True, False):  # broadcast terms, and full ones
+        _path_kernel(*_cost_terms(np.zeros((2, 1)), np.zeros((2, 1)), np.ones(1), complete),
+                     -2, 2, math.inf)  # fmt: skip
     _screen(np.zeros((2, 1)), TemplateBank([np.zeros((2, 1))]), np.ones(1))
 
 

@@ -370,6 +370,16 @@ def test_a_bank_of_templates_finds_what_the_templates_find():
             assert [(m.index, m.alignment.value) for m in banked] == [
                 (m.index, m.alignment.value) for m in plain
             ]
+    part = [11, 0, 6, 3]  # a subset answers as a bank of those templates, in that order
+    for phase in rng.uniform(0, 3, 4):
+        rep = _curve(int(rng.integers(20, 150)), phase=phase)
+        for k, keep in ((1, 2), (2, 4)):
+            direct = nearest(rep, TemplateBank([templates[i] for i in part]), w, k=k, keep=keep)
+            subset = nearest(rep, bank.subset(part), w, k=k, keep=keep)
+            assert [(m.index, m.alignment.value) for m in subset] == [
+                (m.index, m.alignment.value) for m in direct
+            ]
+    assert len(bank.subset([])) == 0 and nearest(_curve(40), bank.subset([]), w) == ()
     with pytest.raises(ValueError, match=r"the bank's templates have 3 channels, a has \(40, 2\)"):
         nearest(_curve(40)[:, :2], bank, w[:2])
     with pytest.raises(ValueError, match=r"templates\[1\] has shape \(5, 2\)"):
