@@ -27,7 +27,6 @@ first frame of a rep, not after it ends.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +34,7 @@ import numpy as np
 from app.angles import angle_name, joint_angles, main_angle
 from pipeline.coach.form import running_median
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.median import nanmedian
 from pipeline.skeleton import BONES, bone_lengths, mirror_positions
 
 ROOT, LEFT_HIP, RIGHT_HIP = 0, 9, 12
@@ -87,9 +87,8 @@ def _reference(positions: np.ndarray) -> _Reference:
     turn = int(np.argmax(np.abs(curve - curve[0])))
     resting = np.abs(curve - curve[0]) < REST_SHARE * span
     back = np.flatnonzero(resting[turn:])
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a bone never seen: NaN
-        bones = np.nanmedian(bone_lengths(positions), axis=0)
+    with np.errstate(all="ignore"):
+        bones = nanmedian(bone_lengths(positions), axis=0)  # NaN for a bone never seen
     return _Reference(
         positions,
         index,

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.camera import CameraRig
+from pipeline.median import nanmedian
 
 SURFACE_TO_CENTRE_M = np.array(
     [
@@ -209,7 +210,7 @@ def lift_keypoints(
     support = np.clip(count / np.maximum(expected, 1.0) / FULL_SUPPORT, 0.0, 1.0)
     good = count > 0
     surface = np.full(len(idx), np.nan)
-    surface[good] = np.nanmedian(ranges[good].reshape(good.sum(), -1), axis=1)
+    surface[good] = nanmedian(ranges[good].reshape(good.sum(), -1), axis=1)
     # on the keypoint's own ray at the depth (colour Z) read where it was sampled
     surface *= np.linalg.norm(own_rays, axis=1) / np.linalg.norm(rays, axis=1)
     lifted = all_rays[idx] * (surface + SURFACE_TO_CENTRE_M[idx])[:, None]

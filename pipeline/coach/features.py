@@ -31,11 +31,11 @@ can be compared with a right-limb template by swapping pairs (and signs, ``MIRRO
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.median import nanmedian
 from pipeline.skeleton import joint_index
 
 J = joint_index
@@ -138,9 +138,8 @@ def with_motion(values: np.ndarray) -> np.ndarray:
     its first frames). People differ in how they stand; the change is the movement itself,
     and comparing both lifts UI-PRMD recognition (leave-one-subject-out, 1-NN) from 96 %
     to 98 % on correct reps."""
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a channel never seen: NaN
-        start = np.nanmedian(values[:START_FRAMES], axis=0)
+    with np.errstate(all="ignore"):
+        start = nanmedian(values[:START_FRAMES], axis=0)  # NaN for a channel never seen
     return np.concatenate([values, values - start], axis=1)
 
 

@@ -44,6 +44,7 @@ import numpy as np
 
 from pipeline.coach.features import START_FRAMES
 from pipeline.coach.logistic import fit_logistic, probability
+from pipeline.median import nanmedian
 
 SD_FLOOR = 0.01  # radians / direction units: below this a spread is noise, not a signal
 PRIOR_REPS = 5  # the one-class spreads are shrunk toward SD_FLOOR as if by this many reps
@@ -73,7 +74,7 @@ def summarise(values: np.ndarray) -> np.ndarray:
     """(3C,) range of motion, furthest rise and furthest fall from the start, per channel."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a channel never seen: NaN
-        start = np.nanmedian(values[:START_FRAMES], axis=0)
+        start = nanmedian(values[:START_FRAMES], axis=0)
         return np.concatenate(
             [
                 np.nanmax(values, axis=0) - np.nanmin(values, axis=0),

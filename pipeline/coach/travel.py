@@ -24,6 +24,7 @@ import warnings
 
 import numpy as np
 
+from pipeline.median import nanmedian
 from pipeline.skeleton import joint_index
 
 MAX_TRAVEL = 0.6  # trunk lengths the whole body may end from where a rep began
@@ -54,8 +55,8 @@ def travel(places: np.ndarray) -> float:
         return 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # an end never seen: NaN
-        start = np.nanmedian(places[:EDGE_FRAMES, :4], axis=0)
-        end = np.nanmedian(places[-EDGE_FRAMES:, :4], axis=0)
+        start = nanmedian(places[:EDGE_FRAMES, :4], axis=0)
+        end = nanmedian(places[-EDGE_FRAMES:, :4], axis=0)
         trunk = np.nanmedian(places[:, 4])
     moved = np.linalg.norm((end - start).reshape(2, 2), axis=1) / trunk
     least = float(np.min(moved))
