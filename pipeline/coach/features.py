@@ -188,25 +188,33 @@ def heading_frames(positions: np.ndarray) -> np.ndarray:
     return frames
 
 
+_ANGLE_JOINTS = np.array([[J(a), J(b), J(c)] for _, a, b, c in ANGLES]).T  # (3, A)
+_SEGMENT_JOINTS = np.array([[J(start), J(end)] for _, start, end in SEGMENTS]).T  # (2, S)
+
+
 def compute_features(positions: np.ndarray, confidence: np.ndarray | None = None) -> Features:
-    """Features (T, C) of kinefit15 positions (T, 15, 3); joints with confidence 0 are NaN."""
+    """Features (T, C) of kinefit15 positions (T, 15, 3); joints with confidence 0 are NaN.
+
+    All angles, and all segments, at once: the live coach computes one frame at a time,
+    and a loop over them took ~90 NumPy calls a frame. Each row is reduced by the same
+    routines on the same memory layout as one angle or segment at a time, so the values
+    are those of the loop to the bit."""
     positions = np.array(positions, dtype=np.float64)
     if confidence is not None:
         positions[np.asarray(confidence) <= 0] = np.nan
-    columns = []
-    for _, a, b, c in ANGLES:
-        u = _unit(positions[:, J(a)] - positions[:, J(b)])
-        v = _unit(positions[:, J(c)] - positions[:, J(b)])
-        columns.append(np.arccos(np.clip(np.einsum("ti,ti->t", u, v), -1.0, 1.0)))
+    n = len(positions)
+    a, b, c = (positions[:, joints] for joints in _ANGLE_JOINTS)  # (T, A, 3) each
+    u, v = _unit(a - b).reshape(-1, 3), _unit(c - b).reshape(-1, 3)
+    cosines = np.einsum("ti,ti->t", u, v).reshape(n, -1)
+    angles = np.arccos(np.clip(cosines, -1.0, 1.0))
     frames = heading_frames(positions)
-    for _, start, end in SEGMENTS:
-        direction = _unit(positions[:, J(end)] - positions[:, J(start)])
-        local = np.einsum("tij,ti->tj", frames, direction)  # frameᵀ · direction
-        columns.extend(local.T)
+    start, end = (positions[:, joints] for joints in _SEGMENT_JOINTS)  # (T, S, 3) each
+    directions = _unit(end - start).reshape(-1, 3)
+    per_segment = np.repeat(frames, len(SEGMENTS), axis=0)  # (T·S, 3, 3)
+    local = np.einsum("tij,ti->tj", per_segment, directions).reshape(n, -1)  # frameᵀ · dir
     trunk = positions[:, J("spine_shoulder")] - positions[:, J("spine_base")]
     feet = positions[:, J("left_foot")] - positions[:, J("right_foot")]
     with np.errstate(invalid="ignore", divide="ignore"):
         stance = feet / np.linalg.norm(trunk, axis=1, keepdims=True)
-    local = np.einsum("tij,ti->tj", frames, stance)
-    columns.extend(local[:, AXES.index(axis)] for axis in STANCE_AXES)
-    return Features(np.stack(columns, axis=1))
+    on_floor = np.einsum("tij,ti->tj", frames, stance)[:, [AXES.index(x) for x in STANCE_AXES]]
+    return Features(np.concatenate([angles, local, on_floor], axis=1))
