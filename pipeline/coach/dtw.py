@@ -319,7 +319,8 @@ def nearest(
 
     Screens every template by DTW of 32-frame resampled copies (see the module docstring),
     aligns the ``keep`` best-screened in screen order and abandons each once it cannot beat
-    the k-th best so far; exact among those ``keep``. Templates with no channel comparable
+    the k-th best so far; exact among those ``keep``. With ``keep`` ≥ the templates there
+    is no screen: all are aligned, in their order. Templates with no channel comparable
     to ``a`` are skipped.
 
     Parameters
@@ -550,16 +551,16 @@ def _path_kernel(
     hi_band: int,
     mean_limit: float,
 ) -> np.ndarray:
-    """The warping path through the per-step costs first + second − cross (from
-    :func:`_cost_terms`: cross (n, m), first and second broadcast against it as NumPy
-    would, each (n, m), a column (n, 1) or a row (1, m); rounding can leave a cell a few
-    1e-16 below 0, so it is clipped)
-    within lo_band ≤ i − j ≤ hi_band, by the module's tie rule; empty when abandoned,
-    that is when its mean cost along the path
-    exceeds ``mean_limit``: every path crosses every row and has at most n + m − 1 cells,
-    so once a row's smallest accumulated cost exceeds ``mean_limit`` · (n + m − 1) the
-    total does too, and at the end the path's own length decides. Without that last check
-    ~95 % of the pairs a coach's calibration aligns (UI-PRMD) went on to have their value
+    """The warping path within lo_band ≤ i − j ≤ hi_band, by the module's tie rule, through
+    the per-step costs first + second − cross from :func:`_cost_terms` (cross (n, m);
+    first and second broadcast against it as NumPy would, each (n, m), a column (n, 1) or
+    a row (1, m); rounding can leave a cell a few 1e-16 below 0, so it is clipped).
+
+    Empty when abandoned, that is when its mean cost along the path exceeds
+    ``mean_limit``: every path crosses every row and has at most n + m − 1 cells, so once
+    a row's smallest accumulated cost exceeds ``mean_limit`` · (n + m − 1) the total does
+    too, and at the end the path's own length decides. Without that last check ~95 % of
+    the pairs a coach's calibration aligns (UI-PRMD) went on to have their value
     recomputed only to be dropped. Row by row, the accumulated matrix kept for the path's
     read-back, which is compiled too (in Python its ~200 steps cost more than the matrix)."""
     n, m = cross.shape

@@ -205,13 +205,13 @@ def compute_features(positions: np.ndarray, confidence: np.ndarray | None = None
     n = len(positions)
     a, b, c = (positions[:, joints] for joints in _ANGLE_JOINTS)  # (T, A, 3) each
     u, v = _unit(a - b).reshape(-1, 3), _unit(c - b).reshape(-1, 3)
-    cosines = np.einsum("ti,ti->t", u, v).reshape(n, -1)
+    cosines = np.einsum("ti,ti->t", u, v).reshape(n, len(ANGLES))
     angles = np.arccos(np.clip(cosines, -1.0, 1.0))
     frames = heading_frames(positions)
     start, end = (positions[:, joints] for joints in _SEGMENT_JOINTS)  # (T, S, 3) each
     directions = _unit(end - start).reshape(-1, 3)
     per_segment = np.repeat(frames, len(SEGMENTS), axis=0)  # (T·S, 3, 3)
-    local = np.einsum("tij,ti->tj", per_segment, directions).reshape(n, -1)  # frameᵀ · dir
+    local = np.einsum("tij,ti->tj", per_segment, directions).reshape(n, 3 * len(SEGMENTS))
     trunk = positions[:, J("spine_shoulder")] - positions[:, J("spine_base")]
     feet = positions[:, J("left_foot")] - positions[:, J("right_foot")]
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -82,3 +82,16 @@ def test_the_stance_is_in_trunk_lengths_and_tells_feet_apart_from_feet_in_line(r
     apart, ahead = _stance(raise_truth), _stance(in_line)
     assert np.all(apart[:, 0] > 0.2) and np.all(np.abs(apart[:, 1]) < 0.1)
     assert np.all(np.abs(ahead[:, 0]) < 0.01) and np.all(ahead[:, 1] > 0.5)
+
+
+def test_a_frame_alone_has_the_features_it_has_in_its_sequence(raise_truth):
+    """The live coach computes one frame at a time, the coach's references whole
+    sequences: each frame's channels are its own, to the bit, and an empty sequence has
+    every channel and no frame."""
+    positions = raise_truth[::7].copy()
+    positions[3, joint_index("left_hand")] = np.nan
+    whole = compute_features(positions).values
+    alone = np.concatenate([compute_features(p[None]).values for p in positions])
+    np.testing.assert_array_equal(alone, whole, strict=True)
+    assert np.isnan(whole[3]).any() and not np.isnan(whole[2]).any()
+    assert compute_features(positions[:0]).values.shape == (0, len(CHANNELS))
