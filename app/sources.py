@@ -177,8 +177,8 @@ def check_playable(spec: SourceSpec) -> None:
 
 
 def _sim(spec: SourceSpec) -> Source:
+    from app.sim_process import simulated_frames
     from pipeline.sim.motion import SessionSpec
-    from pipeline.sim.session import stream
 
     session = SessionSpec(
         exercise=spec.exercise,
@@ -190,8 +190,7 @@ def _sim(spec: SourceSpec) -> Source:
         distance=spec.distance,
         yaw=spec.yaw,
     )
-    frames = (s.frame for s in stream(session, loop=True))
-    return Source(frames, session.fps)
+    return Source(simulated_frames(session), session.fps)  # rendered on another core
 
 
 def _looped(make: Callable[[], Iterable[Frame]]) -> Iterator[Frame]:

@@ -1,0 +1,46 @@
+"""The simulator's frames from a process of their own: the same frames, the child gone once
+they are no longer read, and a failure said by the worker's side."""
+
+from itertools import islice
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.sim_process import simulated_frames
+from pipeline.sim.motion import SessionSpec
+from pipeline.sim.session import stream
+
+
+def _children() -> int:
+    """Running processes of ``python -m app.sim_process``."""
+    count = 0
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            count += b"app.sim_process" in cmdline.read_bytes()
+        except OSError:  # it ended while we looked
+            continue
+    return count
+
+
+def test_the_frames_are_the_simulators_and_the_child_ends_with_them():
+    spec = SessionSpec(exercise="lateral_raise", reps=2, seed=3, distance=3.0)
+    before = _children()
+    frames = simulated_frames(spec)
+    got = list(islice(frames, 40))
+    assert _children() == before + 1
+    frames.close()
+    assert _children() == before
+    expected = [s.frame for s in islice(stream(spec, loop=True), 40)]
+    for a, b in zip(got, expected, strict=True):
+        assert (a.index, a.timestamp) == (b.index, b.timestamp)
+        np.testing.assert_array_equal(a.depth, b.depth)
+        np.testing.assert_array_equal(a.skeleton.positions, b.skeleton.positions)
+        np.testing.assert_array_equal(a.keypoints.pixels, b.keypoints.pixels)
+
+
+def test_a_failing_simulator_is_an_error_on_the_workers_side():
+    spec = SessionSpec(exercise="deep_squat")
+    object.__setattr__(spec, "exercise", "no_such_exercise")  # past the spec's own check
+    with pytest.raises(RuntimeError, match=r"the simulator failed: KeyError.*no_such_exercise"):
+        next(simulated_frames(spec))
