@@ -112,7 +112,19 @@ def page(browser):
 
 
 def screenshot(page, name: str) -> Path:
+    """The page's picture in the artifacts. Chromium now and then refuses one capture with
+    "Unable to capture screenshot" and takes the same picture when asked again (seen once
+    in CI here, session 35, on the API docs page; robotframework-browser's CI saw it in
+    ~7 % of runs on one leg, their issue #5237): that one error is asked again, once."""
+    from playwright.sync_api import Error as PlaywrightError
+
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     path = ARTIFACTS / f"{name}.png"
-    page.screenshot(path=str(path))
+    try:
+        page.screenshot(path=str(path))
+    except PlaywrightError as exc:
+        if "Unable to capture screenshot" not in str(exc):
+            raise
+        page.wait_for_timeout(500)
+        page.screenshot(path=str(path))
     return path
