@@ -253,12 +253,23 @@ def build_model(
     )  # fmt: skip
 
 
-def _set_separations(models: dict[str, ExerciseModel], config: CoachConfig) -> None:
+def _template_bank(models: dict[str, ExerciseModel]) -> tuple[list[str], TemplateBank]:
+    """Every template's exercise, and all their features in one bank: what recognition
+    searches, and the separations between exercises are measured in."""
+    names = [name for name, m in models.items() for _ in m.values]
+    return names, TemplateBank([v for m in models.values() for v in m.values])
+
+
+def _set_separations(
+    models: dict[str, ExerciseModel],
+    config: CoachConfig,
+    everything: tuple[list[str], TemplateBank],
+) -> None:
     """How far each exercise's templates lie from the nearest template of another exercise:
     a rep half-way there is still more this exercise than any other, so "unknown" starts
-    beyond half of it (or beyond the exercise's own spread, whichever is larger)."""
-    owners = [name for name, m in models.items() for _ in m.values]
-    bank = TemplateBank([v for m in models.values() for v in m.values])
+    beyond half of it (or beyond the exercise's own spread, whichever is larger).
+    ``everything``: :func:`_template_bank` of the models."""
+    owners, bank = everything
     for name, model in models.items():
         model.separation = math.inf
         others = bank.subset([i for i, owner in enumerate(owners) if owner != name])
@@ -304,7 +315,7 @@ class Coach:
             name: build_model(name, [t for t, _ in group], [v for _, v in group], coach.config)
             for name, group in by_exercise.items()
         }
-        _set_separations(coach._models, coach.config)
+        coach._separate(coach._models)
         return coach
 
     def models(self) -> dict[str, ExerciseModel]:
@@ -325,9 +336,16 @@ class Coach:
             models[name] = build_model(name, templates, values, self.config)
         known = {t.id for t in self.library.templates()}
         self._features = {k: v for k, v in self._features.items() if k in known}
-        _set_separations(models, self.config)
+        self._separate(models)
         self._models, self._version = models, version
         return self._models
+
+    def _separate(self, models: dict[str, ExerciseModel]) -> None:
+        """The separations between the models' exercises, measured in the bank recognition
+        then searches (built once for both)."""
+        everything = _template_bank(models)
+        _set_separations(models, self.config, everything)
+        self._recognition = (models, *everything)
 
     @property
     def stale(self) -> bool:
@@ -471,9 +489,7 @@ class Coach:
         """Every template's exercise and features, for recognition: built once per set of
         models (a new one comes when the library changes), not for every rep."""
         if self._recognition is None or self._recognition[0] is not models:
-            names = [name for name, m in models.items() for _ in m.values]
-            bank = TemplateBank([v for m in models.values() for v in m.values])
-            self._recognition = (models, names, bank)
+            self._recognition = (models, *_template_bank(models))
         return self._recognition[1], self._recognition[2]
 
     def _judge(
