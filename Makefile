@@ -31,12 +31,14 @@ run: $(APP_STAMP)
 	$(BIN)/kinefit serve --source sim --host "$(HOST)" --data "$(DATA)"
 
 # the 2D pose models (ONNX, converted from the pinned MediaPipe wheel; a no-op when cached)
-# and the fusion's and the coach's compiled kernels (numba, ~10 s once, then loaded from
-# its cache), so neither a container's first start nor the first test pays for them
+# and the fusion's, the coach's and the simulator's compiled kernels (numba, ~12 s once,
+# then loaded from its cache), so neither a container's first start nor the first test
+# pays for them
 models: $(APP_STAMP)
 	$(BIN)/kinefit models build
 	$(BIN)/python -c "from pipeline.kinematics import Kinematics; Kinematics()"
 	$(BIN)/python -c "from pipeline.coach.dtw import warm_up; warm_up()"
+	$(BIN)/python -c "from pipeline.sim.depth import warm_up; warm_up()"
 
 # the end-to-end tests drive Debian's Chromium; installed here when missing and we are root
 # (CI is), otherwise the e2e tests fail naming the command

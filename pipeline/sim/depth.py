@@ -59,6 +59,7 @@ from typing import NamedTuple
 import numpy as np
 
 from pipeline.camera import Intrinsics
+from pipeline.sim.depth_kernels import capsule_constants, draw_capsules, sensor_masks
 
 LABEL_FLOOR = -1
 LABEL_WALL = -2
@@ -274,87 +275,14 @@ def render_ideal(
     v0 = np.maximum(np.floor(v_lo.min(axis=0)), 0).astype(int)
     v1 = np.minimum(np.ceil(v_hi.max(axis=0)) + 1, intr.height).astype(int)
 
-    for j, index in enumerate(keep):
-        if u0[j] >= u1[j] or v0[j] >= v1[j]:
-            continue  # outside the image
-        rows, cols = slice(v0[j], v1[j]), slice(u0[j], u1[j])
-        t, cos_hit = _hit_capsule(a[index], b[index], r[j], bg, rows, cols)
-        nearer = t < depth[rows, cols]  # NaN (no hit) compares False
-        np.copyto(depth[rows, cols], t, where=nearer)
-        np.copyto(cos[rows, cols], cos_hit, where=nearer)
-        label[rows, cols][nearer] = index
+    inside = (u0 < u1) & (v0 < v1)  # else outside the image
+    constants = [capsule_constants(a[i], b[i], r[j]) for j, i in enumerate(keep) if inside[j]]
+    if constants:
+        boxes = np.stack([v0, v1, u0, u1], axis=1)[inside]
+        labels = keep[inside].astype(np.int16)
+        rays = (bg.ray_x, bg.ray_y, bg.ray_dd, bg.ray_inv_norm)
+        draw_capsules(np.stack(constants), labels, boxes, *rays, depth, label, cos)
     return depth, label, cos
-
-
-def _hit_capsule(
-    a: np.ndarray, b: np.ndarray, r: float, bg: _Background, rows: slice, cols: slice
-) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest hit of the pixel rays ``t·d`` with one capsule, over a pixel box.
-
-    Parameters
-    ----------
-    a, b : (3,) float64
-        Segment end points, metres.
-    r : float
-        Radius, metres.
-    bg : _Background
-        The cached rays ``d = (x, y, 1)``.
-    rows, cols : slice
-        The pixel box, h rows by w columns.
-
-    Returns
-    -------
-    t : (h, w) float32
-        Depth Z of the first hit, metres; NaN where the ray misses.
-    cos_incidence : (h, w) float32
-        −n·d/|d| at the hit (garbage where ``t`` is NaN).
-
-    Notes
-    -----
-    With the ray origin at the camera (Quilez's oa = −A) and an unnormalised direction d
-    (|d|² = dd where he assumes 1), the cylinder's near root is t = (−β − sqrt(β² − α·γ))/α
-    with::
-
-        α = |ba|²·dd − (ba·d)²,   β = q·d,  q = −|ba|²·A + (ba·A)·ba,
-        γ = |ba|²·(|A|² − r²) − (ba·A)²,
-
-    valid where the hit projects inside the segment; a cap of centre C gives
-    t = (C·d − sqrt((C·d)² − dd·(|C|² − r²)))/dd. The nearest valid root wins. Scalars are
-    float64 and the per-pixel work float32, which loses digits to the β² − α·γ
-    cancellation: against a float64 ray march the depth is within 0.3 mm wherever the
-    incidence is under 80°, far below the sensor noise; rays grazing a capsule almost along
-    its axis (incidence above 89°) can be centimetres off, and ``apply_noise`` drops them.
-    """
-    ba = b - a
-    baba = float(ba @ ba)
-    baoa = -float(ba @ a)
-    q = -baba * a - baoa * ba  # so that Quilez's b = q·d
-    c_cyl = baba * (float(a @ a) - r * r) - baoa * baoa
-    x, y_col = bg.ray_x[cols], bg.ray_y[rows, None]
-    dd, inv_norm = bg.ray_dd[rows, cols], bg.ray_inv_norm[rows, cols]
-
-    def dot(w: np.ndarray) -> np.ndarray:  # w·d over the box, one broadcast add
-        return (np.float32(w[1]) * y_col + np.float32(w[2])) + np.float32(w[0]) * x
-
-    bard = dot(ba)
-    qd = dot(q)
-    a_cyl = baba * dd - bard * bard
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = (-qd - np.sqrt(qd * qd - a_cyl * c_cyl)) / a_cyl
-        along = baoa + t * bard  # (p − A)·ba at the hit; the wall is hit if in (0, |ba|²)
-        # a_cyl → 0 where the ray runs along the axis: the caps cover that case
-        on_wall = (np.abs(along - 0.5 * baba) < 0.5 * baba) & (a_cyl > 1e-5 * baba)
-        t = np.where(on_wall, t, np.float32(np.nan))
-        for centre in (a, b):
-            cd = dot(centre)
-            t_cap = (cd - np.sqrt(cd * cd - dd * float(centre @ centre - r * r))) / dd
-            np.fmin(t, t_cap, out=t)
-        # normal n = (p − A − h·ba)/r, h = clip((p − A)·ba/|ba|², 0, 1), p = t·d, so
-        # n·d = (t·dd − A·d − h·ba·d)/r
-        h = np.clip((baoa + t * bard) * np.float32(1 / baba), 0, 1) if baba > 0 else 0
-        ad = dot(a)
-        cos_hit = (ad + h * bard - t * dd) * (inv_norm / np.float32(r))
-    return t, cos_hit
 
 
 def apply_noise(
@@ -390,76 +318,40 @@ def apply_noise(
             f"depth and cos_incidence must be the same (H, W), got {depth.shape}, "
             f"{cos_incidence.shape}"
         )
-    height, width = depth.shape
-    finite = np.where(depth < _FAR, depth, _FAR)  # inf → a far stand-in, keeps steps finite
-    edge = _edges(finite, noise.edge_jump_m)
-
     cos_min = np.float32(math.cos(math.radians(noise.max_incidence_deg)))
-    readable = (depth >= noise.min_range_m) & (depth <= noise.max_range_m)
-    readable &= cos_incidence >= cos_min
-    readable &= ~edge
-    idx = np.flatnonzero(readable)
+    ranges = np.float32(noise.min_range_m), np.float32(noise.max_range_m)
+    jump = np.float32(noise.edge_jump_m)
+    idx, edges, lo, hi = sensor_masks(depth, cos_incidence, _FAR, jump, *ranges, cos_min)
     z = depth.ravel()[idx]
     theta = np.arccos(np.minimum(cos_incidence.ravel()[idx], 1))
     sigma_m = noise.sigma_mm(z, theta) / np.float32(_MM_PER_M)
     z += sigma_m * rng.standard_normal(idx.size, dtype=np.float32)
 
-    flying_idx, flying_z = _flying_pixels(finite, edge, rng, noise)
+    flying_idx, flying_z = _flying_pixels(edges, lo, hi, rng, noise)
     idx = np.concatenate([idx, flying_idx])
     z = np.concatenate([z, flying_z])
     lost = rng.choice(idx.size, size=rng.binomial(idx.size, noise.dropout_prob), replace=False)
     z[lost] = 0  # rounds to the 0 of "no reading"
 
-    out = np.zeros(height * width, dtype=np.uint16)
+    out = np.zeros(depth.size, dtype=np.uint16)
     out[idx] = np.rint(z * _MM_PER_M)
-    return out.reshape(height, width)
-
-
-def _edges(depth: np.ndarray, jump: float) -> np.ndarray:
-    """(H, W) bool: pixels next to a depth step larger than ``jump``.
-
-    The second difference z[i−1] − 2·z[i] + z[i+1] equals ±step at both pixels beside a
-    step and stays near zero on smooth surfaces, however slanted; image-border pixels are
-    tested along the other axis only.
-    """
-    edge = np.empty(depth.shape, dtype=bool)
-    edge[0] = edge[-1] = False
-    step = depth[:-2] + depth[2:]
-    step -= depth[1:-1]
-    step -= depth[1:-1]
-    np.greater(np.abs(step, out=step), jump, out=edge[1:-1])
-    step = depth[:, :-2] + depth[:, 2:]
-    step -= depth[:, 1:-1]
-    step -= depth[:, 1:-1]
-    edge[:, 1:-1] |= np.abs(step, out=step) > jump
-    return edge
+    return out.reshape(depth.shape)
 
 
 def _flying_pixels(
-    depth: np.ndarray, edge: np.ndarray, rng: np.random.Generator, noise: DepthNoise
+    edges: np.ndarray, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator, noise: DepthNoise
 ) -> tuple[np.ndarray, np.ndarray]:
     """Edge pixels that keep a reading: flat indices and depths (metres, in range).
 
-    A kept edge pixel (probability 1 − ``edge_drop_prob``) reads a depth uniform between the
-    least and the greatest depth of itself and its 4 neighbours, as a mixed pixel does.
+    A kept edge pixel (probability 1 − ``edge_drop_prob``) reads a depth uniform between
+    ``lo`` and ``hi``, the least and the greatest depth of itself and its 4 neighbours, as a
+    mixed pixel does.
     """
-    height, width = depth.shape
-    rows, cols = np.nonzero(edge)
-    kept = rng.random(rows.size) >= noise.edge_drop_prob
-    rows, cols = rows[kept], cols[kept]
-    around = np.stack(
-        [
-            depth[rows, cols],
-            depth[np.maximum(rows - 1, 0), cols],
-            depth[np.minimum(rows + 1, height - 1), cols],
-            depth[rows, np.maximum(cols - 1, 0)],
-            depth[rows, np.minimum(cols + 1, width - 1)],
-        ]
-    )
-    lo, hi = around.min(axis=0), around.max(axis=0)
-    z = lo + (hi - lo) * rng.random(rows.size, dtype=np.float32)
+    kept = rng.random(edges.size) >= noise.edge_drop_prob
+    edges, lo, hi = edges[kept], lo[kept], hi[kept]
+    z = lo + (hi - lo) * rng.random(edges.size, dtype=np.float32)
     in_range = (z >= noise.min_range_m) & (z <= noise.max_range_m)
-    return (rows * width + cols)[in_range], z[in_range]
+    return edges[in_range], z[in_range]
 
 
 def render_depth(
@@ -474,3 +366,11 @@ def render_depth(
     """``render_ideal`` then ``apply_noise``: the (H, W) uint16 depth image, millimetres."""
     depth, _, cos_incidence = render_ideal(a, b, radius, intr, scene)
     return apply_noise(depth, cos_incidence, rng, noise)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernels on a tiny image, so that neither a
+    session's first frame nor the first test pays it (~2 s after an install)."""
+    tiny = Intrinsics(8, 8, 8.0, 8.0, 3.5, 3.5)
+    a, b = np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.1, 2.0]])
+    render_depth(a, b, np.array([0.1]), tiny, Scene(), np.random.default_rng(0))
