@@ -89,16 +89,18 @@ def browser():
         browser.close()
 
 
-@pytest.fixture
-def page(browser):
-    """A page whose requests to anything but this machine are refused (and recorded)."""
+def _page(browser, refused_port: int | None = None):
+    """A page whose requests to anything but this machine are refused (and recorded), and
+    those to ``refused_port`` refused too (not recorded)."""
     context = browser.new_context(viewport={"width": 1600, "height": 1000})
     context.set_default_timeout(TIMEOUT_MS)
     blocked: list[str] = []
 
     def only_local(route):
-        host = urlparse(route.request.url).hostname or ""
-        if route.request.url.startswith(("data:", "blob:")) or host in LOCAL:
+        url = urlparse(route.request.url)
+        if refused_port is not None and url.port == refused_port:
+            route.abort()
+        elif route.request.url.startswith(("data:", "blob:")) or (url.hostname or "") in LOCAL:
             route.continue_()
         else:
             blocked.append(route.request.url)
@@ -107,6 +109,22 @@ def page(browser):
     context.route("**/*", only_local)
     page = context.new_page()
     page.blocked = blocked
+    return context, page
+
+
+@pytest.fixture
+def page(browser, request):
+    """The app's pages as a user sees them, the avatar's iframe included; for a test marked
+    ``without_avatar``, with viser's port refused, so the iframe stays empty, as behind a
+    firewall that lets only the app's port through. That mark is for the tests that do not
+    look at the avatar: without a GPU Chromium draws its WebGL in software, ~1.1 cores of
+    the two here whatever the window's size (measured in session 36), which the server, its
+    worker and the suite's other module then do without."""
+    refused = None
+    if request.node.get_closest_marker("without_avatar"):
+        server = request.getfixturevalue("server")
+        refused = httpx.get(f"{server}/api/status").json()["viser_port"]
+    context, page = _page(browser, refused)
     yield page
     context.close()
 

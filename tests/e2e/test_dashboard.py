@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 import httpx2 as httpx
+import pytest
 
 from pipeline.io import write_sequence
 from pipeline.sequence import SkeletonSequence
@@ -286,6 +287,7 @@ addEventListener("DOMContentLoaded", () => {
 """
 
 
+@pytest.mark.without_avatar
 def test_the_dashboard_says_when_the_source_fails_and_recovers(server, page):
     page.add_init_script(RECORD_STATE_TEXTS)
     page.goto(server)
@@ -317,6 +319,7 @@ def _a_file_that_cannot_be_played_leaves_the_source_running(server) -> None:
     assert len(httpx.get(f"{server}/api/sessions").json()) == sessions  # no session begun
 
 
+@pytest.mark.without_avatar
 def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page):
     """A status as the worker sends it when a camera gives 30 frames a second and the
     worker takes 12 (the rest missed): the pill says so, in the warning colour, and goes
@@ -342,6 +345,7 @@ def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page
     assert "warn" not in page.locator("#fps").get_attribute("class")
 
 
+@pytest.mark.without_avatar
 def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     """A status as the worker sends it when the depth image's floor shows the camera
     pitched 15° down: the source pill says on hover that the skeleton is levelled; the
@@ -364,6 +368,7 @@ def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     assert page.locator("[data-testid=banner]").is_hidden()
 
 
+@pytest.mark.without_avatar
 def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.goto(f"{server}/coach")
     page.locator("#templates tbody tr").first.wait_for()
@@ -389,6 +394,7 @@ def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 
+@pytest.mark.without_avatar
 def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
     """An upload's file name is only a label: on the coach page it must not become HTML."""
     name = "<img src=x onerror=\"document.title='owned'\">squat.json"
@@ -409,6 +415,7 @@ def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
         httpx.delete(f"{server}/api/templates/{template['id']}")
 
 
+@pytest.mark.without_avatar
 def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exercise(
     server, page, tmp_path
 ):
@@ -444,6 +451,7 @@ def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exer
     httpx.delete(f"{server}/api/templates/{added[0]['id']}").raise_for_status()
 
 
+@pytest.mark.without_avatar
 def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
     """What ``kinefit score`` says of a file, on the page: two simulated squats, two rows."""
     session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=9))
@@ -513,6 +521,7 @@ def test_the_avatar_draws_in_a_process_of_its_own(server, page):
         assert f"http://127.0.0.1:{port}/" in frames, (path, targets)
 
 
+@pytest.mark.without_avatar
 def test_every_page_links_every_page_and_a_missing_report_says_how_to_make_one(server, page):
     for path in ("/", "/coach", "/report/"):
         page.goto(f"{server}{path}")
@@ -546,6 +555,7 @@ def test_on_a_phone_nothing_is_wider_than_the_screen_and_the_avatar_keeps_viser_
     screenshot(page, "coach-phone")
 
 
+@pytest.mark.without_avatar
 def test_the_source_picker_shows_the_running_source_after_a_reload(server, page):
     """It showed "Simulator, deep squat, person 0, good form" whatever was running."""
     spec = {"kind": "sim", "exercise": "lateral_raise", "seed": 3}
