@@ -55,12 +55,37 @@ function viserUrl(port) { return `${location.protocol}//${location.hostname}:${p
 
 function embedAvatar(frame, port) {
   const url = viserUrl(port);
-  if (port && frame.dataset.src !== url) { frame.dataset.src = url; frame.src = url; }
+  if (port && frame.dataset.src !== url) { frame.dataset.src = url; loadAvatar(frame, url); }
   if (!frame.dataset.fitted) {
     frame.dataset.fitted = "1";
     fitAvatar(frame);
     window.addEventListener("resize", () => fitAvatar(frame));
   }
+}
+
+// The avatar is viser's own server on its own port. A browser that cannot reach that port (a
+// firewall or a proxy letting only the app's port through) would show an empty frame, so
+// the panel says why, and asks again every AVATAR_RETRY_MS until the port answers.
+const AVATAR_RETRY_MS = 10000;
+async function loadAvatar(frame, url) {
+  let notice = frame.parentElement.querySelector(".avatar-missing");
+  try {
+    await fetch(url, { mode: "no-cors", cache: "no-store" }); // any answer will do
+  } catch {
+    if (!notice) {
+      notice = document.createElement("div");
+      notice.className = "avatar-missing";
+      notice.setAttribute("role", "status");
+      notice.dataset.testid = "avatar-missing";
+      frame.parentElement.append(notice);
+    }
+    notice.textContent = `No 3D view: this browser cannot reach ${url}, the avatar's port. ` +
+      "A firewall or proxy may let only this page's port through.";
+    setTimeout(() => { if (frame.dataset.src === url) loadAvatar(frame, url); }, AVATAR_RETRY_MS);
+    return;
+  }
+  notice?.remove();
+  if (frame.dataset.src === url) frame.src = url;
 }
 
 // Below 576 px (Mantine's xs breakpoint) viser turns its control panel into a bottom sheet,

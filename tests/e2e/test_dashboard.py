@@ -33,6 +33,7 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
             break
         page.wait_for_timeout(200)
     assert connected, "the viser client in the iframe never connected"
+    assert page.locator(".avatar-missing").count() == 0
     notice = frame.get_by_text("Software WebGL rendering detected")  # headless: no GPU
     if notice.count():
         notice.locator("xpath=../..").locator("button").first.click()
@@ -523,10 +524,18 @@ def test_the_avatar_draws_in_a_process_of_its_own(server, page):
 
 @pytest.mark.without_avatar
 def test_every_page_links_every_page_and_a_missing_report_says_how_to_make_one(server, page):
+    """Its page cannot reach the avatar's port: the avatar's panel says so."""
+    port = httpx.get(f"{server}/api/status").json()["viser_port"]
     for path in ("/", "/coach", "/report/"):
         page.goto(f"{server}{path}")
         links = page.locator("nav a").evaluate_all("links => links.map(a => a.textContent)")
         assert links == ["Train", "Coach", "API", "Report"], path
+        if path != "/report/":
+            notice = page.get_by_test_id("avatar-missing")
+            notice.wait_for()
+            assert f":{port}/, the avatar's port" in notice.text_content(), path
+            assert page.locator("#avatar").get_attribute("src") is None, path
+            screenshot(page, f"no-avatar{path.replace('/', '-').rstrip('-')}")
     # the server under test has no report in its data folder: the link gives a page, not JSON
     assert "kinefit eval sim --report" in page.get_by_test_id("report-command").inner_text()
     screenshot(page, "no-report")
