@@ -4,7 +4,7 @@ the worker processes' threads."""
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from threadpoolctl import threadpool_info
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from pipeline.evaluation import plots, report
 from pipeline.evaluation.accuracy import skeleton_errors
@@ -32,9 +32,12 @@ def _blas_threads(_: int) -> list[int]:
 
 def test_eval_workers_run_blas_on_one_thread():
     """Each worker takes one core, as the speed table says (not only when the user sets
-    OMP_NUM_THREADS=1)."""
-    with ProcessPoolExecutor(max_workers=2, initializer=one_thread) as pool:
-        per_worker = list(pool.map(_blas_threads, range(4)))
+    OMP_NUM_THREADS=1). The suite runs BLAS on one thread (tests/conftest.py), so the
+    parent is given two here, which its workers start with."""
+    with threadpool_limits(2, user_api="blas"):
+        assert {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"} == {2}
+        with ProcessPoolExecutor(max_workers=2, initializer=one_thread) as pool:
+            per_worker = list(pool.map(_blas_threads, range(4)))
     assert all(threads and set(threads) == {1} for threads in per_worker)
 
 
