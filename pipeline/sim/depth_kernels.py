@@ -30,16 +30,14 @@ no multiply and add without ``fastmath``, so each operation rounds as NumPy's di
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pipeline.jit import cached_jit
 
-# rows of :func:`capsule_constants`, the float32 constants of one capsule
+# rows of :func:`capsule_constants`, the float64 constants of one capsule
 BA, Q, A, B = 0, 3, 6, 9  # each three: b − a, Quilez's q, a, b
-BABA, C_CYL, BAOA, HALF_BABA, MIN_A_CYL, CAP_A, CAP_B, INV_BABA, R, HAS_AXIS = range(12, 22)
-N_CONSTANTS = 22
+BABA, C_CYL, BAOA, HALF_BABA, MIN_A_CYL, CAP_A, CAP_B, INV_BABA, R = range(12, 21)
+N_CONSTANTS = 21
 
 
 def capsule_constants(a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
@@ -60,7 +58,6 @@ def capsule_constants(a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
     out[CAP_B] = float(b @ b - r * r)
     out[INV_BABA] = 1 / baba if baba > 0 else 0.0
     out[R] = r
-    out[HAS_AXIS] = baba > 0
     return out
 
 
@@ -97,28 +94,18 @@ def draw_capsules(constants, labels, boxes, ray_x, ray_y, ray_dd, ray_inv_norm, 
                 if not (abs(along - c[HALF_BABA]) < c[HALF_BABA] and a_cyl > min_a_cyl):
                     t = np.nan
                 ad = ad_row + a_x * x
-                t = _fmin(t, f64((ad - np.sqrt(ad * ad - dd * cap_a)) / dd))
+                t = np.fmin(t, f64((ad - np.sqrt(ad * ad - dd * cap_a)) / dd))
                 bd = bd_row + b_x * x
-                t = _fmin(t, f64((bd - np.sqrt(bd * bd - dd * cap_b)) / dd))
+                t = np.fmin(t, f64((bd - np.sqrt(bd * bd - dd * cap_b)) / dd))
                 if not t < f64(depth[v, u]):  # NaN (no hit) compares False
                     continue
                 h = 0.0
-                if c[HAS_AXIS]:
+                if c[BABA] > 0:  # a segment, not a sphere
                     h = min(max((c[BAOA] + t * f64(bard)) * inv_baba, 0.0), 1.0)
                 inv_r = f64(ray_inv_norm[v, u] / r)
                 depth[v, u] = t
                 cos[v, u] = (f64(ad) + h * f64(bard) - t * f64(dd)) * inv_r
                 label[v, u] = labels[k]
-
-
-@cached_jit
-def _fmin(x: float, y: float) -> float:
-    """np.fmin: the other where one is NaN."""
-    if math.isnan(x):
-        return y
-    if math.isnan(y):
-        return x
-    return x if x <= y else y
 
 
 @cached_jit
