@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,7 @@ from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import LAYOUTS
 
 _LAYOUT_BY_JOINT_COUNT = {layout.n_joints: name for name, layout in LAYOUTS.items()}
+_MISSING = [math.nan] * 3  # a null joint
 
 
 def sequence_to_dict(seq: SkeletonSequence) -> dict[str, Any]:
@@ -45,7 +47,31 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _only_numbers(rows: Any) -> bool:
+    """True when ``rows`` is a list of lists of JSON numbers (no bool, null or string):
+    the common case, checked at C speed before the loop that names what is wrong."""
+    try:
+        return set(map(type, chain.from_iterable(rows))) <= {int, float}
+    except TypeError:  # a row that is not a list
+        return False
+
+
 def _frames_array(frames: Any, source: str | Path | None) -> np.ndarray:
+    """(T, J, 3): every frame a list of J points, each [x, y, z] of JSON numbers or null
+    (as ``sequence_to_dict`` writes them), in one NumPy call; anything else point by point,
+    to name the first problem."""
+    if isinstance(frames, list) and frames and all(type(f) is list for f in frames):
+        n_joints = len(frames[0])
+        if n_joints and all(len(f) == n_joints for f in frames):
+            points = [_MISSING if p is None else p for p in chain.from_iterable(frames)]
+            if all(type(p) is list and len(p) == 3 for p in points) and _only_numbers(points):
+                return np.array(points, dtype=np.float64).reshape(len(frames), n_joints, 3)
+    return _frames_array_checked(frames, source)
+
+
+def _frames_array_checked(frames: Any, source: str | Path | None) -> np.ndarray:
+    """The frames point by point: nulls, and the frame and joint of the first problem."""
+
     def fail(message: str) -> SequenceFormatError:
         return SequenceFormatError(message, source=source)
 
@@ -78,7 +104,7 @@ def _confidence_array(conf: Any, shape: tuple[int, int], source: str | Path | No
         arr = np.array(conf, dtype=np.float64)
     except (TypeError, ValueError):
         arr = None
-    if arr is None or arr.shape != shape or not all(_is_number(v) for row in conf for v in row):
+    if arr is None or arr.shape != shape or not _only_numbers(conf):
         raise SequenceFormatError(
             f'"confidence" must be {shape[0]} lists of {shape[1]} numbers', source=source
         )

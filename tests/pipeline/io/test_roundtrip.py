@@ -75,6 +75,33 @@ def test_json_accepts_null_joints_and_infers_the_layout(tmp_path):
     assert np.isnan(seq.positions[0, 4]).all() and seq.positions[0, 3, 0] == pytest.approx(0.3)
 
 
+@pytest.mark.parametrize(
+    "frames",
+    [
+        [[[1, 2.5, 3], None], [[float("nan"), 0, 1e-300], [4, 5, 6]]],  # ints, null, NaN
+        [[[1, None, 3], [1, 2, 3]]],  # a partly null point: missing
+        [[[1, 2, 3]], [[1, 2, 3], [4, 5, 6]]],  # frames of different lengths
+        [[[1, True, 3]]],
+        [[[1, 2, "3"]]],
+        [[[1, 2]]],
+        [[{}]],
+        [[5]],
+    ],
+)
+def test_json_frames_read_at_once_as_point_by_point(frames):
+    """The one-call path for well-formed frames gives the checked loop's array, and
+    anything else still gets the loop's message."""
+    from pipeline.io.json_sequence import _frames_array, _frames_array_checked
+
+    def read(fn):
+        try:
+            return fn(frames, "a.json").tobytes()
+        except ValueError as exc:
+            return str(exc)
+
+    assert read(_frames_array) == read(_frames_array_checked)
+
+
 def test_unknown_extension_cannot_be_written(tmp_path):
     from pipeline.errors import SequenceFormatError
 
