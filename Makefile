@@ -39,6 +39,7 @@ models: $(APP_STAMP)
 	$(BIN)/python -c "from pipeline.kinematics import Kinematics; Kinematics()"
 	$(BIN)/python -c "from pipeline.coach.dtw import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.sim.depth import warm_up; warm_up()"
+	$(BIN)/python -c "from pipeline.sim.occlusion import warm_up; warm_up()"
 
 # the end-to-end tests drive Debian's Chromium; installed here when missing and we are root
 # (CI is), otherwise the e2e tests fail naming the command

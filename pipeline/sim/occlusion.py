@@ -115,3 +115,10 @@ def occluded(
         out,
     )
     return out
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel, so that neither the first
+    simulated session nor the first test pays it (~1 s after an install)."""
+    a, b = np.zeros((1, 1, 3)), np.ones((1, 1, 3))
+    occluded(np.full((1, 1, 3), 2.0), a, b, np.array([0.1]), np.zeros(3))
