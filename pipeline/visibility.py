@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.geometry import EPS, point_segment_distance, segment_distance
+from pipeline.geometry import point_segment_distance, segment_distance, sight_end
+from pipeline.jit import cached_jit
 from pipeline.skeleton import joint_index
 
 REFERENCE_SPINE_M = 0.5
@@ -50,29 +51,49 @@ def _capsules() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 CAPSULE_A, CAPSULE_B, CAPSULE_RADII, TORSO = _capsules()
 SPINE_JOINTS = np.isin(np.arange(15), [joint_index("spine_base"), joint_index("spine_shoulder")])
+SPINE_IN_TORSO = SPINE_JOINTS[:, None] & TORSO[None]  # (J, N): the spine's points lie inside
+
+
+@cached_jit
+def _occlusion_depth(positions, cap_a, cap_b, radii, spine_in_torso, eyes, margin, out) -> None:
+    end = np.empty(3)
+    for j in range(positions.shape[0]):
+        p = positions[j]
+        if not (np.isfinite(p[0]) and np.isfinite(p[1]) and np.isfinite(p[2])):
+            out[:, j] = np.nan
+            continue
+        for e in range(eyes.shape[0]):
+            sight_end(eyes[e], p, margin, end)
+            deepest = 0.0
+            for n in range(radii.shape[0]):
+                a, b = positions[cap_a[n]], positions[cap_b[n]]
+                if spine_in_torso[j, n] or point_segment_distance(p, a, b) < radii[n] + margin:
+                    continue  # the joint's own segment
+                inside = radii[n] - segment_distance(eyes[e], end, a, b)
+                if np.isfinite(inside) and inside > deepest:
+                    deepest = inside
+            out[e, j] = deepest
 
 
 def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.02) -> np.ndarray:
     """How deep (m) the line of sight from each eye to each joint of ``positions`` (J, 3)
     passes inside another body part: (J,) for one eye (3,), (E, J) for eyes (E, 3); 0 for
-    a visible joint, NaN for a NaN joint. All eyes in one call: the cost is numpy's
-    per-call overhead, not the arithmetic."""
-    positions = np.asarray(positions, dtype=np.float64)
+    a visible joint, NaN for a NaN joint (a capsule with a NaN end hides nothing)."""
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
     eyes = np.asarray(eyes, dtype=np.float64)
     spine = np.linalg.norm(positions[CAPSULE_B[0]] - positions[CAPSULE_A[0]])
     scale = spine / REFERENCE_SPINE_M if np.isfinite(spine) and spine > 0 else 1.0
-    radii = CAPSULE_RADII * scale
-    a, b = positions[CAPSULE_A], positions[CAPSULE_B]  # (N, 3)
-    p = positions[:, None]  # (J, 1, 3)
-    own = (point_segment_distance(p, a, b) < radii + margin) | (SPINE_JOINTS[:, None] & TORSO[None])
-    eye = eyes.reshape(-1, 1, 1, 3)  # (E, 1, 1, 3)
-    ray = p - eye  # (E, J, 1, 3)
-    length = np.linalg.norm(ray, axis=-1, keepdims=True)
-    end = eye + ray * np.clip(1 - margin / np.maximum(length, EPS), 0, 1)
-    inside = radii - segment_distance(np.broadcast_to(eye, end.shape), end, a, b)  # (E, J, N)
-    inside = np.where(own | ~np.isfinite(inside), 0.0, np.maximum(inside, 0.0))
-    out = inside.max(axis=-1)
-    out[:, ~np.isfinite(positions).all(axis=1)] = np.nan
+    out = np.empty((len(eyes.reshape(-1, 3)), len(positions)))
+    _occlusion_depth(
+        positions,
+        CAPSULE_A,
+        CAPSULE_B,
+        CAPSULE_RADII * scale,
+        SPINE_IN_TORSO,
+        np.ascontiguousarray(eyes.reshape(-1, 3)),
+        float(margin),
+        out,
+    )
     return out[0] if eyes.ndim == 1 else out
 
 

@@ -5,74 +5,17 @@ on, a hand behind the back); this test finds them geometrically. A point is hidd
 line of sight from the camera centre to it passes through a capsule that does not contain
 the point itself (a joint is always inside the capsules of its own segments).
 
-WHY compiled: as NumPy the test made (T, J, N, 3) temporaries for every dot product of
-:mod:`pipeline.geometry`, ~120 ms for a 10 s session, and every simulated session (the
-defaults a new installation enrols, the live simulator, the evaluation) pays it twice. The
-kernel does the same operations in the same order in float64, so its flags are NumPy's.
+The capsule tests are :mod:`pipeline.geometry`'s compiled ones, in a compiled loop over
+frames × points × capsules (as NumPy broadcasts, ~120 ms a session, paid twice by every
+simulated session).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from pipeline.geometry import EPS
+from pipeline.geometry import point_segment_distance, segment_distance, sight_end
 from pipeline.jit import cached_jit
-
-
-@cached_jit
-def _dot(x0: float, x1: float, x2: float, y0: float, y1: float, y2: float) -> float:
-    return x0 * y0 + x1 * y1 + x2 * y2
-
-
-@cached_jit
-def _clip01(x: float) -> float:
-    """``np.clip(x, 0, 1)``, NaN kept."""
-    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
-
-
-@cached_jit
-def _floor_eps(x: float) -> float:
-    """``np.maximum(x, EPS)``, NaN kept."""
-    return EPS if x < EPS else x
-
-
-@cached_jit
-def _point_segment(p: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
-    """:func:`pipeline.geometry.point_segment_distance` for one point and segment."""
-    d0, d1, d2 = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
-    num = _dot(p[0] - q0[0], p[1] - q0[1], p[2] - q0[2], d0, d1, d2)
-    t = _clip01(num / _floor_eps(_dot(d0, d1, d2, d0, d1, d2)))
-    x0 = p[0] - (q0[0] + d0 * t)
-    x1 = p[1] - (q0[1] + d1 * t)
-    x2 = p[2] - (q0[2] + d2 * t)
-    return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-
-
-@cached_jit
-def _segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
-    """:func:`pipeline.geometry.segment_distance` for one pair of segments."""
-    u0, u1, u2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-    v0, v1, v2 = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
-    r0, r1, r2 = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
-    a = _dot(u0, u1, u2, u0, u1, u2)
-    e = _dot(v0, v1, v2, v0, v1, v2)
-    f = _dot(v0, v1, v2, r0, r1, r2)
-    c = _dot(u0, u1, u2, r0, r1, r2)
-    b = _dot(u0, u1, u2, v0, v1, v2)
-    denom = a * e - b * b
-    s = _clip01((b * f - c * e) / _floor_eps(denom)) if denom > EPS else 0.0
-    t = (b * s + f) / _floor_eps(e)
-    if t < 0:
-        s = _clip01(-c / _floor_eps(a))
-    if t > 1:
-        s = _clip01((b - c) / _floor_eps(a))
-    t = _clip01(t)
-    x0 = (p0[0] + u0 * s) - (q0[0] + v0 * t)
-    x1 = (p0[1] + u1 * s) - (q0[1] + v1 * t)
-    x2 = (p0[2] + u2 * s) - (q0[2] + v2 * t)
-    return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
 @cached_jit
@@ -81,15 +24,12 @@ def _occluded(points, cap_a, cap_b, radii, eye, margin, out) -> None:
     for t in range(points.shape[0]):
         for j in range(points.shape[1]):
             p = points[t, j]
-            r0, r1, r2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
-            length = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-            keep = _clip01(1 - margin / _floor_eps(length))
-            end[0], end[1], end[2] = eye[0] + r0 * keep, eye[1] + r1 * keep, eye[2] + r2 * keep
+            sight_end(eye, p, margin, end)
             for n in range(radii.shape[0]):
                 a, b = cap_a[t, n], cap_b[t, n]
-                if _point_segment(p, a, b) < radii[n] + margin:
+                if point_segment_distance(p, a, b) < radii[n] + margin:
                     continue  # the point's own segment
-                if _segment_segment(eye, end, a, b) < radii[n]:
+                if segment_distance(eye, end, a, b) < radii[n]:
                     out[t, j] = True
                     break
 

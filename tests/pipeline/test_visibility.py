@@ -5,6 +5,7 @@ import numpy as np
 from pipeline.kinematics import BodyModel, Kinematics
 from pipeline.skeleton import JOINTS, joint_index
 from pipeline.visibility import occlusion_depth, visibility
+from tests.pipeline import numpy_geometry
 
 EYE = np.zeros(3)
 
@@ -55,3 +56,19 @@ def test_missing_joints_are_nan_and_count_as_seen():
     depth = occlusion_depth(pose, EYE)
     assert np.isnan(depth[joint_index("left_hand")])
     assert visibility(pose, EYE)[joint_index("left_hand")] == 1
+
+
+def test_the_compiled_depths_are_numpys_bit_for_bit():
+    """Turned poses with noise and missing joints, two eyes: the same depths as NumPy's
+    broadcast formulation gave (the fuser's figures depend on them)."""
+    rng = np.random.default_rng(3)
+    eyes = np.array([[0.0, 0.0, 0.0], [0.052, 0.0, 0.0]])
+    hidden = 0
+    for yaw in (0.0, 30.0, 60.0, 90.0):
+        for _ in range(10):
+            pose = _standing(yaw) + rng.normal(0.0, 0.03, (len(JOINTS), 3))
+            pose[rng.uniform(size=len(JOINTS)) < 0.1] = np.nan
+            depth = occlusion_depth(pose, eyes)
+            assert depth.tobytes() == numpy_geometry.occlusion_depth(pose, eyes).tobytes()
+            hidden += int((depth > 0).sum())
+    assert hidden > 50

@@ -2,20 +2,8 @@
 
 import numpy as np
 
-from pipeline.geometry import EPS, point_segment_distance, segment_distance
 from pipeline.sim.occlusion import occluded
-
-
-def _numpy_occluded(points, cap_a, cap_b, radii, eye, margin=0.02):
-    """The NumPy formulation (as the fuser's visibility still computes it)."""
-    p = points[:, :, None, :]
-    a, b = cap_a[:, None], cap_b[:, None]
-    own = point_segment_distance(p, a, b) < radii + margin
-    ray = p - eye
-    length = np.linalg.norm(ray, axis=-1, keepdims=True)
-    end = eye + ray * np.clip(1 - margin / np.maximum(length, EPS), 0, 1)
-    blocked = segment_distance(np.broadcast_to(eye, end.shape), end, a, b) < radii
-    return (blocked & ~own).any(axis=2)
+from tests.pipeline import numpy_geometry
 
 
 def test_a_point_behind_a_capsule_is_hidden_and_its_own_capsule_hides_nothing():
@@ -39,6 +27,6 @@ def test_random_scenes_give_the_numpy_flags_and_nan_points_are_seen():
         radii = rng.uniform(0.03, 0.12, n)
         eye = rng.normal(0, 0.05, 3)
         flags = occluded(points, cap_a, cap_b, radii, eye)
-        assert np.array_equal(flags, _numpy_occluded(points, cap_a, cap_b, radii, eye))
+        assert np.array_equal(flags, numpy_geometry.occluded(points, cap_a, cap_b, radii, eye))
         assert 0 < flags.sum() < flags.size
         assert not flags[np.isnan(points).any(axis=2)].any()
