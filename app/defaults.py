@@ -5,7 +5,7 @@ skeleton becomes a template with the person as its group, so the coach's spreads
 measured across people as with real enrolments. The SDK skeleton rather than the
 simulator's truth, because live reps come through a sensor too: templates as noisy as the
 reps score them on the same footing (truth templates made every live rep "needs
-correction"). It takes about 3 s, so a new user sees reps scored within seconds. Every
+correction"). It takes about 2 s, so a new user sees reps scored within seconds. Every
 exercise, not only the paper's five: the dashboard offers them all, and a hurdle step
 against the paper's five was called a deadlift on every rep.
 """

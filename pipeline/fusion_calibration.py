@@ -23,7 +23,6 @@ import numpy as np
 
 from pipeline.energy import FrameEnergy
 from pipeline.fusion import Fuser, FusionConfig
-from pipeline.lm import levenberg_marquardt
 from pipeline.observation import Observation
 
 DT = 1 / 30
@@ -75,8 +74,7 @@ def _error(sample: _Sample, w: Coefficients) -> float:
         w_theta=f.config.w_theta * w.w_ik,
         theta_prior=f.theta,
     )
-    result = levenberg_marquardt(energy.evaluate, energy.normal, f.theta, f.config.lm)
-    fitted = f.kinematics.forward(result.x, f.body).positions
+    fitted = f.kinematics.forward(energy.solve(f.theta, f.config.lm).x, f.body).positions
     return float(np.linalg.norm(fitted - sample.truth, axis=1).mean())
 
 
