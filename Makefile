@@ -31,12 +31,13 @@ run: $(APP_STAMP)
 	$(BIN)/kinefit serve --source sim --host "$(HOST)" --data "$(DATA)"
 
 # the 2D pose models (ONNX, converted from the pinned MediaPipe wheel; a no-op when cached)
-# and the fusion's, the coach's and the simulator's compiled kernels (numba, ~12 s once,
+# and the fusion's, the coach's and the simulator's compiled kernels (numba, ~17 s once,
 # then loaded from its cache), so neither a container's first start nor the first test
 # pays for them
 models: $(APP_STAMP)
 	$(BIN)/kinefit models build
 	$(BIN)/python -c "from pipeline.kinematics import Kinematics; Kinematics()"
+	$(BIN)/python -c "from pipeline.visibility import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.coach.dtw import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.sim.depth import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.sim.occlusion import warm_up; warm_up()"

@@ -104,3 +104,9 @@ def visibility(positions: np.ndarray, eyes: np.ndarray, soft_m: float = 0.02) ->
     them)."""
     depth = np.nan_to_num(occlusion_depth(positions, eyes), nan=0.0)
     return 1.0 - np.clip(depth / soft_m, 0.0, 1.0)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel, so that neither a live worker's
+    first frame nor the first test pays it (~2 s after an install)."""
+    occlusion_depth(np.zeros((len(SPINE_JOINTS), 3)), np.zeros(3))
