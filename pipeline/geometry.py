@@ -1,7 +1,8 @@
-"""Distances between a point or a segment and a line segment, compiled (numba) for one pair
-at a time: the capsule tests of the simulator's occlusion (:mod:`pipeline.sim.occlusion`)
-and of the fuser's visibility (:mod:`pipeline.visibility`) are the same geometry, and both
-loop over joints × capsules in compiled code.
+"""Lines of sight through capsules, compiled (numba): the simulator's occlusion
+(:mod:`pipeline.sim.occlusion`) and the fuser's visibility (:mod:`pipeline.visibility`) are
+the same geometry, and their loops over points × capsules live here beside the distances
+they call, because numba checks a cached kernel against its own file only: a kernel in
+another module would keep these functions' old code after an edit here.
 
 WHY compiled: as NumPy broadcasts the tests made (…, J, N, 3) temporaries for every dot
 product: ~120 ms for a simulated session's occlusion, ~0.45 ms for the fuser's visibility
@@ -84,3 +85,48 @@ def sight_end(eye: np.ndarray, p: np.ndarray, margin: float, out: np.ndarray) ->
     r0, r1, r2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
     keep = _clip01(1 - margin / _floor_eps(math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)))
     out[0], out[1], out[2] = eye[0] + r0 * keep, eye[1] + r1 * keep, eye[2] + r2 * keep
+
+
+@cached_jit
+def hidden_points(points, cap_a, cap_b, radii, eye, margin, out) -> None:
+    """Into ``out`` (T, J) bool: whether each of ``points`` (T, J, 3) is behind a capsule of
+    its frame (``cap_a``, ``cap_b`` (T, N, 3), ``radii`` (N,)) from ``eye`` (3,); a capsule
+    holding the point (within ``margin``) is its own segment and hides nothing."""
+    end = np.empty(3)
+    for t in range(points.shape[0]):
+        for j in range(points.shape[1]):
+            p = points[t, j]
+            sight_end(eye, p, margin, end)
+            for n in range(radii.shape[0]):
+                a, b = cap_a[t, n], cap_b[t, n]
+                if point_segment_distance(p, a, b) < radii[n] + margin:
+                    continue
+                if segment_distance(eye, end, a, b) < radii[n]:
+                    out[t, j] = True
+                    break
+
+
+@cached_jit
+def hidden_depths(positions, cap_a, cap_b, radii, own, eyes, margin, out) -> None:
+    """Into ``out`` (E, J): how deep the line of sight from each of ``eyes`` (E, 3) to each
+    of ``positions`` (J, 3) runs inside the deepest capsule between joints ``cap_a`` and
+    ``cap_b`` (N,) with ``radii`` (N,); 0 when none, NaN for a NaN joint. A capsule is
+    skipped where ``own`` (J, N) says so or where it holds the joint (within ``margin``),
+    and where an end is NaN."""
+    end = np.empty(3)
+    for j in range(positions.shape[0]):
+        p = positions[j]
+        if not (np.isfinite(p[0]) and np.isfinite(p[1]) and np.isfinite(p[2])):
+            out[:, j] = np.nan
+            continue
+        for e in range(eyes.shape[0]):
+            sight_end(eyes[e], p, margin, end)
+            deepest = 0.0
+            for n in range(radii.shape[0]):
+                a, b = positions[cap_a[n]], positions[cap_b[n]]
+                if own[j, n] or point_segment_distance(p, a, b) < radii[n] + margin:
+                    continue
+                inside = radii[n] - segment_distance(eyes[e], end, a, b)
+                if np.isfinite(inside) and inside > deepest:
+                    deepest = inside
+            out[e, j] = deepest

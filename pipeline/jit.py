@@ -6,11 +6,10 @@ read-only, in numba's user cache (``NUMBA_CACHE_DIR`` overrides both), so only t
 run after an install pays the compile. Where no cache directory is writable numba compiles
 in memory every run instead of failing the import (warned once per function).
 
-numba checks a cached function against its own file only: a kernel that calls compiled
-functions of another module (:mod:`pipeline.geometry`'s, from the simulator's occlusion and
-the fuser's visibility) keeps their old code after that module is edited. Delete the
-``*.nbi``/``*.nbc`` files in ``__pycache__`` after such an edit (found in session 37: the
-visibility kernel still summed the old way after ``geometry._dot`` changed).
+numba checks a cached function against its own file only: a kernel calling compiled
+functions of another module keeps their old code after that module is edited (found in
+session 37). So each module's kernels call only their own module's: the capsule tests'
+loops live in :mod:`pipeline.geometry` beside the distances they use.
 """
 
 from __future__ import annotations

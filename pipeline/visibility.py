@@ -24,8 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.geometry import point_segment_distance, segment_distance, sight_end
-from pipeline.jit import cached_jit
+from pipeline.geometry import hidden_depths
 from pipeline.skeleton import joint_index
 
 REFERENCE_SPINE_M = 0.5
@@ -54,27 +53,6 @@ SPINE_JOINTS = np.isin(np.arange(15), [joint_index("spine_base"), joint_index("s
 SPINE_IN_TORSO = SPINE_JOINTS[:, None] & TORSO[None]  # (J, N): the spine's points lie inside
 
 
-@cached_jit
-def _occlusion_depth(positions, cap_a, cap_b, radii, spine_in_torso, eyes, margin, out) -> None:
-    end = np.empty(3)
-    for j in range(positions.shape[0]):
-        p = positions[j]
-        if not (np.isfinite(p[0]) and np.isfinite(p[1]) and np.isfinite(p[2])):
-            out[:, j] = np.nan
-            continue
-        for e in range(eyes.shape[0]):
-            sight_end(eyes[e], p, margin, end)
-            deepest = 0.0
-            for n in range(radii.shape[0]):
-                a, b = positions[cap_a[n]], positions[cap_b[n]]
-                if spine_in_torso[j, n] or point_segment_distance(p, a, b) < radii[n] + margin:
-                    continue  # the joint's own segment
-                inside = radii[n] - segment_distance(eyes[e], end, a, b)
-                if np.isfinite(inside) and inside > deepest:
-                    deepest = inside
-            out[e, j] = deepest
-
-
 def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.02) -> np.ndarray:
     """How deep (m) the line of sight from each eye to each joint of ``positions`` (J, 3)
     passes inside another body part: (J,) for one eye (3,), (E, J) for eyes (E, 3); 0 for
@@ -84,7 +62,7 @@ def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.0
     spine = np.linalg.norm(positions[CAPSULE_B[0]] - positions[CAPSULE_A[0]])
     scale = spine / REFERENCE_SPINE_M if np.isfinite(spine) and spine > 0 else 1.0
     out = np.empty((len(eyes.reshape(-1, 3)), len(positions)))
-    _occlusion_depth(
+    hidden_depths(
         positions,
         CAPSULE_A,
         CAPSULE_B,

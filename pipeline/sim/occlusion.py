@@ -5,33 +5,15 @@ on, a hand behind the back); this test finds them geometrically. A point is hidd
 line of sight from the camera centre to it passes through a capsule that does not contain
 the point itself (a joint is always inside the capsules of its own segments).
 
-The capsule tests are :mod:`pipeline.geometry`'s compiled ones, in a compiled loop over
-frames × points × capsules (as NumPy broadcasts, ~120 ms a session, paid twice by every
-simulated session).
+The test is :func:`pipeline.geometry.hidden_points`, compiled: as NumPy broadcasts it took
+~120 ms a session, and every simulated session pays it twice.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pipeline.geometry import point_segment_distance, segment_distance, sight_end
-from pipeline.jit import cached_jit
-
-
-@cached_jit
-def _occluded(points, cap_a, cap_b, radii, eye, margin, out) -> None:
-    end = np.empty(3)
-    for t in range(points.shape[0]):
-        for j in range(points.shape[1]):
-            p = points[t, j]
-            sight_end(eye, p, margin, end)
-            for n in range(radii.shape[0]):
-                a, b = cap_a[t, n], cap_b[t, n]
-                if point_segment_distance(p, a, b) < radii[n] + margin:
-                    continue  # the point's own segment
-                if segment_distance(eye, end, a, b) < radii[n]:
-                    out[t, j] = True
-                    break
+from pipeline.geometry import hidden_points
 
 
 def occluded(
@@ -49,7 +31,7 @@ def occluded(
     The line of sight stops ``margin`` short of the point, so touching surfaces do not count.
     """
     out = np.zeros(points.shape[:2], dtype=bool)
-    _occluded(
+    hidden_points(
         *(np.ascontiguousarray(x, dtype=np.float64) for x in (points, cap_a, cap_b, radii, eye)),
         float(margin),
         out,
