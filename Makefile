@@ -31,7 +31,7 @@ run: $(APP_STAMP)
 	$(BIN)/kinefit serve --source sim --host "$(HOST)" --data "$(DATA)"
 
 # the 2D pose models (ONNX, converted from the pinned MediaPipe wheel; a no-op when cached)
-# and the fusion's, the coach's and the simulator's compiled kernels (numba, ~17 s once,
+# and the fusion's, the coach's and the simulator's compiled kernels (numba, ~50 s once here,
 # then loaded from its cache), so neither a container's first start nor the first test
 # pays for them
 models: $(APP_STAMP)
