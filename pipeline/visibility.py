@@ -59,19 +59,13 @@ def occlusion_depth(positions: np.ndarray, eyes: np.ndarray, margin: float = 0.0
     a visible joint, NaN for a NaN joint (a capsule with a NaN end hides nothing)."""
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     eyes = np.asarray(eyes, dtype=np.float64)
+    each_eye = np.ascontiguousarray(eyes.reshape(-1, 3))
     spine = np.linalg.norm(positions[CAPSULE_B[0]] - positions[CAPSULE_A[0]])
     scale = spine / REFERENCE_SPINE_M if np.isfinite(spine) and spine > 0 else 1.0
-    out = np.empty((len(eyes.reshape(-1, 3)), len(positions)))
-    hidden_depths(
-        positions,
-        CAPSULE_A,
-        CAPSULE_B,
-        CAPSULE_RADII * scale,
-        SPINE_IN_TORSO,
-        np.ascontiguousarray(eyes.reshape(-1, 3)),
-        float(margin),
-        out,
-    )
+    out = np.empty((len(each_eye), len(positions)))
+    radii = CAPSULE_RADII * scale
+    margin = float(margin)  # one compiled specialisation
+    hidden_depths(positions, CAPSULE_A, CAPSULE_B, radii, SPINE_IN_TORSO, each_eye, margin, out)
     return out[0] if eyes.ndim == 1 else out
 
 
