@@ -24,6 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pipeline.body_kernels import (
+    bone_lengths,
+    distance,
+    source_estimate,
+    view_weights,
+    weighted_median,
+)
 from pipeline.kinematics import DEFAULT_REST, PARENT_ARRAY, BodyModel
 from pipeline.observation import HIPS, KINECT, Observation, body_frame, sdk_observation
 from pipeline.skeleton import BONES, JOINTS, MIRROR, joint_index
@@ -52,38 +59,72 @@ NEW_PERSON_RATIO = 0.25  # observed bones this far off the held ones (median) ..
 NEW_PERSON_FRAMES = 60  # ... for longer than this: another person
 
 BONE_PARENTS, BONE_CHILDREN = np.array([p for p, _ in BONES]), np.array([c for _, c in BONES])
-LengthSample = tuple[np.ndarray, np.ndarray, np.ndarray]  # lengths, weights, exposures (15,)
-ChainSample = tuple[float, float, float]  # the same for the spine base to head distance
+ChainSample = tuple[float, float, float]  # length, weight, exposure of spine base to head
 
 
-def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
-    order = np.argsort(values)
-    cumulative = np.cumsum(weights[order])
-    return float(values[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+class SampleWindow:
+    """One source's last ``size`` frames of K lengths, their weights and exposures, kept in
+    arrays the estimate reads as they are (restacking a window of 900 frames of samples
+    every re-estimate cost more than the estimate), each quantity's frames contiguous for
+    NumPy's sort."""
+
+    def __init__(self, size: int, width: int) -> None:
+        self.size = size
+        self._data = np.empty((3, width, 2 * size))  # room for a window's worth ahead
+        self._start = self._end = 0
+
+    def append(self, lengths: np.ndarray | float, weights: np.ndarray | float, views) -> None:
+        if self._end == self._data.shape[2]:  # full: the window moves to the front
+            keep = self.size - 1
+            self._data[..., :keep] = self._data[..., self._end - keep : self._end]
+            self._start, self._end = 0, keep
+        frame = self._data[..., self._end]
+        frame[0], frame[1], frame[2] = lengths, weights, views
+        self._end += 1
+        self._start = max(self._start, self._end - self.size)
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per column the weighted median of the seen lengths and its exposure
+        (:func:`pipeline.body_kernels.source_estimate`)."""
+        lengths, weights, views = self._data[..., self._start : self._end]
+        # NumPy's sort is several times numba's, but a third as fast again with NaN in
+        # the way, so the unseen lengths sort last as infinities
+        order = np.argsort(np.where(np.isnan(lengths), np.inf, lengths), axis=1)
+        return source_estimate(lengths, weights, views, order, MIN_LENGTH_FRAMES)
 
 
 def view_weight(positions: np.ndarray) -> np.ndarray:
-    """(15,) by child joint: how squarely each bone faces a camera at the origin, 1 − cos²
-    of the angle between the bone and the view ray to its middle (NaN → 0).
+    """(15,) by child joint: how squarely each bone faces a camera at the origin, (1 − cos²)²
+    of the angle between the bone and the view ray to its middle (NaN → 0; compiled,
+    :func:`pipeline.body_kernels.view_weights`).
 
     A camera-side source places a joint precisely across the image (2D keypoints) but
     only roughly along the ray (a surface depth plus a typical radius, the far one of two
     joints often read off the nearer body): a bone seen end-on gets its length from two
     depth errors, a bone square to the view from the precise 2D positions.
     """
-    out = np.zeros(len(JOINTS))
-    out[BONE_CHILDREN] = _squareness(positions[BONE_PARENTS], positions[BONE_CHILDREN])
-    return out
+    return view_weights(np.asarray(positions, dtype=np.float64), BONE_PARENTS, BONE_CHILDREN)
 
 
-def _squareness(start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """(N,) (1 − cos²)² of the angle between each segment start→end (N, 3) and the view
-    ray from the origin to its middle; 0 where an end is missing."""
-    segment, middle = end - start, 0.5 * (start + end)
-    norm = np.linalg.norm(segment, axis=-1) * np.linalg.norm(middle, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = np.einsum("...i,...i->...", segment, middle) / norm
-    return np.nan_to_num(1 - cos**2, nan=0.0) ** 2
+def _segment_squareness(start: np.ndarray, end: np.ndarray) -> float:
+    """:func:`view_weight` of one segment start→end (each (3,)) as NumPy computes it for
+    one: in scalar arithmetic, which is Python's floats', its ``**`` libm's ``pow`` (a
+    last bit off the compiled square about once in a thousand), so the chain's samples
+    keep the bits they had; ~2 µs against NumPy's ~100 for one segment."""
+    (s0, s1, s2), (e0, e1, e2) = start.tolist(), end.tolist()
+    d0, d1, d2 = e0 - s0, e1 - s1, e2 - s2
+    m0, m1, m2 = 0.5 * (s0 + e0), 0.5 * (s1 + e1), 0.5 * (s2 + e2)
+    norm = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2) * math.sqrt((m0 * m0 + m1 * m1) + m2 * m2)
+    dot = (d0 * m0 + d2 * m2) + d1 * m1  # NumPy's einsum: the first and third, then the second
+    if norm == 0.0:  # NumPy's division: 0 / 0 is NaN, x / 0 infinite
+        cos = math.nan if dot == 0.0 or math.isnan(dot) else math.copysign(math.inf, dot)
+    else:
+        cos = dot / norm
+    try:
+        value = 1 - cos**2
+        return 0.0 if math.isnan(value) else value**2
+    except OverflowError:  # NumPy's square of a huge value: infinity
+        return math.inf
 
 
 def proportional_lengths(
@@ -110,20 +151,14 @@ def proportional_lengths(
 
 def observed_lengths(observations: list[Observation], min_confidence: float = 0.5) -> np.ndarray:
     """(15,) confidence-weighted median bone lengths over the observations (NaN if unseen)."""
-    out = np.full(len(JOINTS), np.nan)
-    for parent, child in BONES:
-        values, weights = [], []
-        for obs in observations:
-            c = min(obs.confidence[parent], obs.confidence[child])
-            if c >= min_confidence:
-                bone = obs.positions[child] - obs.positions[parent]
-                values.append(math.sqrt(bone.dot(bone)))  # np.linalg.norm's sum, less its checks
-                weights.append(c)
-        if len(values) == 1:  # the fuser asks for one observation at a time, every frame
-            out[child] = values[0]
-        elif values:
-            out[child] = weighted_median(np.array(values), np.array(weights))
-    return out
+    if len(observations) == 1:  # the fuser's samples, every frame: no copies
+        positions, confidence = observations[0].positions[None], observations[0].confidence[None]
+    else:
+        positions = np.stack([obs.positions for obs in observations])
+        confidence = np.stack([obs.confidence for obs in observations])
+    positions = np.asarray(positions, dtype=np.float64)  # one compiled kernel (float32 input:
+    confidence = np.asarray(confidence, dtype=np.float64)  # its lengths summed in float64)
+    return bone_lengths(positions, confidence, min_confidence, BONE_PARENTS, BONE_CHILDREN)
 
 
 class BodyCalibration:
@@ -156,8 +191,8 @@ class BodyCalibration:
         self.held_frames = 0  # frames since the lengths were last re-estimated
         self.mismatch_frames = 0
         # by source: per frame its bone lengths, their weights and how squarely they were seen
-        self.seen_lengths: dict[str, list[LengthSample]] = {}
-        self.seen_chains: dict[str, list[ChainSample]] = {}  # the same, of CHAIN
+        self.seen_lengths: dict[str, SampleWindow] = {}
+        self.seen_chains: dict[str, SampleWindow] = {}  # the same, of CHAIN
         self.pelvis: list[np.ndarray] = []
 
     @property
@@ -209,13 +244,12 @@ class BodyCalibration:
             bone_weight[0] = 0.0
             sdk_view = 1.0 / noise_scale(obs) if obs.source == KINECT else None
             view = view_weight(geometry) if sdk_view is None else np.full(len(JOINTS), sdk_view)
-            samples = self.seen_lengths.setdefault(obs.source, [])
             lengths = observed_lengths([obs], LENGTH_MIN_CONFIDENCE)
-            samples.append((lengths, bone_weight * view, view))
-            del samples[:-window]
-            chains = self.seen_chains.setdefault(obs.source, [])
-            chains.append(_chain_sample(obs, w, geometry, sdk_view))
-            del chains[:-window]
+            if obs.source not in self.seen_lengths:
+                self.seen_lengths[obs.source] = SampleWindow(window, len(JOINTS))
+                self.seen_chains[obs.source] = SampleWindow(window, 1)
+            self.seen_lengths[obs.source].append(lengths, bone_weight * view, view)
+            self.seen_chains[obs.source].append(*_chain_sample(obs, w, geometry, sdk_view))
 
     def estimated_lengths(self) -> np.ndarray:
         """(15,) the person's bone lengths from what the sources saw so far.
@@ -248,9 +282,7 @@ class BodyCalibration:
         """
         total, exposure = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for samples in self.seen_lengths.values():
-            median, share = _source_estimate(
-                *(np.array(column) for column in zip(*samples, strict=True))
-            )
+            median, share = samples.estimate()
             sides = share + share[MIRROR]
             symmetric = (median * share + median[MIRROR] * share[MIRROR]) / np.maximum(sides, 1e-12)
             total += symmetric * sides
@@ -280,7 +312,7 @@ class BodyCalibration:
         :meth:`estimated_lengths`, the sources averaged by exposure."""
         total = exposure = 0.0
         for samples in self.seen_chains.values():
-            median, share = _source_estimate(*np.array(samples, dtype=np.float64).T[..., None])
+            median, share = samples.estimate()
             total += float(median[0] * share[0])
             exposure += float(share[0])
         return (total / exposure if exposure > 0 else np.nan), exposure
@@ -337,9 +369,10 @@ def pelvis_directions(observations: list[Observation]) -> np.ndarray | None:
     the lift's hip read off the near thigh) would set a pelvis shape that then holds the far
     hip 10-20 cm off for the whole session."""
     for obs in sorted(observations, key=lambda o: -o.confidence[list(HIPS)].min()):
+        if min(obs.confidence[list(HIPS)].min(), obs.confidence[0]) < LENGTH_MIN_CONFIDENCE:
+            continue
         frame = body_frame(obs.positions)
-        seen = min(obs.confidence[list(HIPS)].min(), obs.confidence[0])
-        if frame is None or seen < LENGTH_MIN_CONFIDENCE:
+        if frame is None:
             continue
         offsets = obs.positions[list(HIPS)] - obs.positions[0]
         local = offsets @ frame
@@ -365,24 +398,9 @@ def _chain_sample(
     base, head = CHAIN
     if min(obs.confidence[base], obs.confidence[head]) < LENGTH_MIN_CONFIDENCE:
         return np.nan, 0.0, 0.0
-    view = float(_squareness(geometry[base], geometry[head])) if sdk_view is None else sdk_view
-    length = float(np.linalg.norm(obs.positions[head] - obs.positions[base]))
+    view = _segment_squareness(geometry[base], geometry[head]) if sdk_view is None else sdk_view
+    length = distance(*np.asarray(obs.positions[list(CHAIN)], dtype=np.float64))
     return length, min(weights[base], weights[head]) * view, view
-
-
-def _source_estimate(
-    lengths: np.ndarray, weights: np.ndarray, views: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """One source's samples (frames, K) of K lengths, their weights and exposures → per
-    column the weighted median of the seen ones and its exposure (the mean over frames of
-    seen × exposure); both 0 for a column seen in fewer than ``MIN_LENGTH_FRAMES``."""
-    weights = np.where(np.isfinite(lengths), weights, 0.0)
-    seen = weights > 0
-    ok = (seen.sum(axis=0) >= min(MIN_LENGTH_FRAMES, len(lengths))) & seen.any(axis=0)
-    median = np.zeros(lengths.shape[1])
-    for j in np.flatnonzero(ok):
-        median[j] = weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
-    return median, np.where(ok, (seen * views).mean(axis=0), 0.0)
 
 
 def _symmetric_pelvis(samples: list[np.ndarray]) -> np.ndarray:

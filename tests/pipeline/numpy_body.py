@@ -1,0 +1,77 @@
+"""The body calibration's measurements as NumPy computed them before their compiled
+kernels (:mod:`pipeline.body_kernels`): the reference they must agree with to the bit."""
+
+import math
+
+import numpy as np
+
+from pipeline.observation import HIPS, SPINE
+from pipeline.skeleton import BONES
+
+
+def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    order = np.argsort(values)
+    cumulative = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+
+
+def source_estimate(rows: list[tuple], min_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """``rows``: per frame (lengths, weights, exposures), each (K,), or each a number (the
+    spine base to head chain's samples, one column)."""
+    if np.ndim(rows[0][0]) == 0:
+        lengths, weights, views = np.array(rows, dtype=np.float64).T[..., None]
+    else:
+        lengths, weights, views = (np.array(column) for column in zip(*rows, strict=True))
+    weights = np.where(np.isfinite(lengths), weights, 0.0)
+    seen = weights > 0
+    ok = (seen.sum(axis=0) >= min(min_frames, len(lengths))) & seen.any(axis=0)
+    median = np.zeros(lengths.shape[1])
+    for j in np.flatnonzero(ok):
+        median[j] = weighted_median(lengths[seen[:, j], j], weights[seen[:, j], j])
+    return median, np.where(ok, (seen * views).mean(axis=0), 0.0)
+
+
+def squareness(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    segment, middle = end - start, 0.5 * (start + end)
+    norm = np.linalg.norm(segment, axis=-1) * np.linalg.norm(middle, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        cos = np.einsum("...i,...i->...", segment, middle) / norm
+        return np.nan_to_num(1 - cos**2, nan=0.0) ** 2
+
+
+def view_weight(positions: np.ndarray) -> np.ndarray:
+    parents, children = np.array(BONES).T
+    out = np.zeros(len(positions))
+    out[children] = squareness(positions[parents], positions[children])
+    return out
+
+
+def observed_lengths(
+    positions: np.ndarray, confidence: np.ndarray, min_confidence: float
+) -> np.ndarray:
+    """Over observations ``positions`` (S, 15, 3), ``confidence`` (S, 15)."""
+    out = np.full(positions.shape[1], np.nan)
+    for parent, child in BONES:
+        values, weights = [], []
+        for p, c in zip(positions, confidence, strict=True):
+            weight = min(c[parent], c[child])
+            if weight >= min_confidence:
+                bone = p[child] - p[parent]
+                values.append(math.sqrt(bone.dot(bone)))
+                weights.append(weight)
+        if len(values) == 1:
+            out[child] = values[0]
+        elif values:
+            out[child] = weighted_median(np.array(values), np.array(weights))
+    return out
+
+
+def body_frame(positions: np.ndarray) -> np.ndarray | None:
+    left = positions[HIPS[0]] - positions[HIPS[1]]
+    up = positions[SPINE[1]] - positions[SPINE[0]]
+    if not (np.isfinite(left).all() and np.isfinite(up).all()):
+        return None
+    left = left / (np.linalg.norm(left) + 1e-12)
+    up = up - left * (left @ up)
+    up = up / (np.linalg.norm(up) + 1e-12)
+    return np.stack([left, up, np.cross(left, up)], axis=1)

@@ -1,0 +1,99 @@
+"""The body calibration's compiled measurements give what NumPy gave, to the bit
+(``tests/pipeline/numpy_body.py``), on random samples with the cases that break sums:
+missing joints, weights of 0, windows past a pairwise block and past the buffer's end."""
+
+import numpy as np
+import pytest
+
+from pipeline.body_calibration import (
+    MIN_LENGTH_FRAMES,
+    SampleWindow,
+    _segment_squareness,
+    observed_lengths,
+    view_weight,
+    weighted_median,
+)
+from pipeline.body_kernels import _pairwise_sum, distance
+from pipeline.observation import SPINE, Observation, body_frame
+from tests.pipeline import numpy_body
+
+
+def _poses(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 15, 3) people-sized point sets 1-5 m from the camera, some joints missing, some
+    bones of length 0, some points at the camera."""
+    poses = rng.normal(0, 0.4, (n, 15, 3)) + np.stack([0, 0, 1], -1) * rng.uniform(1, 5, (n, 1, 1))
+    poses[rng.random((n, 15)) < 0.05] = np.nan
+    poses[::7, 3] = poses[::7, 1]
+    poses[::11, 0] = 0.0
+    return poses
+
+
+def test_pairwise_sum_is_numpys_sum_of_a_column():
+    rng = np.random.default_rng(1)
+    for n in [*range(1, 300), 900, 1000, 2999, 5000, 100_000]:
+        column = rng.uniform(0, 1, n) * rng.choice([1e-3, 1.0, 1e3], n)
+        assert 0.0 + _pairwise_sum(column) == np.add.reduce(column[:, None], axis=0)[0], n
+
+
+def test_weighted_median_is_numpys():
+    rng = np.random.default_rng(2)
+    for n in [1, 2, 3, 16, 17, 200]:
+        for _ in range(50):
+            values, weights = rng.normal(0.3, 0.05, n), rng.uniform(0.1, 1.0, n)
+            assert weighted_median(values, weights) == numpy_body.weighted_median(values, weights)
+
+
+@pytest.mark.parametrize("width", [1, 15])
+@pytest.mark.parametrize("size", [1, 5, 30, 200])
+def test_a_windows_estimate_is_numpys_of_its_last_frames(width, size):
+    """Frames appended one by one, 2.5 windows' worth (the buffer moves its window to the
+    front twice), the estimate compared after each."""
+    rng = np.random.default_rng(size + width)
+    window, rows = SampleWindow(size, width), []
+    for _ in range(int(2.5 * size) + 3):
+        lengths = rng.normal(0.3, 0.02, width)
+        lengths[rng.random(width) < 0.2] = np.nan
+        weights = rng.choice([0.0, 0.4, 0.7, 1.0], width) * rng.uniform(0.5, 1.0, width)
+        views = rng.uniform(0.0, 1.0, width)
+        row = (lengths, weights, views) if width > 1 else (lengths[0], weights[0], views[0])
+        window.append(*row)
+        rows = [*rows, row][-size:]
+        median, share = window.estimate()
+        expected = numpy_body.source_estimate(rows, MIN_LENGTH_FRAMES)
+        assert np.array_equal(median, expected[0]) and np.array_equal(share, expected[1])
+
+
+def test_view_weights_are_numpys():
+    for pose in _poses(np.random.default_rng(3), 3000):
+        assert np.array_equal(view_weight(pose), numpy_body.view_weight(pose))
+
+
+def test_one_segments_squareness_is_numpys_scalar_arithmetic():
+    """NumPy's scalar ``**`` (libm's pow) is the square's last bit off about once in a
+    thousand segments: 3000 of them see it."""
+    rng = np.random.default_rng(4)
+    for pose in _poses(rng, 3000):
+        start, end = pose[SPINE[0]], pose[SPINE[1]]
+        assert _segment_squareness(start, end) == float(numpy_body.squareness(start, end))
+    for start, end in [(np.zeros(3), np.zeros(3)), (np.ones(3), np.ones(3))]:  # no length
+        assert _segment_squareness(start, end) == float(numpy_body.squareness(start, end))
+
+
+def test_bone_lengths_and_distances_are_numpys():
+    rng = np.random.default_rng(5)
+    poses = _poses(rng, 3000)
+    for trial, pose in enumerate(poses):
+        sources = pose[None] + rng.normal(0, 0.02, (1 + trial % 3, 15, 3))
+        confidence = rng.choice([0.0, 0.5, 0.55, 0.6, 0.7, 1.0], sources.shape[:2])
+        observations = [Observation("s", p, c) for p, c in zip(sources, confidence, strict=True)]
+        expected = numpy_body.observed_lengths(sources, confidence, 0.6)
+        assert np.array_equal(observed_lengths(observations, 0.6), expected, equal_nan=True)
+        got, norm = distance(pose[0], pose[10]), float(np.linalg.norm(pose[10] - pose[0]))
+        assert got == norm or (np.isnan(got) and np.isnan(norm))
+
+
+def test_the_body_frame_is_numpys():
+    for pose in _poses(np.random.default_rng(6), 3000):
+        got, expected = body_frame(pose), numpy_body.body_frame(pose)
+        assert (got is None) == (expected is None)
+        assert got is None or np.array_equal(got, expected)
