@@ -38,7 +38,7 @@ models: $(APP_STAMP)
 	$(BIN)/kinefit models build
 	$(BIN)/python -c "from pipeline.kinematics import Kinematics; Kinematics()"
 	$(BIN)/python -c "from pipeline.visibility import warm_up; warm_up()"
-	$(BIN)/python -c "from pipeline.body_kernels import warm_up; warm_up()"
+	$(BIN)/python -c "from pipeline.frame_kernels import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.coach.dtw import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.sim.depth import warm_up; warm_up()"
 	$(BIN)/python -c "from pipeline.sim.occlusion import warm_up; warm_up()"

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline import frame_kernels
+
 ROOT = 0
 
 
@@ -31,20 +33,13 @@ def root_xy_offset(po: np.ndarray, co: np.ndarray, pk: np.ndarray, ck: np.ndarra
     return offset
 
 
-def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
-    order = np.argsort(values)
-    cumulative = np.cumsum(weights[order])
-    return float(values[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
-
-
 def weighted_offset(
     po: np.ndarray, co: np.ndarray, pk: np.ndarray, ck: np.ndarray, *, min_joints: int = 4
 ) -> np.ndarray | None:
     """Confidence-weighted median of Pk − Po per axis over the joints both see; None when
-    fewer than ``min_joints`` are shared (the caller keeps its last estimate)."""
-    both = (co > 0) & (ck > 0) & np.isfinite(po).all(axis=1) & np.isfinite(pk).all(axis=1)
-    if both.sum() < min_joints:
-        return None
-    diff = pk[both] - po[both]
-    weights = co[both] * ck[both]
-    return np.array([_weighted_median(diff[:, axis], weights) for axis in range(3)])
+    fewer than ``min_joints`` are shared (the caller keeps its last estimate). Compiled
+    (:func:`pipeline.frame_kernels.weighted_offset`): every frame, ~0.2 ms in NumPy."""
+    shared, offset = frame_kernels.weighted_offset(
+        *(np.asarray(x, dtype=np.float64) for x in (po, co, pk, ck)), min_joints
+    )
+    return offset if shared else None

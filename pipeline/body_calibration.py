@@ -24,7 +24,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipeline.body_kernels import (
+from pipeline.frame_kernels import (
     bone_lengths,
     distance,
     source_estimate,
@@ -85,7 +85,7 @@ class SampleWindow:
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """Per column the weighted median of the seen lengths and its exposure
-        (:func:`pipeline.body_kernels.source_estimate`)."""
+        (:func:`pipeline.frame_kernels.source_estimate`)."""
         lengths, weights, views = self._data[..., self._start : self._end]
         # NumPy's sort is several times numba's, but a third as fast again with NaN in
         # the way, so the unseen lengths sort last as infinities
@@ -96,7 +96,7 @@ class SampleWindow:
 def view_weight(positions: np.ndarray) -> np.ndarray:
     """(15,) by child joint: how squarely each bone faces a camera at the origin, (1 − cos²)²
     of the angle between the bone and the view ray to its middle (NaN → 0; compiled,
-    :func:`pipeline.body_kernels.view_weights`).
+    :func:`pipeline.frame_kernels.view_weights`).
 
     A camera-side source places a joint precisely across the image (2D keypoints) but
     only roughly along the ray (a surface depth plus a typical radius, the far one of two

@@ -62,6 +62,7 @@ from pipeline.align import root_xy_offset, weighted_offset
 from pipeline.body_calibration import BodyCalibration, measuring_geometry
 from pipeline.energy import FrameEnergy
 from pipeline.frame import Frame
+from pipeline.frame_kernels import swapped_pairs
 from pipeline.io.recording import Recording
 from pipeline.kinematics import BodyModel, Kinematics, ball_joint_angles, mirrored_angles
 from pipeline.lm import LMSettings
@@ -80,11 +81,14 @@ from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import JOINTS, KINEFIT15, MIRROR, joint_index
 from pipeline.visibility import visibility
 
-LIMB_PAIRS = tuple(
-    np.array([joint_index(f"{side}_{j}") for side in ("left", "right") for j in limb])
-    for limb in (("shoulder", "elbow", "hand"), ("hip", "knee", "foot"))
+LIMB_PAIRS = np.array(
+    [
+        [joint_index(f"{side}_{j}") for side in ("left", "right") for j in limb]
+        for limb in (("shoulder", "elbow", "hand"), ("hip", "knee", "foot"))
+    ]
 )
-"""Both sides of the arms and of the legs: what a detector swaps, a whole limb pair at once."""
+"""Both sides of the arms and of the legs, a row each: what a detector swaps, a whole limb
+pair at once (:func:`pipeline.frame_kernels.swapped_pairs`)."""
 SWAP_RATIO = 0.5  # swapped: the other side's prediction at most this share as far ...
 SWAP_MIN_M = 0.1  # ... and the joints' own this far on average (no swap within noise)
 
@@ -366,21 +370,10 @@ class Fuser:
         out = []
         for obs in observations:
             positions = obs.positions + self.shifts.get(obs.source, np.zeros(3))
-            order = np.arange(len(JOINTS))
-            for pair in LIMB_PAIRS:
-                seen = pair[
-                    (obs.confidence[pair] > 0) & self.anchored[pair] & self.anchored[MIRROR[pair]]
-                ]
-                if not len(seen):
-                    continue
-                weight = obs.confidence[seen]
-                own = np.linalg.norm(positions[seen] - prediction[seen], axis=1)
-                other = np.linalg.norm(positions[seen] - prediction[MIRROR[seen]], axis=1)
-                if (
-                    weight @ other < SWAP_RATIO * (weight @ own)
-                    and np.average(own, weights=weight) > SWAP_MIN_M
-                ):
-                    order[pair] = MIRROR[pair]
+            order = swapped_pairs(
+                positions, obs.confidence, self.anchored, prediction, LIMB_PAIRS, MIRROR,
+                SWAP_RATIO, SWAP_MIN_M,
+            )  # fmt: skip
             out.append(obs if (order == np.arange(len(JOINTS))).all() else _reorder(obs, order))
         return out
 

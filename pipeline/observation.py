@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.body_kernels import body_axes
 from pipeline.frame import Frame
+from pipeline.frame_kernels import body_axes
 from pipeline.lift import kinect_style_spine, lift_keypoints
 from pipeline.skeleton import JOINTS, get_layout, joint_index
 
@@ -81,6 +81,6 @@ def eye_of(obs: Observation) -> np.ndarray:
 def body_frame(positions: np.ndarray) -> np.ndarray | None:
     """Rotation (3, 3) whose columns are the person's left, up and forward axes, from the
     hips and spine of an observed skeleton; None when they are not seen. Compiled
-    (:func:`pipeline.body_kernels.body_axes`): in NumPy ~140 µs, every frame."""
+    (:func:`pipeline.frame_kernels.body_axes`): in NumPy ~140 µs, every frame."""
     seen, frame = body_axes(np.asarray(positions, dtype=np.float64), *HIPS, *SPINE)
     return frame if seen else None

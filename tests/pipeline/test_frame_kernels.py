@@ -1,10 +1,12 @@
-"""The body calibration's compiled measurements give what NumPy gave, to the bit
-(``tests/pipeline/numpy_body.py``), on random samples with the cases that break sums:
-missing joints, weights of 0, windows past a pairwise block and past the buffer's end."""
+"""The fuser's compiled per-frame arithmetic gives what NumPy gave, to the bit
+(``tests/pipeline/numpy_frame.py``), on random samples with the cases that break sums:
+missing joints, weights of 0, windows past a pairwise block and past the buffer's end,
+limb pairs on either side of the swap test's thresholds."""
 
 import numpy as np
 import pytest
 
+from pipeline.align import weighted_offset
 from pipeline.body_calibration import (
     MIN_LENGTH_FRAMES,
     SampleWindow,
@@ -13,9 +15,11 @@ from pipeline.body_calibration import (
     view_weight,
     weighted_median,
 )
-from pipeline.body_kernels import _pairwise_sum, distance
+from pipeline.frame_kernels import _pairwise_sum, distance, swapped_pairs
+from pipeline.fusion import LIMB_PAIRS, SWAP_MIN_M, SWAP_RATIO
 from pipeline.observation import SPINE, Observation, body_frame
-from tests.pipeline import numpy_body
+from pipeline.skeleton import MIRROR
+from tests.pipeline import numpy_frame
 
 
 def _poses(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -40,7 +44,7 @@ def test_weighted_median_is_numpys():
     for n in [1, 2, 3, 16, 17, 200]:
         for _ in range(50):
             values, weights = rng.normal(0.3, 0.05, n), rng.uniform(0.1, 1.0, n)
-            assert weighted_median(values, weights) == numpy_body.weighted_median(values, weights)
+            assert weighted_median(values, weights) == numpy_frame.weighted_median(values, weights)
 
 
 @pytest.mark.parametrize("width", [1, 15])
@@ -59,13 +63,13 @@ def test_a_windows_estimate_is_numpys_of_its_last_frames(width, size):
         window.append(*row)
         rows = [*rows, row][-size:]
         median, share = window.estimate()
-        expected = numpy_body.source_estimate(rows, MIN_LENGTH_FRAMES)
+        expected = numpy_frame.source_estimate(rows, MIN_LENGTH_FRAMES)
         assert np.array_equal(median, expected[0]) and np.array_equal(share, expected[1])
 
 
 def test_view_weights_are_numpys():
     for pose in _poses(np.random.default_rng(3), 3000):
-        assert np.array_equal(view_weight(pose), numpy_body.view_weight(pose))
+        assert np.array_equal(view_weight(pose), numpy_frame.view_weight(pose))
 
 
 def test_one_segments_squareness_is_numpys_scalar_arithmetic():
@@ -74,9 +78,9 @@ def test_one_segments_squareness_is_numpys_scalar_arithmetic():
     rng = np.random.default_rng(4)
     for pose in _poses(rng, 3000):
         start, end = pose[SPINE[0]], pose[SPINE[1]]
-        assert _segment_squareness(start, end) == float(numpy_body.squareness(start, end))
+        assert _segment_squareness(start, end) == float(numpy_frame.squareness(start, end))
     for start, end in [(np.zeros(3), np.zeros(3)), (np.ones(3), np.ones(3))]:  # no length
-        assert _segment_squareness(start, end) == float(numpy_body.squareness(start, end))
+        assert _segment_squareness(start, end) == float(numpy_frame.squareness(start, end))
 
 
 def test_bone_lengths_and_distances_are_numpys():
@@ -86,7 +90,7 @@ def test_bone_lengths_and_distances_are_numpys():
         sources = pose[None] + rng.normal(0, 0.02, (1 + trial % 3, 15, 3))
         confidence = rng.choice([0.0, 0.5, 0.55, 0.6, 0.7, 1.0], sources.shape[:2])
         observations = [Observation("s", p, c) for p, c in zip(sources, confidence, strict=True)]
-        expected = numpy_body.observed_lengths(sources, confidence, 0.6)
+        expected = numpy_frame.observed_lengths(sources, confidence, 0.6)
         assert np.array_equal(observed_lengths(observations, 0.6), expected, equal_nan=True)
         got, norm = distance(pose[0], pose[10]), float(np.linalg.norm(pose[10] - pose[0]))
         assert got == norm or (np.isnan(got) and np.isnan(norm))
@@ -94,6 +98,40 @@ def test_bone_lengths_and_distances_are_numpys():
 
 def test_the_body_frame_is_numpys():
     for pose in _poses(np.random.default_rng(6), 3000):
-        got, expected = body_frame(pose), numpy_body.body_frame(pose)
+        got, expected = body_frame(pose), numpy_frame.body_frame(pose)
         assert (got is None) == (expected is None)
         assert got is None or np.array_equal(got, expected)
+
+
+def test_the_swap_test_is_numpys():
+    """Observations near their prediction, near the mirrored one (swapped) or between,
+    joints unseen or not anchored: both outcomes many times."""
+    rng = np.random.default_rng(7)
+    swaps = 0
+    for trial, pose in enumerate(_poses(rng, 4000)):
+        prediction = np.where(np.isnan(pose), 0.0, pose) + rng.normal(0, 0.01, (15, 3))
+        observed = prediction[MIRROR] if trial % 2 else prediction.copy()
+        observed = observed + rng.normal(0, 0.05 * (trial % 5), (15, 3))
+        observed[rng.random(15) < 0.05] = np.nan
+        confidence = rng.choice([0.0, 0.3, 0.5, 1.0], 15)
+        anchored = rng.random(15) < 0.9
+        got = swapped_pairs(
+            observed, confidence, anchored, prediction, LIMB_PAIRS, MIRROR, SWAP_RATIO, SWAP_MIN_M
+        )
+        expected = numpy_frame.swapped_pairs(
+            observed, confidence, anchored, prediction, LIMB_PAIRS, SWAP_RATIO, SWAP_MIN_M
+        )
+        assert np.array_equal(got, expected), trial
+        swaps += not np.array_equal(got, np.arange(15))
+    assert 500 < swaps < 3500
+
+
+def test_the_alignment_offset_is_numpys():
+    rng = np.random.default_rng(8)
+    for trial, pk in enumerate(_poses(rng, 4000)):
+        po = pk + rng.normal(0, 0.03, 3) + rng.normal(0, 0.01, (15, 3))
+        co, ck = rng.choice([0.0, 0.5, 1.0], 15), rng.choice([0.0, 0.2, 0.9], 15)
+        expected = numpy_frame.weighted_offset(po, co, pk, ck, 4 + trial % 8)
+        got = weighted_offset(po, co, pk, ck, min_joints=4 + trial % 8)
+        assert (got is None) == (expected is None), trial
+        assert got is None or np.array_equal(got, expected), trial

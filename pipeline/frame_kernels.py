@@ -1,21 +1,24 @@
-"""The body calibration's measurements, compiled (numba): bone lengths, how squarely a
-camera saw each bone, weighted medians over a window of samples, the body's axes.
+"""The fuser's per-frame arithmetic on a few joints, compiled (numba): the body
+calibration's bone lengths, views, weighted medians over a window of samples and body
+axes (:mod:`pipeline.body_calibration`), the test for a detector's swapped limb pair
+(:meth:`pipeline.fusion.Fuser._unswap`) and the offset that moves a camera-side source
+onto the SDK's skeleton (:func:`pipeline.align.weighted_offset`).
 
-WHY compiled: the fuser measures the person's body every frame
-(:mod:`pipeline.body_calibration`): each source's bone lengths and views, a new person's
-test, the pelvis shape in the body frame; and re-estimates the bone lengths from every
-source's last frames of samples (every frame while it calibrates, every frame of the
-paper's fusion, which fits the lengths each frame tied to this estimate, every
-``length_update_frames`` after). As NumPy calls on 3-vectors and 15 bones this took ~2 ms
-of the fuser's ~4.5 ms step, almost all of it per-call overhead.
+WHY compiled: these were NumPy calls on 3-vectors, 15 bones, a limb pair's six joints,
+per source every frame, and took ~2.5 ms of the fuser's ~4.5 ms step, almost all of it
+per-call overhead. The bone-length estimate re-reads each source's last frames of samples
+every frame while it calibrates, every frame of the paper's fusion (it fits the lengths
+each frame, tied to this estimate) and every ``length_update_frames`` after. One module,
+because numba checks a cached kernel against its own file only (:mod:`pipeline.jit`).
 
 Each function gives NumPy's result to the bit, so every fused figure is what it was:
-products and sums run in the order NumPy's run (``ndarray.dot`` and ``@`` of 3-vectors
-as OpenBLAS's ``ddot`` here, with fused multiply-adds, :func:`_ddot3`; ``einsum`` and
-``linalg.norm`` along an axis, :func:`_squareness`; a cumulative sum and a mean over the
-rows of a 2-D array one value after the other, a single column pairwise,
-:func:`_pairwise_sum`); only the order of equal values in a sort may differ from NumPy's,
-which leaves a median where it was (``tests/pipeline/test_body_kernels.py``).
+products and sums run in the order NumPy's run (``ndarray.dot`` and ``@`` of a few values
+as OpenBLAS's ``ddot`` here, the first product and then fused multiply-adds,
+:func:`_fma`; ``einsum`` and ``linalg.norm`` along an axis, :func:`_squareness`,
+:func:`_norm`; a cumulative sum, ``np.average`` and a mean over the rows of a 2-D array
+one value after the other, a single column pairwise, :func:`_pairwise_sum`); only the
+order of equal values in a sort may differ from NumPy's, which leaves a median where it
+was (``tests/pipeline/test_frame_kernels.py``).
 """
 
 from __future__ import annotations
@@ -273,6 +276,73 @@ def body_axes(
     return True, frame
 
 
+@cached_jit
+def _norm(x: np.ndarray, y: np.ndarray) -> float:
+    """|x − y| of two 3-vectors as ``np.linalg.norm(x - y, axis=-1)`` gives it."""
+    d0, d1, d2 = x[0] - y[0], x[1] - y[1], x[2] - y[2]
+    return math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+
+
+@cached_jit
+def swapped_pairs(
+    positions: np.ndarray,
+    confidence: np.ndarray,
+    anchored: np.ndarray,
+    prediction: np.ndarray,
+    pairs: np.ndarray,
+    mirror: np.ndarray,
+    swap_ratio: float,
+    swap_min_m: float,
+) -> np.ndarray:
+    """The joint order (J,) that puts back each limb pair (``pairs`` (P, K) joints, both
+    sides) whose joints sit by the other side's prediction: over the pair's joints seen
+    (confidence > 0) whose own and mirrored joint are ``anchored``, confidence-weighted,
+    the distance to the mirrored prediction under ``swap_ratio`` × that to their own, and
+    their own on average over ``swap_min_m``."""
+    order = np.arange(len(confidence))
+    for p in range(pairs.shape[0]):
+        own_dot = other_dot = own_sum = weight_sum = 0.0
+        n = 0
+        for joint in pairs[p]:
+            if not (confidence[joint] > 0 and anchored[joint] and anchored[mirror[joint]]):
+                continue
+            w = confidence[joint]
+            own = _norm(positions[joint], prediction[joint])
+            other = _norm(positions[joint], prediction[mirror[joint]])
+            if n == 0:  # ddot: the first product, then fused multiply-adds
+                own_dot, other_dot = w * own, w * other
+            else:
+                own_dot, other_dot = _fma(w, own, own_dot), _fma(w, other, other_dot)
+            own_sum += own * w  # np.average: its products summed, then its weights
+            weight_sum += w
+            n += 1
+        if n and other_dot < swap_ratio * own_dot and own_sum / weight_sum > swap_min_m:
+            for joint in pairs[p]:
+                order[joint] = mirror[joint]
+    return order
+
+
+@cached_jit
+def weighted_offset(
+    po: np.ndarray, co: np.ndarray, pk: np.ndarray, ck: np.ndarray, min_joints: int
+) -> tuple[bool, np.ndarray]:
+    """Whether at least ``min_joints`` joints are seen by both (confidence > 0, finite),
+    and the confidence-weighted (co · ck) median of pk − po per axis over them."""
+    offset = np.zeros(3)
+    both = np.zeros(len(co), np.bool_)
+    for j in range(len(co)):
+        both[j] = co[j] > 0 and ck[j] > 0
+        for k in range(3):
+            both[j] = both[j] and math.isfinite(po[j, k]) and math.isfinite(pk[j, k])
+    joints = np.flatnonzero(both)
+    if len(joints) < min_joints:
+        return False, offset
+    weights = co[joints] * ck[joints]
+    for k in range(3):
+        offset[k] = weighted_median(pk[joints, k] - po[joints, k], weights)
+    return True, offset
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) the kernels before a frame needs them, with the
     argument types the body calibration passes (its windows are slices of a buffer)."""
@@ -287,3 +357,8 @@ def warm_up() -> None:
     distance(positions[0, 0], positions[0, 1])
     body_axes(positions[0], 0, 1, 2, 3)
     weighted_median(np.linspace(1.0, 2.0, 5), np.ones(5))
+    pairs, mirror = np.arange(12).reshape(2, 6), np.arange(15)
+    swapped_pairs(
+        positions[0], confidence[0], confidence[0] > 0, positions[0], pairs, mirror, 0.5, 0.1
+    )
+    weighted_offset(positions[0], confidence[0], positions[0], confidence[0], 4)

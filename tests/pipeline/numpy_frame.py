@@ -1,12 +1,12 @@
-"""The body calibration's measurements as NumPy computed them before their compiled
-kernels (:mod:`pipeline.body_kernels`): the reference they must agree with to the bit."""
+"""The fuser's per-frame arithmetic as NumPy computed it before its compiled kernels
+(:mod:`pipeline.frame_kernels`): the reference they must agree with to the bit."""
 
 import math
 
 import numpy as np
 
 from pipeline.observation import HIPS, SPINE
-from pipeline.skeleton import BONES
+from pipeline.skeleton import BONES, MIRROR
 
 
 def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
@@ -75,3 +75,26 @@ def body_frame(positions: np.ndarray) -> np.ndarray | None:
     up = up - left * (left @ up)
     up = up / (np.linalg.norm(up) + 1e-12)
     return np.stack([left, up, np.cross(left, up)], axis=1)
+
+
+def swapped_pairs(positions, confidence, anchored, prediction, pairs, ratio, min_m) -> np.ndarray:
+    order = np.arange(len(confidence))
+    for pair in pairs:
+        seen = pair[(confidence[pair] > 0) & anchored[pair] & anchored[MIRROR[pair]]]
+        if not len(seen):
+            continue
+        weight = confidence[seen]
+        own = np.linalg.norm(positions[seen] - prediction[seen], axis=1)
+        other = np.linalg.norm(positions[seen] - prediction[MIRROR[seen]], axis=1)
+        if weight @ other < ratio * (weight @ own) and np.average(own, weights=weight) > min_m:
+            order[pair] = MIRROR[pair]
+    return order
+
+
+def weighted_offset(po, co, pk, ck, min_joints: int = 4) -> np.ndarray | None:
+    both = (co > 0) & (ck > 0) & np.isfinite(po).all(axis=1) & np.isfinite(pk).all(axis=1)
+    if both.sum() < min_joints:
+        return None
+    diff = pk[both] - po[both]
+    weights = co[both] * ck[both]
+    return np.array([weighted_median(diff[:, axis], weights) for axis in range(3)])
