@@ -69,11 +69,15 @@ class SampleWindow:
     NumPy's sort."""
 
     def __init__(self, size: int, width: int) -> None:
+        if size < 1:
+            raise ValueError(f"a window of samples holds at least one frame, got {size}")
         self.size = size
         self._data = np.empty((3, width, 2 * size))  # room for a window's worth ahead
         self._start = self._end = 0
 
-    def append(self, lengths: np.ndarray | float, weights: np.ndarray | float, views) -> None:
+    def append(
+        self, lengths: np.ndarray | float, weights: np.ndarray | float, views: np.ndarray | float
+    ) -> None:
         if self._end == self._data.shape[2]:  # full: the window moves to the front
             keep = self.size - 1
             self._data[..., :keep] = self._data[..., self._end - keep : self._end]
@@ -156,8 +160,9 @@ def observed_lengths(observations: list[Observation], min_confidence: float = 0.
     else:
         positions = np.stack([obs.positions for obs in observations])
         confidence = np.stack([obs.confidence for obs in observations])
-    positions = np.asarray(positions, dtype=np.float64)  # one compiled kernel (float32 input:
-    confidence = np.asarray(confidence, dtype=np.float64)  # its lengths summed in float64)
+    # one compiled kernel for every source: a float32 one's lengths are summed in float64
+    positions = np.asarray(positions, dtype=np.float64)
+    confidence = np.asarray(confidence, dtype=np.float64)
     return bone_lengths(positions, confidence, min_confidence, BONE_PARENTS, BONE_CHILDREN)
 
 

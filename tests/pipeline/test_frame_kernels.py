@@ -67,6 +67,11 @@ def test_a_windows_estimate_is_numpys_of_its_last_frames(width, size):
         assert np.array_equal(median, expected[0]) and np.array_equal(share, expected[1])
 
 
+def test_a_window_holds_at_least_a_frame():
+    with pytest.raises(ValueError, match="at least one frame"):
+        SampleWindow(0, 15)
+
+
 def test_view_weights_are_numpys():
     for pose in _poses(np.random.default_rng(3), 3000):
         assert np.array_equal(view_weight(pose), numpy_frame.view_weight(pose))
