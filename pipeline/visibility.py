@@ -74,7 +74,8 @@ def visibility(positions: np.ndarray, eyes: np.ndarray, soft_m: float = 0.02) ->
     hidden by at least ``soft_m`` of body (a soft edge, so a joint grazing a silhouette is
     not flipped frame by frame); NaN joints count as visible (nothing is known against
     them)."""
-    depth = np.nan_to_num(occlusion_depth(positions, eyes), nan=0.0)
+    depth = occlusion_depth(positions, eyes)
+    depth = np.where(np.isnan(depth), 0.0, depth)  # np.nan_to_num's result after the clip
     return 1.0 - np.clip(depth / soft_m, 0.0, 1.0)
 
 
