@@ -107,12 +107,18 @@ def registered_depth(depth: np.ndarray, rig: CameraRig) -> np.ndarray:
     return flat.reshape(rig.color.height, rig.color.width).astype(np.float32)
 
 
+def _metres(depth_mm: np.ndarray) -> np.ndarray:
+    """Depth pixels (uint16 mm) in float32 metres: only the ones read, not the whole image
+    (~0.25 ms a frame)."""
+    return depth_mm.astype(np.float32) / 1000.0
+
+
 def _color_rays(pixels: np.ndarray, rig: CameraRig) -> np.ndarray:
     """(J, 3) colour-camera rays through the pixels, scaled to Z = 1."""
     return rig.color.backproject(pixels, np.ones(len(pixels)))
 
 
-def _surface_along_rays(depth_m: np.ndarray, rays: np.ndarray, rig: CameraRig) -> np.ndarray:
+def _surface_along_rays(depth_mm: np.ndarray, rays: np.ndarray, rig: CameraRig) -> np.ndarray:
     """(J,) colour-frame Z where each ray first pierces the depth surface; NaN if never.
 
     The ray is walked from near to far; it pierces the surface at the first sample whose
@@ -124,11 +130,11 @@ def _surface_along_rays(depth_m: np.ndarray, rays: np.ndarray, rig: CameraRig) -
     points = rays[:, None, :] * zs[None, :, None]  # (J, S, 3) colour frame
     in_depth = rig.color_to_depth(points)
     px = np.rint(rig.depth.project(in_depth))
-    h, w = depth_m.shape
+    h, w = depth_mm.shape
     inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
     u = np.where(inside, px[..., 0], 0).astype(int)
     v = np.where(inside, px[..., 1], 0).astype(int)
-    d = np.where(inside, depth_m[v, u], 0.0)
+    d = np.where(inside, _metres(depth_mm[v, u]), 0.0)
     behind = (d > 0) & (d < in_depth[..., 2] + 0.01)
     first = np.argmax(behind, axis=1)
     rows = np.arange(len(rays))
@@ -172,8 +178,7 @@ def lift_keypoints(
     all_rays[idx] = own_rays / np.linalg.norm(own_rays, axis=1, keepdims=True)
     sample = _depth_sample_pixels(pixels, valid)[idx]
     rays = _color_rays(sample, rig)
-    depth_m = depth.astype(np.float32) / 1000.0
-    z0 = _surface_along_rays(depth_m, rays, rig)
+    z0 = _surface_along_rays(depth, rays, rig)
     hit = np.isfinite(z0)
     idx, rays, own_rays, z0, sample = idx[hit], rays[hit], own_rays[hit], z0[hit], sample[hit]
     if idx.size == 0:
@@ -183,12 +188,12 @@ def lift_keypoints(
     # window around where the surface point falls in the depth image
     centre = np.rint(rig.depth.project(rig.color_to_depth(rays * z0[:, None]))).astype(int)
     offsets = np.arange(-WINDOW - 1, WINDOW + 2)
-    h, w = depth_m.shape
+    h, w = depth.shape
     uu, vv = np.broadcast_arrays(
         np.clip(centre[:, 0, None, None] + offsets[None, None, :], 0, w - 1),
         np.clip(centre[:, 1, None, None] + offsets[None, :, None], 0, h - 1),
     )
-    patch = depth_m[vv, uu]  # (J, 2W+3, 2W+3) with a one-pixel border for edge tests
+    patch = _metres(depth[vv, uu])  # (J, 2W+3, 2W+3) with a one-pixel border for edge tests
     core = patch[:, 1:-1, 1:-1]
     steps = np.stack(
         [
