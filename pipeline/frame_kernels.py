@@ -227,14 +227,18 @@ def source_estimate(
     need = min(min_frames, frames)
     seen_views = np.empty(frames)
     for j in range(width):
-        count, total = 0, 0.0
+        count = 0
         for i in range(frames):
             seen = math.isfinite(lengths[j, i]) and weights[j, i] > 0
             count += seen
-            total += weights[j, i] if seen else 0.0
             seen_views[i] = views[j, i] if seen else 0.0
         if count == 0 or count < need:
             continue
+        total = 0.0  # summed in sorted order, as NumPy's cumsum reaches its last value
+        for i in range(frames):
+            k = order[j, i]
+            if math.isfinite(lengths[j, k]) and weights[j, k] > 0:
+                total += weights[j, k]
         half, running = 0.5 * total, 0.0
         for i in range(frames):
             k = order[j, i]

@@ -67,6 +67,21 @@ def test_a_windows_estimate_is_numpys_of_its_last_frames(width, size):
         assert np.array_equal(median, expected[0]) and np.array_equal(share, expected[1])
 
 
+def test_a_windows_median_sums_its_weights_in_sorted_order():
+    """Weights like 0.1 and 0.2 sum to other last bits in another order, and then the
+    half-way point can fall on the other side of a running sum: NumPy's total is its
+    cumulative sum's last value, in sorted order (found wrong in 1 % of such windows)."""
+    rng = np.random.default_rng(9)
+    for _ in range(300):
+        window, rows = SampleWindow(7, 15), []
+        for _ in range(7):
+            row = (rng.normal(0.3, 0.02, 15), rng.choice([0.1, 0.2, 0.3, 0.7], 15), np.ones(15))
+            window.append(*row)
+            rows.append(row)
+        median, _ = window.estimate()
+        assert np.array_equal(median, numpy_frame.source_estimate(rows, MIN_LENGTH_FRAMES)[0])
+
+
 def test_a_window_holds_at_least_a_frame():
     with pytest.raises(ValueError, match="at least one frame"):
         SampleWindow(0, 15)
