@@ -191,6 +191,10 @@ class BodyCalibration:
         self.length_update_frames = length_update_frames
         self.hold_lengths = hold_lengths
         self.given = given
+        # frames of samples kept: the calibration's, or the re-estimates' longer window
+        self.sample_frames = calibration_frames
+        if hold_lengths and length_update_frames > 0:
+            self.sample_frames = max(calibration_frames, length_window)
         self.body: BodyModel | None = None
         self.calibrated = False
         self.calibration_frames_seen = 0
@@ -242,9 +246,6 @@ class BodyCalibration:
         a bone the lift shortens along the ray looks square to the view in the lift
         itself), for the SDK the inverse of its ``noise_scale`` (its joint placement
         degrades with distance like its depth)."""
-        window = self.calibration_frames
-        if self.hold_lengths and self.length_update_frames > 0:
-            window = max(window, self.length_window)
         for obs, w in zip(observations, weights, strict=True):
             bone_weight = np.minimum(w, w[PARENT_ARRAY])
             bone_weight[0] = 0.0
@@ -252,8 +253,8 @@ class BodyCalibration:
             view = view_weight(geometry) if sdk_view is None else np.full(len(JOINTS), sdk_view)
             lengths = observed_lengths([obs], LENGTH_MIN_CONFIDENCE)
             if obs.source not in self.seen_lengths:
-                self.seen_lengths[obs.source] = SampleWindow(window, len(JOINTS))
-                self.seen_chains[obs.source] = SampleWindow(window, 1)
+                self.seen_lengths[obs.source] = SampleWindow(self.sample_frames, len(JOINTS))
+                self.seen_chains[obs.source] = SampleWindow(self.sample_frames, 1)
             self.seen_lengths[obs.source].append(lengths, bone_weight * view, view)
             self.seen_chains[obs.source].append(*_chain_sample(obs, w, geometry, sdk_view))
 

@@ -14,7 +14,7 @@ because numba checks a cached kernel against its own file only (:mod:`pipeline.j
 Each function gives NumPy's result to the bit, so every fused figure is what it was:
 products and sums run in the order NumPy's run (``ndarray.dot`` and ``@`` of a few values
 as OpenBLAS's ``ddot`` here, the first product and then fused multiply-adds,
-:func:`_fma`; ``einsum`` and ``linalg.norm`` along an axis, :func:`_squareness`,
+:func:`_dot3`; ``einsum`` and ``linalg.norm`` along an axis, :func:`_squareness`,
 :func:`_norm`; a cumulative sum, ``np.average`` and a mean over the rows of a 2-D array
 one value after the other, a single column pairwise, :func:`_pairwise_sum`); only the
 order of equal values in a sort may differ from NumPy's, which leaves a median where it
@@ -51,15 +51,9 @@ def _fma(typingctx, a, b, c):
 
 
 @cached_jit
-def _ddot3(x0: float, x1: float, x2: float) -> float:
-    """x · x of a 3-vector as ``ndarray.dot`` sums it (OpenBLAS's ``ddot`` here: the first
-    product, then fused multiply-adds), so a length keeps the bits it had."""
-    return _fma(x2, x2, _fma(x1, x1, x0 * x0))
-
-
-@cached_jit
 def _dot3(x: np.ndarray, y: np.ndarray) -> float:
-    """x · y of two 3-vectors as ``ndarray.dot`` and ``@`` sum it (:func:`_ddot3`)."""
+    """x · y of two 3-vectors as ``ndarray.dot`` and ``@`` sum it (OpenBLAS's ``ddot``
+    here: the first product, then fused multiply-adds), so a length keeps its bits."""
     return _fma(x[2], y[2], _fma(x[1], y[1], x[0] * y[0]))
 
 
@@ -106,7 +100,8 @@ def view_weights(positions: np.ndarray, parents: np.ndarray, children: np.ndarra
 @cached_jit
 def distance(a: np.ndarray, b: np.ndarray) -> float:
     """|b − a| as ``np.linalg.norm`` of the difference gives it (its ``dot``)."""
-    return math.sqrt(_ddot3(b[0] - a[0], b[1] - a[1], b[2] - a[2]))
+    d = b - a
+    return math.sqrt(_dot3(d, d))
 
 
 @cached_jit
@@ -284,7 +279,7 @@ def body_axes(
 def _norm(x: np.ndarray, y: np.ndarray) -> float:
     """|x − y| of two 3-vectors as ``np.linalg.norm(x - y, axis=-1)`` gives it."""
     d0, d1, d2 = x[0] - y[0], x[1] - y[1], x[2] - y[2]
-    return math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+    return math.sqrt(_reduce3(d0 * d0, d1 * d1, d2 * d2))
 
 
 @cached_jit
