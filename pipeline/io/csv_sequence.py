@@ -4,7 +4,9 @@ Confidence columns ``<joint>_conf`` follow the coordinates; the frame rate, layo
 metadata travel in ``# key: value`` comment lines above the header, which spreadsheet tools
 and ``pandas.read_csv(comment="#")`` skip. A file without them still reads: the layout is
 recognised from the column names (in any order) and the frame rate defaults to the Kinect
-v2's 30 Hz. Missing coordinates are empty fields.
+v2's 30 Hz. Missing coordinates are empty fields. Read, the columns may be separated by
+tabs or semicolons as well (the header row decides: a spreadsheet's export), written
+always by commas.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io.text import parse_number, split_fields
+from pipeline.io.text import parse_number, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import LAYOUTS, Layout
 
@@ -78,6 +80,7 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
     layout: Layout | None = None
     coord_idx: list[int] = []
     conf_idx: list[int] | None = None
+    separator = ","
     for line_no, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
         if not stripped:
@@ -88,14 +91,15 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
                 meta[key.strip()] = value.strip()
             continue
         if header is None:
-            header, header_line = split_fields(stripped), line_no
+            separator = separator_of(stripped)
+            header, header_line = split_fields(stripped, separator), line_no
             layout = _header_layout(header, meta.get("layout"), path, line_no)
             position = {name: i for i, name in enumerate(header)}
             coord_idx = [position[c] for c in coordinate_columns(layout)]
             if set(confidence_columns(layout)) <= set(header):
                 conf_idx = [position[c] for c in confidence_columns(layout)]
             continue
-        fields = split_fields(stripped)
+        fields = split_fields(stripped, separator)
         if len(fields) != len(header):
             raise SequenceFormatError(
                 f"expected {len(header)} columns as in the header (line {header_line}),"

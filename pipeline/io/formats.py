@@ -2,7 +2,8 @@
 
 Formats are told apart by what the bytes say first and the name second: a zip archive is
 NPZ, text starting with ``{`` is JSON, a text table is our CSV when its first row is a
-header, UI-PRMD when it has 66 numeric columns, the Kinect v2 SDK export when it has 100.
+header, UI-PRMD when it has 66 numeric columns, the Kinect v2 SDK export when it has 100
+(whether commas, tabs, semicolons or spaces separate them).
 So ``kinefit info FILE`` works on any of them, whatever the file is called.
 """
 
@@ -14,7 +15,7 @@ from pathlib import Path
 
 from pipeline.errors import SequenceFormatError
 from pipeline.io import csv_sequence, json_sequence, kinect_export, npz_sequence, recording, uiprmd
-from pipeline.io.text import read_bytes, split_fields
+from pipeline.io.text import read_bytes, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 
 ZIP_MAGIC = b"PK\x03\x04"
@@ -39,7 +40,7 @@ def _table_kind(path: Path, text: str) -> str:
     line_no, row = _first_row(text)
     if not row:
         raise SequenceFormatError("empty file: no frames", source=path)
-    fields = split_fields(row)
+    fields = split_fields(row, separator_of(row))
     if any(f and f[0].isalpha() and f.lower() != "nan" for f in fields) or text.lstrip().startswith(
         "#"
     ):

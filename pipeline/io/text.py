@@ -3,7 +3,10 @@ the line, and transparent gzip.
 
 The datasets ship as plain or gzip'd CSV with quirks (blank leading lines, a trailing comma
 on every row); ``numpy.loadtxt`` would either reject them or report a bad row without its
-line number, so rows are parsed here, one error message per problem.
+line number, so rows are parsed here, one error message per problem. A table saved by
+another tool may be separated by tabs, semicolons or runs of spaces instead of commas
+(a spreadsheet set to a European locale writes semicolons and decimal commas): the first
+row decides, and every row after it is split the same way.
 """
 
 from __future__ import annotations
@@ -38,12 +41,36 @@ def read_text(path: Path) -> str:
         raise SequenceFormatError(f"not a text file ({exc.reason})", source=path) from None
 
 
-def split_fields(line: str) -> list[str]:
-    """Comma-separated fields of one row, without the trailing empty field of 'a,b,'."""
-    fields = [f.strip() for f in line.split(",")]
-    if len(fields) > 1 and fields[-1] == "":
+SPACES = " "
+"""The separator :func:`separator_of` names for fields between runs of spaces."""
+
+
+def separator_of(row: str) -> str:
+    """The field separator of the table whose first row this is: a tab or a semicolon
+    wherever the row holds one (such tables may write decimal commas), else a comma, else
+    runs of spaces (:data:`SPACES`)."""
+    for separator in ("\t", ";", ","):
+        if separator in row:
+            return separator
+    return SPACES
+
+
+def _cut(line: str, separator: str) -> list[str]:
+    """The unstripped fields of one row, without the trailing empty field of 'a,b,'; a
+    decimal comma is a point where the separator is not the comma."""
+    if separator == SPACES:
+        return line.split()
+    if separator != "," and "," in line:
+        line = line.replace(",", ".")
+    fields = line.split(separator)
+    if len(fields) > 1 and not fields[-1].strip():
         fields.pop()
     return fields
+
+
+def split_fields(line: str, separator: str = ",") -> list[str]:
+    """The fields of one row split at ``separator`` (:func:`separator_of`), stripped."""
+    return [f.strip() for f in _cut(line, separator)]
 
 
 def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
@@ -59,7 +86,8 @@ def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
 
 
 def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of exactly ``n_columns`` numbers; blank lines are skipped.
+    """Rows of exactly ``n_columns`` numbers, split as the first row is
+    (:func:`separator_of`); blank lines are skipped.
 
     Returns the (N, n_columns) float table and the 1-based line number of each row, so a
     later check of the values can still name the line. Raises on an empty table, a row of
@@ -67,12 +95,12 @@ def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.n
     """
     rows: list[list[float]] = []
     line_numbers: list[int] = []
+    separator = ""
     for line_no, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
-        fields = line.split(",")  # as split_fields, but unstripped: float() strips itself
-        if len(fields) > 1 and not fields[-1].strip():
-            fields.pop()
+        separator = separator or separator_of(line)
+        fields = _cut(line, separator)  # as split_fields, but unstripped: float() strips itself
         if len(fields) != n_columns:
             raise SequenceFormatError(
                 f"expected {n_columns} columns, found {len(fields)}", source=source, line=line_no

@@ -113,6 +113,13 @@ def read_uiprmd(
             source=positions_path,
         )
     angles_path = Path(angles_path) if angles_path else angles_path_for(positions_path)
+    if angles_path == positions_path:  # read as its own angles, it would load as nonsense
+        raise SequenceFormatError(
+            "a table of 66 columns is read as UI-PRMD positions, whose Angles file is found"
+            " by the name: call it …_positions.txt, with …_angles.txt beside it or in"
+            " ../Angles",
+            source=positions_path,
+        )
     if not angles_path.is_file():
         raise SequenceFormatError(
             f"UI-PRMD positions need their Angles file, expected at {angles_path}",

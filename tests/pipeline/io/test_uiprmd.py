@@ -72,3 +72,16 @@ def test_angles_file_is_found_beside_and_its_absence_is_explained(uiprmd_dir, tm
         read_sequence(lonely)
     with pytest.raises(SequenceFormatError, match="pass the Positions file"):
         read_sequence(uiprmd_dir / "correct" / "Angles" / "m01_s01_e01_angles.txt.gz")
+
+
+def test_a_positions_file_renamed_past_its_angles_is_refused_not_read_as_its_own(
+    uiprmd_dir, tmp_path
+):
+    """A 66-column table named without ``_positions`` in a folder not called Positions has
+    no Angles file to be found by; it was read as its own angles (a skeleton of nonsense)."""
+    renamed = tmp_path / "squat.txt.gz"
+    renamed.write_bytes(
+        (uiprmd_dir / "correct" / "Positions" / "m01_s01_e01_positions.txt.gz").read_bytes()
+    )
+    with pytest.raises(SequenceFormatError, match=r"squat\.txt\.gz: .*call it …_positions\.txt"):
+        read_sequence(renamed)

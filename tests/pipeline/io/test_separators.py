@@ -1,0 +1,60 @@
+"""A table saved by another tool reads as the comma-separated original: UI-PRMD, the SDK
+export and Kinefit's CSV with tabs, semicolons and decimal commas, or runs of spaces."""
+
+import gzip
+import re
+
+import numpy as np
+import pytest
+
+from pipeline.io import read_sequence, write_sequence
+from pipeline.sequence import SkeletonSequence
+from tests.pipeline.io.test_roundtrip import assert_same
+
+NUMBER = re.compile(r"(-?\d+)\.(\d+)")
+
+
+def _resaved(text: str, how: str) -> str:
+    """``text`` (a comma-separated table) as a tool set to ``how`` would save it."""
+    if how == "tabs":
+        return text.replace(",", "\t")
+    if how == "spaces":
+        return "\n".join("  ".join(f for f in line.split(",") if f) for line in text.splitlines())
+    # a spreadsheet in a European locale: decimal commas, semicolons between fields
+    return "\n".join(NUMBER.sub(r"\1,\2", line.replace(",", ";")) for line in text.splitlines())
+
+
+@pytest.mark.parametrize("how", ["tabs", "spaces", "semicolons"])
+def test_a_uiprmd_rep_saved_otherwise_reads_the_same(uiprmd_dir, tmp_path, how):
+    name = "m01_s01_e01_{}.txt"
+    for kind in ("positions", "angles"):
+        folder = tmp_path / kind.capitalize()
+        folder.mkdir()
+        original = uiprmd_dir / "correct" / kind.capitalize() / (name.format(kind) + ".gz")
+        text = gzip.decompress(original.read_bytes()).decode()
+        (folder / name.format(kind)).write_text(_resaved(text, how))
+    original = uiprmd_dir / "correct" / "Positions" / (name.format("positions") + ".gz")
+    assert_same(read_sequence(tmp_path / "Positions" / name.format("positions")),
+                read_sequence(original))  # fmt: skip
+
+
+@pytest.mark.parametrize("how", ["tabs", "spaces", "semicolons"])
+def test_a_kinect_export_saved_otherwise_reads_the_same(kimore_dir, tmp_path, how):
+    original = kimore_dir / "JointPositionExercise1.csv"
+    path = tmp_path / "JointPositionExercise1.csv"
+    path.write_text(_resaved(original.read_text(), how))
+    assert_same(read_sequence(path), read_sequence(original))
+
+
+@pytest.mark.parametrize("how", ["tabs", "semicolons"])
+def test_a_kinefit_csv_saved_otherwise_reads_the_same(tmp_path, how):
+    rng = np.random.default_rng(0)
+    positions = rng.normal(size=(4, 15, 3)).round(6)
+    positions[1, 3] = np.nan
+    seq = SkeletonSequence(30.0, "kinefit15", positions, np.full((4, 15), 0.5))
+    write_sequence(seq, tmp_path / "take.csv")
+    resaved = tmp_path / "resaved.csv"
+    lines = (tmp_path / "take.csv").read_text().splitlines()
+    head = [line for line in lines if line.startswith("#")]
+    resaved.write_text("\n".join(head + [_resaved(line, how) for line in lines[len(head) :]]))
+    assert_same(read_sequence(resaved), read_sequence(tmp_path / "take.csv"))
