@@ -3,7 +3,8 @@
 Formats are told apart by what the bytes say first and the name second: a zip archive is
 NPZ, text starting with ``{`` is JSON, a text table is our CSV when its first row is a
 header, UI-PRMD when it has 66 numeric columns, the Kinect v2 SDK export when it has 100
-(whether commas, tabs, semicolons or spaces separate them).
+(or 75: its 25 joints' x, y, z without the tracking states), whether commas, tabs,
+semicolons or spaces separate them.
 So ``kinefit info FILE`` works on any of them, whatever the file is called.
 """
 
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from pipeline.errors import SequenceFormatError
 from pipeline.io import csv_sequence, json_sequence, kinect_export, npz_sequence, recording, uiprmd
-from pipeline.io.text import read_bytes, separator_of, split_fields
+from pipeline.io.text import first_row, read_bytes, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 
 ZIP_MAGIC = b"PK\x03\x04"
@@ -29,15 +30,8 @@ WRITERS: dict[str, Callable[[SkeletonSequence, Path], None]] = {
 """Output format by file extension."""
 
 
-def _first_row(text: str) -> tuple[int, str]:
-    for line_no, line in enumerate(text.splitlines(), start=1):
-        if line.strip() and not line.lstrip().startswith("#"):
-            return line_no, line
-    return 0, ""
-
-
 def _table_kind(path: Path, text: str) -> str:
-    line_no, row = _first_row(text)
+    line_no, row = first_row(text)
     if not row:
         raise SequenceFormatError("empty file: no frames", source=path)
     fields = split_fields(row, separator_of(row))
@@ -47,12 +41,13 @@ def _table_kind(path: Path, text: str) -> str:
         return "csv"
     if len(fields) == uiprmd.N_COLUMNS:
         return "uiprmd"
-    if len(fields) == kinect_export.N_COLUMNS:
+    if len(fields) in kinect_export.WIDTHS:
         return "kinect_export"
     raise SequenceFormatError(
         f"unrecognised table of {len(fields)} numeric columns (UI-PRMD has"
-        f" {uiprmd.N_COLUMNS}, the Kinect v2 export {kinect_export.N_COLUMNS}; a Kinefit CSV"
-        " starts with a header row)",
+        f" {uiprmd.N_COLUMNS}, the Kinect v2 export {kinect_export.N_COLUMNS}, or"
+        f" {kinect_export.N_XYZ_COLUMNS} without its tracking states; a Kinefit CSV starts"
+        " with a header row)",
         source=path,
         line=line_no,
     )

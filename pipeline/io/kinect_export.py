@@ -2,7 +2,9 @@
 
 INPUT: CSV, one row per frame, 100 columns = 25 joints (``JointType`` order) × (x, y, z,
 tracking state), camera space in metres, 30 Hz; blank leading lines and a trailing comma on
-every row are part of the format. OUTPUT: a ``kinect_v2_25`` :class:`SkeletonSequence`.
+every row are part of the format. Other tools save the same joints without the states, 75
+columns of x, y, z: read as tracked wherever a value is given. OUTPUT: a ``kinect_v2_25``
+:class:`SkeletonSequence`.
 
 Tracking state becomes confidence: 2 tracked → 1, 1 inferred → 0.5 (the SDK guessed the
 joint, often wrongly under occlusion), 0 not tracked → missing (NaN, confidence 0).
@@ -16,12 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io.text import parse_numeric_rows
+from pipeline.io.text import first_row, parse_numeric_rows, row_width
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import KINECT_V2_25
 
 FPS = 30.0
 N_COLUMNS = KINECT_V2_25.n_joints * 4
+N_XYZ_COLUMNS = KINECT_V2_25.n_joints * 3
+WIDTHS = (N_COLUMNS, N_XYZ_COLUMNS)
 STATE_CONFIDENCE = np.array([0.0, 0.5, 1.0])
 """Confidence by tracking state (index 0, 1, 2)."""
 
@@ -30,8 +34,12 @@ _KIMORE_NAME = re.compile(r"JointPositionExercise(\d+)", re.IGNORECASE)
 
 def read_kinect_export(path: Path, text: str) -> SkeletonSequence:
     """Parse ``text`` (the content of ``path``) as a Kinect v2 body export."""
-    table, line_numbers = parse_numeric_rows(text, source=path, n_columns=N_COLUMNS)
+    width = N_XYZ_COLUMNS if row_width(first_row(text)[1]) == N_XYZ_COLUMNS else N_COLUMNS
+    table, line_numbers = parse_numeric_rows(text, source=path, n_columns=width)
     n = len(table)
+    if width == N_XYZ_COLUMNS:  # no states: a joint given is tracked, one left empty is not
+        xyz = table.reshape(n, KINECT_V2_25.n_joints, 3)
+        table = np.concatenate([xyz, 2.0 * np.isfinite(xyz).all(-1, keepdims=True)], axis=-1)
     table = table.reshape(n, KINECT_V2_25.n_joints, 4)
     states = table[..., 3]
     valid = np.isin(states, np.arange(len(STATE_CONFIDENCE)))

@@ -73,6 +73,20 @@ def split_fields(line: str, separator: str = ",") -> list[str]:
     return [f.strip() for f in _cut(line, separator)]
 
 
+def first_row(text: str) -> tuple[int, str]:
+    """The 1-based line number and text of the table's first row (blank and ``#`` lines
+    skipped); (0, "") for a table without rows."""
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line_no, line
+    return 0, ""
+
+
+def row_width(row: str) -> int:
+    """How many fields ``row`` holds, split as a table's first row is."""
+    return len(_cut(row, separator_of(row)))
+
+
 def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
     """One number; an empty field or 'nan' is NaN (missing), anything else non-numeric fails."""
     if field == "" or field.lower() == "nan":

@@ -36,3 +36,20 @@ def test_invalid_tracking_state_names_the_line(tmp_path):
     path.write_text("\n" + _row(2) + "\n" + _row(7) + "\n")
     with pytest.raises(SequenceFormatError, match=r"body\.csv:3: .*tracking state 7"):
         read_sequence(path)
+
+
+def test_the_joints_without_their_tracking_states_read_as_tracked_where_given(kimore_dir, tmp_path):
+    """75 columns, x, y, z of the 25 joints: how other tools save the SDK's skeleton."""
+    full = read_sequence(kimore_dir / "JointPositionExercise1.csv")
+    rows = full.positions.reshape(full.n_frames, -1)
+    path = tmp_path / "xyz.txt"
+    path.write_text(
+        "\n".join(",".join("" if np.isnan(v) else repr(float(v)) for v in r) for r in rows)
+    )
+    seq = read_sequence(path)
+    assert seq.layout == "kinect_v2_25" and seq.n_frames == full.n_frames
+    np.testing.assert_array_equal(seq.positions, full.positions)
+    np.testing.assert_array_equal(seq.confidence, np.where(full.confidence > 0, 1.0, 0.0))
+    path.write_text(path.read_text() + "\n" + ",".join(["1"] * 74))
+    with pytest.raises(SequenceFormatError, match=rf"xyz\.txt:{full.n_frames + 1}: expected 75"):
+        read_sequence(path)
