@@ -4,8 +4,9 @@ Formats are told apart by what the bytes say first and the name second: a zip ar
 NPZ, text starting with ``{`` is JSON, a text table is our CSV when its first row is a
 header, UI-PRMD when it has 66 numeric columns, the Kinect v2 SDK export when it has 100
 (or 75: its 25 joints' x, y, z without the tracking states), whether commas, tabs,
-semicolons or spaces separate them.
-So ``kinefit info FILE`` works on any of them, whatever the file is called.
+semicolons or spaces separate them; NTU RGB+D's ``.skeleton`` when it opens with a frame
+count and a body count. So ``kinefit info FILE`` works on any of them, whatever the file is
+called.
 """
 
 from __future__ import annotations
@@ -15,7 +16,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io import csv_sequence, json_sequence, kinect_export, npz_sequence, recording, uiprmd
+from pipeline.io import (
+    csv_sequence,
+    json_sequence,
+    kinect_export,
+    npz_sequence,
+    ntu_skeleton,
+    recording,
+    uiprmd,
+)
 from pipeline.io.text import first_row, read_bytes, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 
@@ -30,6 +39,17 @@ WRITERS: dict[str, Callable[[SkeletonSequence, Path], None]] = {
 """Output format by file extension."""
 
 
+def _opening_rows(text: str, n: int = 3) -> list[list[str]]:
+    """The first ``n`` non-blank lines of ``text``, split on whitespace."""
+    rows: list[list[str]] = []
+    for line in text.splitlines():
+        if line.strip():
+            rows.append(line.split())
+            if len(rows) == n:
+                break
+    return rows
+
+
 def _table_kind(path: Path, text: str) -> str:
     line_no, row = first_row(text)
     if not row:
@@ -39,6 +59,8 @@ def _table_kind(path: Path, text: str) -> str:
         "#"
     ):
         return "csv"
+    if len(fields) == 1 and ntu_skeleton.looks_like_ntu(_opening_rows(text)):
+        return "ntu"
     if len(fields) == uiprmd.N_COLUMNS:
         return "uiprmd"
     if len(fields) in kinect_export.WIDTHS:
@@ -54,8 +76,8 @@ def _table_kind(path: Path, text: str) -> str:
 
 
 def detect_format(path: Path, data: bytes) -> str:
-    """``"npz"``, ``"json"``, ``"csv"``, ``"uiprmd"`` or ``"kinect_export"`` for ``data``
-    (an NPZ may hold a skeleton sequence or a whole session recording)."""
+    """``"npz"``, ``"json"``, ``"csv"``, ``"uiprmd"``, ``"kinect_export"`` or ``"ntu"`` for
+    ``data`` (an NPZ may hold a skeleton sequence or a whole session recording)."""
     if data[:4] == ZIP_MAGIC:
         return "npz"
     if not data.strip():
@@ -98,6 +120,7 @@ def read_sequence_and_format(path: str | Path) -> tuple[SkeletonSequence, str]:
         "json": json_sequence.read_json,
         "csv": csv_sequence.read_csv,
         "kinect_export": kinect_export.read_kinect_export,
+        "ntu": ntu_skeleton.read_ntu_skeleton,
     }
     return readers[kind](path, text), kind
 

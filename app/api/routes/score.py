@@ -18,8 +18,8 @@ router = APIRouter(prefix="/api", tags=["score"])
 
 BODY = {
     "requestBody": {
-        "description": "a skeleton file (Kinefit JSON, CSV, NPZ, UI-PRMD, Kinect export) as"
-        " the body, or a multipart form with a `file` field",
+        "description": "a skeleton file (Kinefit JSON, CSV, NPZ, UI-PRMD, Kinect export, NTU"
+        " RGB+D) as the body, or a multipart form with a `file` field",
         "content": {
             "application/json": {"schema": {"type": "object"}},
             "text/csv": {"schema": {"type": "string"}},
