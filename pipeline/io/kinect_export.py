@@ -34,6 +34,12 @@ _KIMORE_NAME = re.compile(r"JointPositionExercise(\d+)", re.IGNORECASE)
 
 def read_kinect_export(path: Path, text: str) -> SkeletonSequence:
     """Parse ``text`` (the content of ``path``) as a Kinect v2 body export."""
+    if "jointorientation" in Path(path).name.lower():  # 25 quaternions: 100 columns too
+        raise SequenceFormatError(
+            "joint orientations (KIMORE's JointOrientation files) hold no positions: pass"
+            " the JointPosition file of the same take",
+            source=path,
+        )
     width = N_XYZ_COLUMNS if row_width(first_row(text)[1]) == N_XYZ_COLUMNS else N_COLUMNS
     table, line_numbers = parse_numeric_rows(text, source=path, n_columns=width)
     n = len(table)

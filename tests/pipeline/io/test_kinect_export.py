@@ -53,3 +53,11 @@ def test_the_joints_without_their_tracking_states_read_as_tracked_where_given(ki
     path.write_text(path.read_text() + "\n" + ",".join(["1"] * 74))
     with pytest.raises(SequenceFormatError, match=rf"xyz\.txt:{full.n_frames + 1}: expected 75"):
         read_sequence(path)
+
+
+def test_an_orientation_file_is_told_apart_from_the_positions(kimore_dir, tmp_path):
+    """KIMORE ships 25 quaternions a frame beside the positions: 100 columns as well."""
+    path = tmp_path / "JointOrientationExercise1.csv"
+    path.write_text((kimore_dir / "JointPositionExercise1.csv").read_text())
+    with pytest.raises(SequenceFormatError, match="pass the JointPosition file"):
+        read_sequence(path)
