@@ -6,12 +6,15 @@ and ``pandas.read_csv(comment="#")`` skip. A file without them still reads: the 
 recognised from the column names (in any order) and the frame rate defaults to the Kinect
 v2's 30 Hz. Missing coordinates are empty fields. Read, the columns may be separated by
 tabs or semicolons as well (the header row decides: a spreadsheet's export), written
-always by commas.
+always by commas; column names are taken as other tools write the same joints
+("SpineBase_X", "SpineBase.X", "SPINE_BASE_X" are ``spine_base_x``), and columns no
+layout names (a frame number, a time, a label) are left unread.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +52,13 @@ def write_csv(seq: SkeletonSequence, path: Path) -> None:
     Path(path).write_text("\n".join(lines) + "\n")
 
 
+def column_name(field: str) -> str:
+    """A header field as Kinefit names its columns: camelCase split, lower case, any run of
+    other characters one underscore ("HandTipLeft.Y" → ``hand_tip_left_y``)."""
+    snake = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", field.strip())
+    return re.sub(r"[^a-z0-9]+", "_", snake.lower()).strip("_")
+
+
 def _header_layout(columns: list[str], declared: str | None, path: Path, line: int) -> Layout:
     if declared is not None:
         if declared not in LAYOUTS:
@@ -78,8 +88,7 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
     header_line = 0
     rows: list[list[float]] = []
     layout: Layout | None = None
-    coord_idx: list[int] = []
-    conf_idx: list[int] | None = None
+    read_idx: list[int] = []  # the columns read: coordinates, then confidence if given
     separator = ","
     for line_no, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
@@ -92,12 +101,13 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
             continue
         if header is None:
             separator = separator_of(stripped)
-            header, header_line = split_fields(stripped, separator), line_no
+            header = [column_name(f) for f in split_fields(stripped, separator)]
+            header_line = line_no
             layout = _header_layout(header, meta.get("layout"), path, line_no)
             position = {name: i for i, name in enumerate(header)}
-            coord_idx = [position[c] for c in coordinate_columns(layout)]
+            read_idx = [position[c] for c in coordinate_columns(layout)]
             if set(confidence_columns(layout)) <= set(header):
-                conf_idx = [position[c] for c in confidence_columns(layout)]
+                read_idx += [position[c] for c in confidence_columns(layout)]
             continue
         fields = split_fields(stripped, separator)
         if len(fields) != len(header):
@@ -108,18 +118,16 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
                 line=line_no,
             )
         rows.append(
-            [
-                parse_number(f, source=path, line=line_no, column=c)
-                for c, f in enumerate(fields, start=1)
-            ]
+            [parse_number(fields[i], source=path, line=line_no, column=i + 1) for i in read_idx]
         )
     if header is None or layout is None:
         raise SequenceFormatError("no header row (empty file)", source=path)
     if not rows:
         raise SequenceFormatError("header but no data rows", source=path)
     table = np.array(rows)
-    positions = table[:, coord_idx].reshape(len(rows), layout.n_joints, 3)
-    confidence = None if conf_idx is None else table[:, conf_idx]
+    n_coords = 3 * layout.n_joints
+    positions = table[:, :n_coords].reshape(len(rows), layout.n_joints, 3)
+    confidence = table[:, n_coords:] if len(read_idx) > n_coords else None
     if confidence is not None and (
         not np.isfinite(confidence).all() or (confidence < 0).any() or (confidence > 1).any()
     ):

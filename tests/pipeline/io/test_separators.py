@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pipeline.io import read_sequence, write_sequence
+from pipeline.io.csv_sequence import column_name
 from pipeline.sequence import SkeletonSequence
 from tests.pipeline.io.test_roundtrip import assert_same
 
@@ -58,3 +59,34 @@ def test_a_kinefit_csv_saved_otherwise_reads_the_same(tmp_path, how):
     head = [line for line in lines if line.startswith("#")]
     resaved.write_text("\n".join(head + [_resaved(line, how) for line in lines[len(head) :]]))
     assert_same(read_sequence(resaved), read_sequence(tmp_path / "take.csv"))
+
+
+def test_a_spreadsheet_of_the_sdks_joints_by_their_own_names_reads_as_the_export(
+    kimore_dir, tmp_path
+):
+    """Columns named as the SDK names its joints ("SpineBase.X", "HandTipLeft.Y"), tabs
+    between them, a frame number and a label column beside them that nothing reads."""
+    original = read_sequence(kimore_dir / "JointPositionExercise1.csv")
+    joints = ["SpineBase", "SpineMid", "Neck", "Head", "ShoulderLeft", "ElbowLeft", "WristLeft",
+              "HandLeft", "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "HipLeft",
+              "KneeLeft", "AnkleLeft", "FootLeft", "HipRight", "KneeRight", "AnkleRight",
+              "FootRight", "SpineShoulder", "HandTipLeft", "ThumbLeft", "HandTipRight",
+              "ThumbRight"]  # fmt: skip
+    header = ["Frame", *(f"{j}.{a}" for j in joints for a in "XYZ"), "Phase"]
+    lines = ["\t".join(header)]
+    for t, frame in enumerate(original.positions.reshape(original.n_frames, -1)):
+        values = ["" if np.isnan(v) else repr(float(v)) for v in frame]
+        lines.append("\t".join([str(t), *values, "up 1" if t % 2 else "down"]))
+    path = tmp_path / "export.tsv"
+    path.write_text("\n".join(lines))
+    seq = read_sequence(path)
+    assert seq.layout == original.layout and seq.n_frames == original.n_frames
+    np.testing.assert_array_equal(seq.positions, original.positions)
+
+
+@pytest.mark.parametrize(
+    "field",
+    ["spine_base_x", "SpineBase_X", "SpineBase.X", "SPINE_BASE_X", "spineBaseX", " spine base x "],
+)
+def test_other_tools_names_of_a_column_are_kinefits(field):
+    assert column_name(field) == "spine_base_x"
