@@ -8,7 +8,8 @@ v2's 30 Hz. Missing coordinates are empty fields. Read, the columns may be separ
 tabs or semicolons as well (the header row decides: a spreadsheet's export), written
 always by commas; column names are taken as other tools write the same joints
 ("SpineBase_X", "SpineBase.X", "SPINE_BASE_X" are ``spine_base_x``), and columns no
-layout names (a frame number, a time, a label) are left unread.
+layout names (a frame number, a label) are left unread. Without a ``# fps`` comment a time
+column gives the rate and the frames a recording dropped (:data:`TIME_COLUMNS`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,13 @@ from pipeline.skeleton import LAYOUTS, Layout
 
 DEFAULT_FPS = 30.0
 AXES = ("x", "y", "z")
+TIME_COLUMNS = ("time", "time_s", "timestamp", "relative_time", "seconds", "t")
+"""A column of each frame's time, by any of these names, gives the frame rate when no
+``# fps`` comment does."""
+TIME_UNITS = (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("100 ns", 1e-7))
+"""The units a time column is tried in, first to last (the SDK's RelativeTime counts 100 ns
+ticks); the first that makes the frame rate a camera's (:data:`FPS_RANGE`) is taken."""
+FPS_RANGE = (5.0, 240.0)
 
 
 def coordinate_columns(layout: Layout) -> list[str]:
@@ -88,7 +96,9 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
     header_line = 0
     rows: list[list[float]] = []
     layout: Layout | None = None
-    read_idx: list[int] = []  # the columns read: coordinates, then confidence if given
+    read_idx: list[int] = []  # the columns read: coordinates, confidence and time if given
+    has_confidence = timed = False
+    line_numbers: list[int] = []
     separator = ","
     for line_no, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
@@ -106,8 +116,13 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
             layout = _header_layout(header, meta.get("layout"), path, line_no)
             position = {name: i for i, name in enumerate(header)}
             read_idx = [position[c] for c in coordinate_columns(layout)]
-            if set(confidence_columns(layout)) <= set(header):
+            has_confidence = set(confidence_columns(layout)) <= set(header)
+            if has_confidence:
                 read_idx += [position[c] for c in confidence_columns(layout)]
+            time = next((c for c in TIME_COLUMNS if c in position), None)
+            timed = time is not None and "fps" not in meta
+            if timed:
+                read_idx.append(position[time])
             continue
         fields = split_fields(stripped, separator)
         if len(fields) != len(header):
@@ -120,6 +135,7 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
         rows.append(
             [parse_number(fields[i], source=path, line=line_no, column=i + 1) for i in read_idx]
         )
+        line_numbers.append(line_no)
     if header is None or layout is None:
         raise SequenceFormatError("no header row (empty file)", source=path)
     if not rows:
@@ -127,11 +143,16 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
     table = np.array(rows)
     n_coords = 3 * layout.n_joints
     positions = table[:, :n_coords].reshape(len(rows), layout.n_joints, 3)
-    confidence = table[:, n_coords:] if len(read_idx) > n_coords else None
+    confidence = table[:, n_coords : n_coords + layout.n_joints] if has_confidence else None
     if confidence is not None and (
         not np.isfinite(confidence).all() or (confidence < 0).any() or (confidence > 1).any()
     ):
         raise SequenceFormatError("confidence columns must hold numbers in [0, 1]", source=path)
+    if timed:
+        fps, frames = _timing(table[:, -1], np.array(line_numbers), path)
+        positions = _on_frames(positions, frames, np.nan)
+        confidence = None if confidence is None else _on_frames(confidence, frames, 0.0)
+        meta["fps"] = repr(fps)
     try:
         fps = float(meta.get("fps", DEFAULT_FPS))
         metadata = json.loads(meta["metadata"]) if "metadata" in meta else {}
@@ -142,3 +163,41 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
             "header comment: fps must be > 0, metadata an object", source=path
         )
     return SkeletonSequence(fps, layout.name, positions, confidence, metadata)
+
+
+def _timing(times: np.ndarray, lines: np.ndarray, path: Path) -> tuple[float, np.ndarray]:
+    """The frame rate a time column gives (its median step, in the first of
+    :data:`TIME_UNITS` that makes it a camera's) and each row's frame: a step of twice
+    the median or more is frames the recording dropped, left missing, so that a rep's
+    tempo stays the world's."""
+    steps = np.diff(times)
+    bad = np.flatnonzero(~np.isfinite(times[1:]) | ~(steps > 0))
+    if not np.isfinite(times[0]) or bad.size:
+        line = int(lines[0] if not np.isfinite(times[0]) else lines[bad[0] + 1])
+        raise SequenceFormatError(
+            "the time column must hold a time in every row, increasing", source=path, line=line
+        )
+    if not steps.size:
+        return DEFAULT_FPS, np.zeros(1, np.intp)
+    step = float(np.median(steps))
+    for _, scale in TIME_UNITS:
+        fps = 1.0 / (step * scale)
+        if FPS_RANGE[0] <= fps <= FPS_RANGE[1]:
+            frames = np.rint((times - times[0]) / step).astype(np.intp)
+            if np.unique(frames).size < frames.size:  # too irregular to place: rows as frames
+                frames = np.arange(frames.size)
+            return round(fps, 3), frames
+    units = ", ".join(unit for unit, _ in TIME_UNITS)
+    raise SequenceFormatError(
+        f"the time column steps by {step:g} a frame: in none of {units} is that"
+        f" {FPS_RANGE[0]:g}-{FPS_RANGE[1]:g} frames a second; give the rate in a"
+        " '# fps: …' comment line above the header",
+        source=path,
+    )
+
+
+def _on_frames(values: np.ndarray, frames: np.ndarray, missing: float) -> np.ndarray:
+    """``values`` (rows first) placed at ``frames``, ``missing`` in the frames between."""
+    out = np.full((int(frames[-1]) + 1, *values.shape[1:]), missing)
+    out[frames] = values
+    return out
