@@ -11,14 +11,17 @@ the name the client gave it (never a server path). What is checked, in order, an
   are refused (Kinefit works in metres; a file in millimetres would score as nonsense).
   NaN or infinite coordinates are a missing joint, as a sensor reports one.
 
-The file is written to a private temporary folder under a fixed name, so a client's file
-name ("../../x", "", "CON") is only ever a label.
+The file is written to a private temporary folder, under the client's file name only when
+that is a plain one (letters, digits, ".", "-", "_"), so that what a dataset's names say
+(NTU RGB+D's performer, KIMORE's exercise) is read as from the command line; any other
+name ("../../x", "", "a b?") is only ever a label, and the file is called "upload".
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+import re
 import tempfile
 import zipfile
 import zlib
@@ -36,6 +39,7 @@ MAX_JSON_DEPTH = 32  # a skeleton document is 4 deep (frames → frame → joint
 UNPACK_FACTOR = 8
 MAX_ARCHIVE_MEMBERS = 64
 NAME_CHARS = 80
+PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,79}")
 BINARY_KINDS = (  # magic bytes → what the file is, for the refusal's message
     (b"\x89PNG", "a PNG image"),
     (b"\xff\xd8\xff", "a JPEG image"),
@@ -133,7 +137,7 @@ def read_upload(name: str, data: bytes, *, max_bytes: int, max_frames: int) -> S
     """Read any format Kinefit reads (found by content, as on the command line), checked."""
     sniff(name, data, max_bytes)
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "upload"
+        path = Path(folder) / (name if PLAIN_NAME.fullmatch(name) else "upload")
         path.write_bytes(data)
         try:
             seq = read_sequence(path)

@@ -12,6 +12,7 @@ from pipeline.io import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
+from tests.pipeline.io.test_ntu_skeleton import _file as _ntu_file
 
 
 @pytest.fixture(scope="module")
@@ -154,3 +155,22 @@ def test_live_routes_need_the_worker(client):
     assert client.post("/api/source", json={"kind": "sim"}).status_code == 503
     assert client.post("/api/templates/record", json={"action": "start"}).status_code == 503
     assert client.get("/api/status").json()["state"] == "off"
+
+
+def test_an_uploaded_datasets_file_name_says_whose_move_it_is(client):
+    """NTU RGB+D names the performer in the file name (P007): the upload is grouped by them,
+    as ``kinefit enroll`` groups the same file."""
+    squat = _squats(1)
+    xyz = np.zeros((squat.n_frames, 25, 3))
+    xyz[:, : len(squat.positions[0])] = squat.positions  # any 25 points: the name is tested
+    states = np.full((squat.n_frames, 25), 2)
+    text = _ntu_file([[("7", xyz[t], states[t])] for t in range(squat.n_frames)])
+    for name, group in (
+        ("S001C001P007R001A001.skeleton", "subject-7"),
+        ("my take?.skeleton", "my take?.skeleton"),
+    ):
+        files = {"file": (name, text, "text/plain")}
+        response = client.post("/api/templates/upload", files=files, data={"exercise": "ntu_move"})
+        assert response.status_code == 201, response.text
+        assert [t["group"] for t in response.json()] == [group]
+        client.delete(f"/api/templates/{response.json()[0]['id']}")
