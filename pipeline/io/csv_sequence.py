@@ -148,13 +148,13 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
         not np.isfinite(confidence).all() or (confidence < 0).any() or (confidence > 1).any()
     ):
         raise SequenceFormatError("confidence columns must hold numbers in [0, 1]", source=path)
+    rate = DEFAULT_FPS
     if timed:
-        fps, frames = _timing(table[:, -1], np.array(line_numbers), path)
+        rate, frames = _timing(table[:, -1], np.array(line_numbers), path)
         positions = _on_frames(positions, frames, np.nan)
         confidence = None if confidence is None else _on_frames(confidence, frames, 0.0)
-        meta["fps"] = repr(fps)
     try:
-        fps = float(meta.get("fps", DEFAULT_FPS))
+        fps = float(meta.get("fps", rate))
         metadata = json.loads(meta["metadata"]) if "metadata" in meta else {}
     except (ValueError, json.JSONDecodeError) as exc:
         raise SequenceFormatError(f"bad header comment ({exc})", source=path) from None
@@ -167,9 +167,9 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
 
 def _timing(times: np.ndarray, lines: np.ndarray, path: Path) -> tuple[float, np.ndarray]:
     """The frame rate a time column gives (its median step, in the first of
-    :data:`TIME_UNITS` that makes it a camera's) and each row's frame: a step of twice
-    the median or more is frames the recording dropped, left missing, so that a rep's
-    tempo stays the world's."""
+    :data:`TIME_UNITS` that makes it a camera's) and each row's frame, its time in steps
+    rounded: a step of 1.5 medians or more is frames the recording dropped, left missing,
+    so that a rep's tempo stays the world's."""
     steps = np.diff(times)
     bad = np.flatnonzero(~np.isfinite(times[1:]) | ~(steps > 0))
     if not np.isfinite(times[0]) or bad.size:

@@ -39,17 +39,6 @@ WRITERS: dict[str, Callable[[SkeletonSequence, Path], None]] = {
 """Output format by file extension."""
 
 
-def _opening_rows(text: str, n: int = 3) -> list[list[str]]:
-    """The first ``n`` non-blank lines of ``text``, split on whitespace."""
-    rows: list[list[str]] = []
-    for line in text.splitlines():
-        if line.strip():
-            rows.append(line.split())
-            if len(rows) == n:
-                break
-    return rows
-
-
 def _table_kind(path: Path, text: str) -> str:
     line_no, row = first_row(text)
     if not row:
@@ -59,7 +48,7 @@ def _table_kind(path: Path, text: str) -> str:
         "#"
     ):
         return "csv"
-    if len(fields) == 1 and ntu_skeleton.looks_like_ntu(_opening_rows(text)):
+    if len(fields) == 1 and ntu_skeleton.looks_like_ntu(text):
         return "ntu"
     if len(fields) == uiprmd.N_COLUMNS:
         return "uiprmd"

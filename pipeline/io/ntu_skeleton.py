@@ -34,9 +34,15 @@ JOINT_FIELDS = 12
 _NAME = re.compile(r"S(\d{3})C(\d{3})P(\d{3})R(\d{3})A(\d{3})", re.IGNORECASE)
 
 
-def looks_like_ntu(rows: list[list[str]]) -> bool:
-    """Whether a text's first rows (split on whitespace) open an NTU skeleton file: a frame
-    count, a body count, then a body line of ten numbers or the next frame's body count."""
+def looks_like_ntu(text: str) -> bool:
+    """Whether ``text`` opens as an NTU skeleton file: a frame count, a body count, then a
+    body line of ten numbers or the next frame's body count."""
+    rows: list[list[str]] = []
+    for line in text.splitlines():
+        if line.strip():
+            rows.append(line.split())
+            if len(rows) == 3:
+                break
     if not rows or len(rows[0]) != 1 or not rows[0][0].isdigit():
         return False
     if len(rows) == 1:  # a lone count: read as this format, to say what is missing
