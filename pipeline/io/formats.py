@@ -25,7 +25,7 @@ from pipeline.io import (
     recording,
     uiprmd,
 )
-from pipeline.io.text import first_row, read_bytes, separator_of, split_fields
+from pipeline.io.text import read_bytes, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 
 ZIP_MAGIC = b"PK\x03\x04"
@@ -39,8 +39,15 @@ WRITERS: dict[str, Callable[[SkeletonSequence, Path], None]] = {
 """Output format by file extension."""
 
 
+def _first_row(text: str) -> tuple[int, str]:
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line_no, line
+    return 0, ""
+
+
 def _table_kind(path: Path, text: str) -> str:
-    line_no, row = first_row(text)
+    line_no, row = _first_row(text)
     if not row:
         raise SequenceFormatError("empty file: no frames", source=path)
     fields = split_fields(row, separator_of(row))

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io.text import first_row, parse_numeric_rows, row_width
+from pipeline.io.text import parse_numeric_rows
 from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import KINECT_V2_25
 
@@ -40,10 +40,11 @@ def read_kinect_export(path: Path, text: str) -> SkeletonSequence:
             " the JointPosition file of the same take",
             source=path,
         )
-    width = N_XYZ_COLUMNS if row_width(first_row(text)[1]) == N_XYZ_COLUMNS else N_COLUMNS
-    table, line_numbers = parse_numeric_rows(text, source=path, n_columns=width)
+    table, line_numbers = parse_numeric_rows(text, source=path, n_columns=WIDTHS)
     n = len(table)
-    if width == N_XYZ_COLUMNS:  # no states: a joint given is tracked, one left empty is not
+    if (
+        table.shape[1] == N_XYZ_COLUMNS
+    ):  # no states: a joint given is tracked, one left empty is not
         xyz = table.reshape(n, KINECT_V2_25.n_joints, 3)
         table = np.concatenate([xyz, 2.0 * np.isfinite(xyz).all(-1, keepdims=True)], axis=-1)
     table = table.reshape(n, KINECT_V2_25.n_joints, 4)

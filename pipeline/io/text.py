@@ -68,23 +68,9 @@ def _cut(line: str, separator: str) -> list[str]:
     return fields
 
 
-def split_fields(line: str, separator: str = ",") -> list[str]:
+def split_fields(line: str, separator: str) -> list[str]:
     """The fields of one row split at ``separator`` (:func:`separator_of`), stripped."""
     return [f.strip() for f in _cut(line, separator)]
-
-
-def first_row(text: str) -> tuple[int, str]:
-    """The 1-based line number and text of the table's first row (blank and ``#`` lines
-    skipped); (0, "") for a table without rows."""
-    for line_no, line in enumerate(text.splitlines(), start=1):
-        if line.strip() and not line.lstrip().startswith("#"):
-            return line_no, line
-    return 0, ""
-
-
-def row_width(row: str) -> int:
-    """How many fields ``row`` holds, split as a table's first row is."""
-    return len(_cut(row, separator_of(row)))
 
 
 def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
@@ -99,25 +85,31 @@ def parse_number(field: str, *, source: Path, line: int, column: int) -> float:
         ) from None
 
 
-def parse_numeric_rows(text: str, *, source: Path, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of exactly ``n_columns`` numbers, split as the first row is
-    (:func:`separator_of`); blank lines are skipped.
+def parse_numeric_rows(
+    text: str, *, source: Path, n_columns: int | tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of exactly ``n_columns`` numbers (or of any one of several widths, the first
+    row's), split as the first row is (:func:`separator_of`); blank lines are skipped.
 
-    Returns the (N, n_columns) float table and the 1-based line number of each row, so a
+    Returns the (N, width) float table and the 1-based line number of each row, so a
     later check of the values can still name the line. Raises on an empty table, a row of
     the wrong width or a non-numeric field.
     """
     rows: list[list[float]] = []
     line_numbers: list[int] = []
+    widths = (n_columns,) if isinstance(n_columns, int) else n_columns
     separator = ""
     for line_no, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         separator = separator or separator_of(line)
         fields = _cut(line, separator)  # as split_fields, but unstripped: float() strips itself
-        if len(fields) != n_columns:
+        if not rows and len(fields) in widths:
+            widths = (len(fields),)  # the first row's width is the table's
+        if len(fields) not in widths:
+            expected = " or ".join(map(str, widths))
             raise SequenceFormatError(
-                f"expected {n_columns} columns, found {len(fields)}", source=source, line=line_no
+                f"expected {expected} columns, found {len(fields)}", source=source, line=line_no
             )
         rows.append(_parse_row(fields, source=source, line=line_no))
         line_numbers.append(line_no)
