@@ -6,7 +6,9 @@ status events to the hub, with what only this process knows (clients, session). 
 thread restarts a worker process that died, with backoff, and says so in a status event; a
 worker that is alive but silent for ``silent_s`` (it reports every second, even while its
 source stalls) is taken for hung, killed and restarted. Each worker gets fresh queues: one
-killed while holding a queue's lock would leave that queue locked for its successor.
+killed while holding a queue's lock would leave that queue locked for its successor. This
+process closes its copy of the frame queue's write end (:func:`_only_the_worker_writes`),
+so a worker killed halfway through a message ends the pump's read instead of stalling it.
 
 A rep is stored (one committed row) before anyone is told of it, so every rep a client or
 the API has seen survives a kill of either process; rep events carry the stored row's
@@ -37,6 +39,20 @@ RESTART_S = (1.0, 30.0)  # first and longest wait before a dead worker is starte
 FIRST_WORDS_S = 60.0  # a new worker's allowance for its imports before it must speak
 LIVE_ONLY = ("withdraws", "end_index")  # a rep message's parts for the pages, not the store
 log = logging.getLogger("kinefit")
+
+
+def _only_the_worker_writes(out: mp.Queue) -> None:
+    """Close this process's copy of the queue's write end; the worker holds its own.
+
+    CPython's queue keeps both ends of its pipe in every process, and its ``get(timeout)``
+    bounds only the wait for the first byte (python/cpython#87971). A worker killed while
+    writing a message longer than the pipe takes at once (a camera picture is tens of kB;
+    a pump behind fills the pipe) leaves half a message that this process's own write end
+    keeps from ever ending, so ``get`` would wait for the rest for ever and the dead worker
+    would never be noticed or restarted. With the worker the only writer, its death ends
+    the read (``OSError``: end of file during message; ``EOFError`` between messages).
+    This process never puts on that queue."""
+    out._writer.close()
 
 
 class Live:
@@ -117,6 +133,7 @@ class Live:
             daemon=True,
         )
         self._process.start()
+        _only_the_worker_writes(self._out)
         self._heard, self._spoken = time.monotonic(), False
 
     @property
@@ -171,9 +188,11 @@ class Live:
         while not self._stop.is_set():
             try:
                 message = self._out.get(timeout=0.5)
-            except (queue.Empty, OSError, EOFError, ValueError):  # OSError etc.: queue replaced
+            except (queue.Empty, OSError, EOFError, ValueError) as gone:
                 if self._stop.is_set():
                     continue
+                if not isinstance(gone, queue.Empty):  # the worker's end closed: it is dying
+                    self._process.join(timeout=0.5)  # (or the queue was replaced meanwhile)
                 silent = time.monotonic() - self._heard
                 allowed = self.silent_s if self._spoken else max(self.silent_s, FIRST_WORDS_S)
                 if not self.worker_alive:

@@ -115,8 +115,11 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
     until(lambda: server.get("/api/status")["count"] >= 1, 90, "a first rep")  # the sim goes on
     status = server.get("/api/status")
     before = _reported(server)
+    # counted from here: on a loaded machine a worker may already have been silent for the
+    # 3 s this server allows and been restarted as hung once
+    restarts = server.get("/api/health")["restarts"]
     os.kill(status["worker_pid"], signal.SIGKILL)
-    until(lambda: server.get("/api/health")["restarts"] == 1, 30, "the worker restarted")
+    until(lambda: server.get("/api/health")["restarts"] > restarts, 30, "the worker restarted")
     until(
         lambda: (
             (s := server.get("/api/status"))["session"] != status["session"]
@@ -126,8 +129,9 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
         "the new worker running, in a new session",
     )
     hung = server.get("/api/status")["worker_pid"]
+    restarts = server.get("/api/health")["restarts"]
     os.kill(hung, signal.SIGSTOP)  # alive, silent: the server must take it for hung
-    until(lambda: server.get("/api/health")["restarts"] == 2, 30, "the hung worker replaced")
+    until(lambda: server.get("/api/health")["restarts"] > restarts, 30, "the hung worker replaced")
     # killed; a loaded machine may take longer than the server's 5 s join to tear it down
     until(lambda: not _alive(hung) or _zombie(hung), 30, "the hung worker gone")
     until(lambda: server.get("/api/status")["state"] == "running", 60, "the third worker running")
