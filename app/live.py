@@ -5,7 +5,8 @@ once), the avatar (newest only) and the recorder; rep events to the store and th
 status events to the hub, with what only this process knows (clients, session). The same
 thread restarts a worker process that died, with backoff, and says so in a status event; a
 worker that is alive but silent for ``silent_s`` (it reports every second, even while its
-source stalls) is taken for hung, killed and restarted. Each worker gets fresh queues: one
+source stalls) is taken for hung and killed by a watchdog thread, then restarted by the
+pump. Each worker gets fresh queues: one
 killed while holding a queue's lock would leave that queue locked for its successor. This
 process closes its copy of the frame queue's write end (:func:`_only_the_worker_writes`),
 so a worker killed halfway through a message ends the pump's read instead of stalling it.
@@ -86,6 +87,8 @@ class Live:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._pump, name="kinefit-pump", daemon=True)
+        self._watchdog = threading.Thread(target=self._watch, name="kinefit-watch", daemon=True)
+        self._killed_silent: float | None = None  # the silence the watchdog killed a worker for
         self._lock = threading.Lock()
         self.session_id: int | None = None
         self.last_status: dict[str, Any] = {"type": "status", "state": "starting"}
@@ -99,6 +102,7 @@ class Live:
         self._new_session()
         self._spawn()
         self._thread.start()
+        self._watchdog.start()
 
     def stop(self) -> None:
         self._stop.set()
@@ -110,6 +114,7 @@ class Live:
                 self._process.terminate()
                 self._process.join(timeout=2)
         self._thread.join(timeout=3)
+        self._watchdog.join(timeout=3)
         if self.session_id is not None:
             self.store.end_session(self.session_id)
 
@@ -120,6 +125,8 @@ class Live:
                 old.close()
         self._out = self._context.Queue(maxsize=self._queue_size)
         self._commands = self._context.Queue()
+        self._heard, self._spoken = time.monotonic(), False  # before the watchdog sees it
+        self._killed_silent = None
         self._process = self._context.Process(
             target=worker.run,
             args=(
@@ -134,7 +141,6 @@ class Live:
         )
         self._process.start()
         _only_the_worker_writes(self._out)
-        self._heard, self._spoken = time.monotonic(), False
 
     @property
     def worker_pid(self) -> int | None:
@@ -193,15 +199,12 @@ class Live:
                     continue
                 if not isinstance(gone, queue.Empty):  # the worker's end closed: it is dying
                     self._process.join(timeout=0.5)  # (or the queue was replaced meanwhile)
-                silent = time.monotonic() - self._heard
-                allowed = self.silent_s if self._spoken else max(self.silent_s, FIRST_WORDS_S)
                 if not self.worker_alive:
-                    self._restart_worker(wait, f"stopped (exit code {self._process.exitcode})")
-                    wait = min(2 * wait, RESTART_S[1])
-                elif silent > allowed:
-                    self._process.kill()
-                    self._process.join(timeout=5)
-                    self._restart_worker(wait, f"was silent for {silent:.0f} s (hung); killed")
+                    silent = self._killed_silent
+                    why = f"stopped (exit code {self._process.exitcode})"
+                    if silent is not None:
+                        why = f"was silent for {silent:.0f} s (hung); killed"
+                    self._restart_worker(wait, why)
                     wait = min(2 * wait, RESTART_S[1])
                 continue
             self._heard, self._spoken = time.monotonic(), True
@@ -213,6 +216,18 @@ class Live:
                 self._publish(
                     event_message({"type": "status", "state": "error", "error": str(exc)})
                 )
+
+    def _watch(self) -> None:
+        """Kill a worker silent for longer than allowed; the pump restarts it. A thread of
+        its own, because the pump may be inside a read that only the worker's death ends:
+        one that stopped halfway through writing a message never writes the rest."""
+        while not self._stop.wait(0.5):
+            process = self._process  # first: a new worker's ``_heard`` is set before it
+            silent = time.monotonic() - self._heard
+            allowed = self.silent_s if self._spoken else max(self.silent_s, FIRST_WORDS_S)
+            if silent > allowed and process.is_alive() and self._killed_silent is None:
+                self._killed_silent = silent
+                process.kill()
 
     def _restart_worker(self, wait: float, why: str) -> None:
         self.restarts += 1

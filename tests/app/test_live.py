@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import asyncio
 import multiprocessing as mp
 import os
+import pickle
 import queue
 import signal
+import struct
 import threading
+import time
+from types import SimpleNamespace
 
-from app.live import _only_the_worker_writes
+import app.live
+from app.hub import Hub
+from app.live import Live, _only_the_worker_writes
+from app.sources import SourceSpec
+from app.store import Store
 
 PICTURE = b"\xff" * 40_000  # about a camera frame's JPEG: more than a pipe writes at once
 
@@ -49,3 +58,36 @@ def test_a_worker_killed_halfway_through_a_message_ends_the_read():
     threading.Thread(target=read, daemon=True).start()
     assert ended.wait(20), "the read still waits for the dead worker's half message"
     out.cancel_join_thread()
+
+
+def _stuck_halfway(templates_dir, spec, out: mp.Queue, commands, pose_model) -> None:
+    """A worker that speaks once, then stops halfway through its next message and stays
+    alive (a hang while its queue's feeder thread was writing a picture)."""
+    writer = out._writer  # the queue's own framing: a 4-byte length, then the pickle
+    out._sem.acquire()  # a place in the queue, as ``put`` takes one
+    writer.send_bytes(pickle.dumps({"type": "status", "state": "running"}))
+    out._sem.acquire()
+    os.write(writer.fileno(), struct.pack("!i", len(PICTURE)) + PICTURE[:100])
+    threading.Event().wait()
+
+
+def test_a_worker_hung_halfway_through_a_message_is_killed_and_restarted(tmp_path, monkeypatch):
+    """The pump sits in a read that only the worker's death ends, so the silence is
+    watched by a thread of its own; before, nobody noticed and nothing ever restarted."""
+    monkeypatch.setattr(app.live, "worker", SimpleNamespace(run=_stuck_halfway))
+    store = Store(tmp_path / "db.sqlite3")
+    live = Live(store=store, hub=Hub(), templates_dir=str(tmp_path), spec=SourceSpec(),
+                silent_s=1.0)  # fmt: skip
+    live.start(asyncio.new_event_loop())
+    first = live.worker_pid
+    try:
+        deadline = time.monotonic() + 60
+        while live.restarts == 0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert live.restarts >= 1, "the hung worker was never replaced"
+        assert "hung" in live.last_status["error"]
+        while live.worker_pid == first and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert live.worker_pid != first
+    finally:
+        live.stop()
