@@ -25,7 +25,7 @@ from pipeline.io import (
     recording,
     uiprmd,
 )
-from pipeline.io.text import read_bytes, separator_of, split_fields
+from pipeline.io.text import ENCODING, read_bytes, separator_of, split_fields
 from pipeline.sequence import SkeletonSequence
 
 ZIP_MAGIC = b"PK\x03\x04"
@@ -79,7 +79,7 @@ def detect_format(path: Path, data: bytes) -> str:
     if not data.strip():
         raise SequenceFormatError("empty file: no frames", source=path)
     try:
-        text = data.decode("utf-8")
+        text = data.decode(ENCODING)
     except UnicodeDecodeError:
         raise SequenceFormatError(
             "not a skeleton file: binary content that is neither NPZ nor gzip", source=path
@@ -110,7 +110,7 @@ def read_sequence_and_format(path: str | Path) -> tuple[SkeletonSequence, str]:
         if recording.is_recording(arrays):
             return recording.recording_from_arrays(path, arrays).sensor_sequence(), "recording"
         return npz_sequence.sequence_from_arrays(path, arrays), kind
-    text = data.decode("utf-8")
+    text = data.decode(ENCODING)
     readers = {
         "uiprmd": uiprmd.read_uiprmd,
         "json": json_sequence.read_json,

@@ -20,6 +20,9 @@ import numpy as np
 from pipeline.errors import SequenceFormatError
 
 GZIP_MAGIC = b"\x1f\x8b"
+ENCODING = "utf-8-sig"
+"""UTF-8, less a leading byte-order mark: Excel's "CSV UTF-8" and Notepad write one, and
+read as text it would be part of the first number or column name."""
 
 
 def read_bytes(path: Path) -> bytes:
@@ -36,7 +39,7 @@ def read_bytes(path: Path) -> bytes:
 def read_text(path: Path) -> str:
     """The file as text (UTF-8, gzip allowed); a binary file is a clear error."""
     try:
-        return read_bytes(path).decode("utf-8")
+        return read_bytes(path).decode(ENCODING)
     except UnicodeDecodeError as exc:
         raise SequenceFormatError(f"not a text file ({exc.reason})", source=path) from None
 

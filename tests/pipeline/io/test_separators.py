@@ -90,3 +90,22 @@ def test_a_spreadsheet_of_the_sdks_joints_by_their_own_names_reads_as_the_export
 )
 def test_other_tools_names_of_a_column_are_kinefits(field):
     assert column_name(field) == "spine_base_x"
+
+
+BOM = b"\xef\xbb\xbf"
+
+
+@pytest.mark.parametrize("name", ["take.json", "take.csv", "JointPositionExercise1.csv"])
+def test_a_file_saved_with_a_byte_order_mark_reads_the_same(kimore_dir, tmp_path, name):
+    """Excel's "CSV UTF-8" and Notepad start a file with one; before, it was part of the
+    first number or column name ("'\\ufeff-0.18' is not a number", "no known layout")."""
+    original = kimore_dir / "JointPositionExercise1.csv"
+    if name.startswith("take"):
+        original = tmp_path / name
+        write_sequence(read_sequence(kimore_dir / "JointPositionExercise1.csv"), original)
+    marked = tmp_path / ("marked-" + name)
+    marked.write_bytes(BOM + original.read_bytes())
+    assert_same(read_sequence(marked), read_sequence(original))
+    gzipped = tmp_path / ("marked-" + name + ".gz")
+    gzipped.write_bytes(gzip.compress(marked.read_bytes()))
+    assert_same(read_sequence(gzipped), read_sequence(original))
