@@ -85,11 +85,23 @@ def _atomic_write(path: Path, text: str) -> None:
         raise
 
 
+def _check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
+    """``seq`` if it can be a template: two frames or more in which some joint is seen."""
+    if seq.n_frames < 2:
+        raise TemplateError(f"{source}: a template needs at least 2 frames")
+    body = seq.to_kinefit15()
+    if (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1).sum() < 2:
+        raise TemplateError(f"{source}: no joint is seen in 2 frames or more")
+    return seq
+
+
 class TemplateLibrary:
     """A folder of templates (see the module docstring)."""
 
     def __init__(self, root: str | Path, *, create: bool = False) -> None:
         self.root = Path(root)
+        if self.root.exists() and not self.root.is_dir():
+            raise TemplateError(f"{self.root}: not a folder (a template library is one)")
         if not (self.root / INDEX).is_file():
             if not create:
                 raise TemplateError(f"{self.root}: not a template library (no {INDEX})")
@@ -106,9 +118,9 @@ class TemplateLibrary:
         if mtime == self._mtime:
             return False
         try:
-            data = json.loads((self.root / INDEX).read_text())
+            data = json.loads((self.root / INDEX).read_text(encoding="utf-8"))
             self._templates = [Template(**t) for t in data["templates"]]
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        except (ValueError, KeyError, TypeError) as exc:  # ValueError: bad JSON, not UTF-8
             raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
         self._mtime = mtime
         known = {t.id for t in self._templates}
@@ -129,8 +141,11 @@ class TemplateLibrary:
         return sorted({t.exercise for t in self.templates()})
 
     def sequence(self, template: Template) -> SkeletonSequence:
+        """The template's rep; one damaged on disk into no movement (every joint missing)
+        is an error here as at :meth:`add`, not a reference that skews every score."""
         if template.id not in self._sequences:
-            self._sequences[template.id] = read_sequence(self.root / FOLDER / f"{template.id}.json")
+            path = self.root / FOLDER / f"{template.id}.json"
+            self._sequences[template.id] = _check_movement(read_sequence(path), str(path))
         return self._sequences[template.id]
 
     # ---- writing -------------------------------------------------------------------
@@ -155,11 +170,7 @@ class TemplateLibrary:
         if error is not None:
             check_name("error", error)
             correct = False
-        if seq.n_frames < 2:
-            raise TemplateError(f"{source or 'template'}: a template needs at least 2 frames")
-        body = seq.to_kinefit15()
-        if (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1).sum() < 2:
-            raise TemplateError(f"{source or 'template'}: no joint is seen in 2 frames or more")
+        _check_movement(seq, source or "template")
         self.refresh()
         used = {t.id for t in self._templates}
         number, stem = len(self._templates), _slug(exercise)

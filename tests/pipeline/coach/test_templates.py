@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -61,3 +63,25 @@ def test_a_corrupt_index_is_a_clear_error(tmp_path):
     (tmp_path / "lib" / "index.json").write_text("{not json")
     with pytest.raises(TemplateError, match="corrupt index"):
         lib.templates()
+    (tmp_path / "lib" / "index.json").write_bytes(b"\xa5\x00\xff binary")  # was a traceback
+    with pytest.raises(TemplateError, match="corrupt index"):
+        TemplateLibrary(tmp_path / "lib").templates()
+
+
+def test_a_file_named_as_the_folder_is_a_clear_error(tmp_path):
+    (tmp_path / "take.csv").write_text("x")  # was NotADirectoryError with a traceback
+    with pytest.raises(TemplateError, match=r"take\.csv: not a folder"):
+        TemplateLibrary(tmp_path / "take.csv", create=True)
+
+
+def test_a_template_emptied_on_disk_is_an_error_not_a_reference(tmp_path):
+    """Every joint missing (a file damaged or edited by hand): before, it was compared
+    with every rep and moved their scores (76.7 → 89.2 for one UI-PRMD squat)."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    template = lib.add(_seq(), "deep_squat")
+    path = tmp_path / "lib" / "templates" / f"{template.id}.json"
+    data = json.loads(path.read_text())
+    data["frames"] = [[None] * 15 for _ in data["frames"]]
+    path.write_text(json.dumps(data))
+    with pytest.raises(TemplateError, match=rf"{template.id}\.json: no joint is seen"):
+        TemplateLibrary(tmp_path / "lib").sequence(template)
