@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -43,19 +44,22 @@ def run(args: argparse.Namespace) -> int:
         check_name("person", args.person)
     sequences = [(path, read_sequence(path)) for path in args.files]  # all readable first
     library = TemplateLibrary(args.templates, create=True)
-    added = 0
-    for path, seq in sequences:
-        group = group_of(str(path), seq.metadata.get("subject"), args.person)
-        for start, end in split_reps(seq):
-            library.add(
-                seq.slice(start, end + 1) if (start, end) != (0, seq.n_frames - 1) else seq,
-                args.exercise,
-                correct=not args.incorrect,
-                error=args.error,
-                source=f"{path}:{start}-{end}",
-                group=group,
-            )
-            added += 1
+    reps = [
+        (seq.slice(start, end + 1) if (start, end) != (0, seq.n_frames - 1) else seq,
+         f"{path}:{start}-{end}", group_of(str(path), seq.metadata.get("subject"), args.person))
+        for path, seq in sequences
+        for start, end in split_reps(seq)
+    ]  # fmt: skip
+    added = []
+    try:  # all of them or none: a rep refused takes back those of the files before it
+        for rep, source, group in reps:
+            kind = {"correct": not args.incorrect, "error": args.error}
+            added.append(library.add(rep, args.exercise, **kind, source=source, group=group))
+    except BaseException:
+        for template in added:
+            with contextlib.suppress(KinefitError, OSError):
+                library.remove(template.id)
+        raise
     kind = "error examples" if args.incorrect else "references"
-    print(f"enrolled {added} {kind} of {args.exercise} in {args.templates}")
+    print(f"enrolled {len(added)} {kind} of {args.exercise} in {args.templates}")
     return 0

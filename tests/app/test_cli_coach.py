@@ -87,3 +87,23 @@ def test_enroll_person_names_the_group(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--person", "../x"]) == 1
     assert "person name '../x' must be 1-64 letters" in capsys.readouterr().err
+
+
+def test_enroll_adds_all_files_or_none(tmp_path, capsys):
+    """A file whose rep is refused after the files before it were cut (one frame: no
+    template) left those files' reps in the library, and enrolling again after the fix
+    stored them twice."""
+    lib = tmp_path / "lib"
+    good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
+    assert main(["enroll", good, "--exercise", "deep_squat", "--templates", str(lib)]) == 0
+    index = (lib / "index.json").read_text()
+    seq = json.loads((tmp_path / "good.json").read_text())
+    seq["frames"], seq["confidence"] = seq["frames"][:1], seq["confidence"][:1]
+    (tmp_path / "one.json").write_text(json.dumps(seq))
+    again = _sim(tmp_path, "again", exercise="deep_squat", seed=2)
+    capsys.readouterr()
+    args = ["enroll", again, str(tmp_path / "one.json"), "--exercise", "deep_squat"]
+    assert main([*args, "--templates", str(lib)]) == 1
+    assert "one.json:0-0: a template needs at least 2 frames" in capsys.readouterr().err
+    assert json.loads((lib / "index.json").read_text()) == json.loads(index)
+    assert len(list((lib / "templates").iterdir())) == len(json.loads(index)["templates"])
