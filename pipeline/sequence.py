@@ -16,6 +16,12 @@ import numpy as np
 
 from pipeline.skeleton import KINEFIT15, Layout, get_layout
 
+MAX_COORDINATE = 1e6
+"""A coordinate beyond this is a glitch, read as a missing joint like an infinity: no
+unit a body's position is written in gets there (millimetres put a person a few thousand
+from the sensor), and squared, a value such as 1e300 overflows every distance computed
+from it (a file with one scored with another joint's range of motion)."""
+
 
 @dataclass(eq=False)
 class SkeletonSequence:
@@ -25,7 +31,8 @@ class SkeletonSequence:
     ----------
     fps : frames per second (> 0).
     layout : name of a layout in :data:`pipeline.skeleton.LAYOUTS`.
-    positions : (T, J, 3) float, metres; NaN where a joint is missing.
+    positions : (T, J, 3) float, metres; NaN where a joint is missing (also where a
+        coordinate is not finite or beyond :data:`MAX_COORDINATE`).
     confidence : (T, J) float in [0, 1]; defaults to 1 for present joints, 0 for missing.
     metadata : JSON-serialisable facts about the recording (source, subject, exercise...).
     """
@@ -47,7 +54,8 @@ class SkeletonSequence:
                 f"positions must have shape (T, {layout.n_joints}, 3) for layout {layout.name},"
                 f" got {positions.shape}"
             )
-        missing = ~np.isfinite(positions).all(axis=2)
+        with np.errstate(invalid="ignore"):
+            missing = ~(np.abs(positions) <= MAX_COORDINATE).all(axis=2)  # NaN, inf, glitches
         positions[missing] = np.nan
         if self.confidence is None:
             confidence = np.ones(positions.shape[:2])

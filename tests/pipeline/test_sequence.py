@@ -18,6 +18,17 @@ def test_missing_joint_is_nan_in_all_axes_with_zero_confidence():
     assert seq.confidence.sum() == 4 * 15 - 2
 
 
+def test_a_coordinate_no_unit_reaches_is_a_missing_joint():
+    """1e300 (a glitch) overflowed the distances computed from it: a file with one was
+    scored with another joint's range of motion. Millimetres stay as they are."""
+    pos = _positions() * 2500.0
+    pos[1, 3, 2] = 1e300
+    pos[2, 4, 0] = -2e6
+    seq = SkeletonSequence(30, "kinefit15", pos)
+    assert np.isnan(seq.positions[1, 3]).all() and np.isnan(seq.positions[2, 4]).all()
+    assert seq.confidence.sum() == 4 * 15 - 2
+
+
 def test_shapes_and_values_are_checked_once_at_construction():
     with pytest.raises(ValueError, match=r"\(T, 15, 3\)"):
         SkeletonSequence(30, "kinefit15", _positions(j=14))
