@@ -22,6 +22,11 @@ unit a body's position is written in gets there (millimetres put a person a few 
 from the sensor), and squared, a value such as 1e300 overflows every distance computed
 from it (a file with one scored with another joint's range of motion)."""
 
+STATED_FPS = (0.1, 1000.0)
+"""The frame rates a file may state: outside them the number is a mistake (0.001 put every
+rep of a take at frame 0; 1e9 made a take of minutes too short for any rep), refused by
+the readers with the file named rather than scored."""
+
 
 @dataclass(eq=False)
 class SkeletonSequence:

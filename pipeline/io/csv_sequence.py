@@ -22,7 +22,7 @@ import numpy as np
 
 from pipeline.errors import SequenceFormatError
 from pipeline.io.text import parse_number, separator_of, split_fields
-from pipeline.sequence import SkeletonSequence
+from pipeline.sequence import STATED_FPS, SkeletonSequence
 from pipeline.skeleton import LAYOUTS, Layout
 
 DEFAULT_FPS = 30.0
@@ -158,9 +158,11 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
         metadata = json.loads(meta["metadata"]) if "metadata" in meta else {}
     except (ValueError, json.JSONDecodeError) as exc:
         raise SequenceFormatError(f"bad header comment ({exc})", source=path) from None
-    if not np.isfinite(fps) or fps <= 0 or not isinstance(metadata, dict):
+    if not STATED_FPS[0] <= fps <= STATED_FPS[1] or not isinstance(metadata, dict):
         raise SequenceFormatError(
-            "header comment: fps must be > 0, metadata an object", source=path
+            f"header comment: fps must be {STATED_FPS[0]:g}-{STATED_FPS[1]:g} frames a second,"
+            " metadata an object",
+            source=path,
         )
     return SkeletonSequence(fps, layout.name, positions, confidence, metadata)
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SequenceFormatError
-from pipeline.sequence import SkeletonSequence
+from pipeline.sequence import STATED_FPS, SkeletonSequence
 from pipeline.skeleton import LAYOUTS
 
 _LAYOUT_BY_JOINT_COUNT = {layout.n_joints: name for name, layout in LAYOUTS.items()}
@@ -118,8 +118,11 @@ def sequence_from_dict(obj: Any, *, source: str | Path | None = None) -> Skeleto
     if not isinstance(obj, dict):
         raise SequenceFormatError("expected a JSON object with fps, layout, frames", source=source)
     fps = obj.get("fps")
-    if not _is_number(fps) or not math.isfinite(fps) or fps <= 0:
-        raise SequenceFormatError('"fps" must be a positive number', source=source)
+    if not _is_number(fps) or not STATED_FPS[0] <= fps <= STATED_FPS[1]:
+        raise SequenceFormatError(
+            f'"fps" must be a number of frames a second, {STATED_FPS[0]:g}-{STATED_FPS[1]:g}',
+            source=source,
+        )
     positions = _frames_array(obj.get("frames"), source)
     layout = obj.get("layout", _LAYOUT_BY_JOINT_COUNT.get(positions.shape[1]))
     if layout not in LAYOUTS:

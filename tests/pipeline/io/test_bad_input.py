@@ -110,10 +110,14 @@ def test_structural_json_errors_name_frame_and_joint(tmp_path):
     _raises(path, "frame 1: expected a list of 1 joints, got 2")
     path.write_text('{"fps": 30, "layout": "kinefit15", "frames": [[[0,0,0]]]}')
     _raises(path, "layout kinefit15 has 15 joints, frames have 1")
-    path.write_text('{"fps": -1, "frames": []}')
-    _raises(path, '"fps" must be a positive number')
+    for fps in ("-1", "0.001", "1e9", "NaN", '"30"'):  # 0.001 put every rep at frame 0
+        path.write_text('{"fps": %s, "frames": []}' % fps)
+        _raises(path, '"fps" must be a number of frames a second, 0.1-1000')
     path.write_text("[1, 2, 3]")
     _raises(path, "expected a JSON object")
+    csv = _good(tmp_path, ".csv")
+    csv.write_text(csv.read_text().replace("fps: 30.0", "fps: 0.001"))
+    _raises(csv, "fps must be 0.1-1000 frames a second")
     path.write_text("[" * 100000)
     _raises(path, "nested too deeply|invalid JSON")
 
