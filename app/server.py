@@ -59,7 +59,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         library = GuardedLibrary(settings.templates_dir, create=True)
         if settings.enroll_defaults:
             enroll_defaults(library)
-        store.sync_templates(asdict(t) for t in library.templates())
+        store.sync_templates((asdict(t) for t in library.templates()), library.version)
         app.state.store, app.state.library, app.state.hub = (
             store,
             library,

@@ -71,6 +71,7 @@ class Store:
         self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
         self._db.row_factory = sqlite3.Row
         self._lock = threading.Lock()
+        self.templates_version: object = None  # the library's version the mirror is of
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")
         self._db.execute("PRAGMA foreign_keys=ON")
@@ -183,8 +184,9 @@ class Store:
         ]
 
     # ---- templates' index -----------------------------------------------------------
-    def sync_templates(self, templates: Iterable[dict]) -> None:
-        """Make the ``templates`` table equal to the library's index (the source of truth)."""
+    def sync_templates(self, templates: Iterable[dict], version: object = None) -> None:
+        """Make the ``templates`` table equal to the library's index (the source of truth),
+        as of its ``version`` (kept in ``templates_version``)."""
         rows = [
             (
                 t["id"],
@@ -203,6 +205,7 @@ class Store:
             self._db.execute("DELETE FROM templates")
             self._db.executemany("INSERT INTO templates VALUES (?, ?, ?, ?, ?, ?, ?, ?)", rows)
             self._db.execute("COMMIT")
+            self.templates_version = version
 
     def templates(self, exercise: str | None = None) -> list[dict]:
         rows = self._query(

@@ -8,6 +8,7 @@ from fastapi.testclient import TestClient
 
 from app.server import create_app
 from app.settings import Settings
+from pipeline.coach.templates import TemplateLibrary
 from pipeline.io import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -63,6 +64,18 @@ def test_template_crud(client):
     assert client.delete(f"/api/templates/{template['id']}").status_code == 204
     assert client.get(f"/api/templates/{template['id']}").status_code == 404
     assert client.delete(f"/api/templates/{template['id']}").status_code == 404
+
+
+def test_templates_enrolled_into_the_servers_folder_from_outside_are_listed(client):
+    """``kinefit enroll`` into a running server's folder: the coach and ``/api/exercises``
+    used such templates at once, but the listing and ``GET`` said 404 until a restart."""
+    outside = TemplateLibrary(client.app.state.library.root)  # as the CLI opens it
+    template = outside.add(_squats(1).slice(60, 150), "from_the_cli", source="cli.json")
+    listed = client.get("/api/templates", params={"exercise": "from_the_cli"}).json()
+    assert [t["id"] for t in listed] == [template.id]
+    assert client.get(f"/api/templates/{template.id}").status_code == 200
+    outside.remove(template.id)
+    assert client.get("/api/templates", params={"exercise": "from_the_cli"}).json() == []
 
 
 def test_upload_a_file_cut_into_reps(client, tmp_path):

@@ -33,7 +33,17 @@ router = APIRouter(prefix="/api/templates", tags=["templates"])
 
 
 def _sync(store: Store, library: GuardedLibrary) -> None:
-    store.sync_templates(asdict(t) for t in library.templates())
+    store.sync_templates((asdict(t) for t in library.templates()), library.version)
+
+
+def _synced(store: Store, library: GuardedLibrary) -> Store:
+    """``store``, its mirror brought up to date first if the index changed on disk since
+    (``kinefit enroll`` into the server's folder, a file copied in): the folder is the
+    source of truth, and before, such templates were missing from the listing until a
+    restart while the coach and ``/api/exercises`` already used them."""
+    if store.templates_version != library.version:
+        _sync(store, library)
+    return store
 
 
 def _refuse(exc: TemplateError, library: GuardedLibrary) -> HTTPException:
@@ -89,8 +99,10 @@ def _add_all(
 
 
 @router.get("")
-def list_templates(store: StoreDep, exercise: str | None = None) -> list[TemplatePublic]:
-    return [TemplatePublic(**t) for t in store.templates(exercise)]
+def list_templates(
+    store: StoreDep, library: LibraryDep, exercise: str | None = None
+) -> list[TemplatePublic]:
+    return [TemplatePublic(**t) for t in _synced(store, library).templates(exercise)]
 
 
 @router.post("", status_code=201)
@@ -182,7 +194,7 @@ def record(command: RecordCommand, live: LiveDep, store: StoreDep) -> RecordStat
 @router.get("/{template_id}")
 def get_template(template_id: str, store: StoreDep, library: LibraryDep) -> dict:
     """The template's index entry and its skeleton sequence (DESIGN.md's JSON)."""
-    entry = store.template(template_id)
+    entry = _synced(store, library).template(template_id)
     match = [t for t in library.templates() if t.id == template_id]
     if entry is None or not match:
         raise HTTPException(404, f"no template {template_id!r}")
