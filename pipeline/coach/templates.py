@@ -2,8 +2,8 @@
 
 Layout of a library folder (created by the first enrolment)::
 
-    index.json              {"version": 1, "templates": [{id, exercise, correct, error,
-                             n_frames, fps, source, group}, ...]}
+    index.json              {"version": 1, "next": N, "templates": [{id, exercise,
+                             correct, error, n_frames, fps, source, group}, ...]}
     templates/<id>.json     one rep as a kinefit15 skeleton sequence (DESIGN.md's JSON)
 
 Templates are stored in kinefit15 whatever their source, so any capture can be compared
@@ -109,6 +109,7 @@ class TemplateLibrary:
             _atomic_write(self.root / INDEX, json.dumps({"version": 1, "templates": []}))
         self._mtime: float | None = None
         self._templates: list[Template] = []
+        self._next = 0  # the next template's number: a removed one's id is never reused
         self._sequences: dict[str, SkeletonSequence] = {}
 
     # ---- reading -------------------------------------------------------------------
@@ -120,6 +121,7 @@ class TemplateLibrary:
         try:
             data = json.loads((self.root / INDEX).read_text(encoding="utf-8"))
             self._templates = [Template(**t) for t in data["templates"]]
+            self._next = int(data.get("next", 0))  # indexes before session 40 have none
         except (ValueError, KeyError, TypeError) as exc:  # ValueError: bad JSON, not UTF-8
             raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
         self._mtime = mtime
@@ -150,7 +152,7 @@ class TemplateLibrary:
 
     # ---- writing -------------------------------------------------------------------
     def _write_index(self) -> None:
-        data = {"version": 1, "templates": [asdict(t) for t in self._templates]}
+        data = {"version": 1, "next": self._next, "templates": [asdict(t) for t in self._templates]}
         _atomic_write(self.root / INDEX, json.dumps(data, indent=1))
         self._mtime = None
         self.refresh()
@@ -173,9 +175,10 @@ class TemplateLibrary:
         _check_movement(seq, source or "template")
         self.refresh()
         used = {t.id for t in self._templates}
-        number, stem = len(self._templates), _slug(exercise)
+        number, stem = max(self._next, len(self._templates)), _slug(exercise)
         while f"{stem}-{number:04d}" in used:
             number += 1
+        self._next = number + 1  # the rep results of old sessions name ids: never reused
         template = Template(
             f"{stem}-{number:04d}",
             exercise,

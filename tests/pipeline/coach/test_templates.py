@@ -85,3 +85,14 @@ def test_a_template_emptied_on_disk_is_an_error_not_a_reference(tmp_path):
     path.write_text(json.dumps(data))
     with pytest.raises(TemplateError, match=rf"{template.id}\.json: no joint is seen"):
         TemplateLibrary(tmp_path / "lib").sequence(template)
+
+
+def test_a_removed_templates_id_is_never_given_again(tmp_path):
+    """Stored reps name the template they matched: a new template taking a removed one's
+    id made old sessions point at another move."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    first = lib.add(_seq(), "deep_squat")
+    last = lib.add(_seq(25), "deep_squat")
+    lib.remove(last.id)
+    again = TemplateLibrary(tmp_path / "lib").add(_seq(30), "deep_squat")  # another process
+    assert again.id not in {first.id, last.id}
