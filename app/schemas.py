@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, StrictBool
 
 from app.sources import SourceSpec as SourceSpec
 from pipeline.coach.templates import NAME_RULE
@@ -60,8 +60,10 @@ class TemplateCreate(BaseModel):
     """A template from a recorded take (``recording``) or a sequence in the body."""
 
     exercise: str = Field(description=NAME_RULE)
-    correct: bool = True
-    error: str | None = Field(None, description="the mistake's name, for an error example")
+    correct: StrictBool = True  # "yes" is no answer
+    error: str | None = Field(
+        None, description="the mistake's name, for an error example (with correct: false)"
+    )
     person: str | None = Field(
         None,
         description="who did the move (a name or number, as the exercise's rule): one"

@@ -116,11 +116,15 @@ def test_an_upload_names_whose_move_it_is(client):
         ({"exercise": "ok", "sequence": {"fps": -1, "frames": []}}, "fps"),
         ({"exercise": "ok", "recording": {"recording_id": 12345}}, "no recording"),
         ({"exercise": "ok", "sequence": sequence_to_dict(NO_ONE)}, "no joint is seen"),
+        ({"exercise": "ok", "error": "knees", "sequence": {}}, "with correct: false"),
+        ({"exercise": "ok", "correct": "yes", "sequence": {}}, "valid boolean"),
     ],
 )
 def test_bad_template_requests_say_why(client, body, message):
+    """A mistake's label on a correct reference was stored as a mistake without a word,
+    and ``"yes"`` taken for true."""
     response = client.post("/api/templates", json=body)
-    assert 400 <= response.status_code < 500 and message in response.json()["detail"]
+    assert 400 <= response.status_code < 500 and message in json.dumps(response.json()["detail"])
 
 
 def test_score_gives_the_cli_rep_json(client):

@@ -52,6 +52,8 @@ def _refuse(exc: TemplateError, library: GuardedLibrary) -> HTTPException:
 
 
 def _check(body: TemplateCreate) -> None:
+    if body.error and body.correct:  # as ``kinefit enroll`` refuses --error without --incorrect
+        raise HTTPException(422, "an error label names a mistake: send it with correct: false")
     try:
         check_name("exercise", body.exercise)
         if body.error:
