@@ -63,7 +63,8 @@ def test_template_crud(client):
     assert len(one["sequence"]["frames"]) == 90
     assert client.delete(f"/api/templates/{template['id']}").status_code == 204
     assert client.get(f"/api/templates/{template['id']}").status_code == 404
-    assert client.delete(f"/api/templates/{template['id']}").status_code == 404
+    gone = client.delete(f"/api/templates/{template['id']}")
+    assert gone.status_code == 404 and gone.json()["detail"] == f"no template {template['id']!r}"
 
 
 def test_templates_enrolled_into_the_servers_folder_from_outside_are_listed(client):

@@ -209,6 +209,6 @@ def delete_template(template_id: str, store: StoreDep, library: LibraryDep) -> N
         raise HTTPException(409, f"{library.index_problem}: repair or remove it first")
     try:
         library.remove(template_id)
-    except TemplateError as exc:
-        raise HTTPException(404, str(exc)) from None
+    except TemplateError:  # its message names the folder, which is the server's business
+        raise HTTPException(404, f"no template {template_id!r}") from None
     _sync(store, library)
