@@ -6,10 +6,10 @@ status events to the hub, with what only this process knows (clients, session). 
 thread restarts a worker process that died, with backoff, and says so in a status event; a
 worker that is alive but silent for ``silent_s`` (it reports every second, even while its
 source stalls) is taken for hung and killed by a watchdog thread, then restarted by the
-pump. Each worker gets fresh queues: one
-killed while holding a queue's lock would leave that queue locked for its successor. This
-process closes its copy of the frame queue's write end (:func:`_only_the_worker_writes`),
-so a worker killed halfway through a message ends the pump's read instead of stalling it.
+pump. Each worker gets fresh queues: one killed while holding a queue's lock would leave
+that queue locked for its successor. This process closes its copy of the frame queue's
+write end (:func:`_only_the_worker_writes`), so a worker killed halfway through a message
+ends the pump's read instead of stalling it.
 
 A rep is stored (one committed row) before anyone is told of it, so every rep a client or
 the API has seen survives a kill of either process; rep events carry the stored row's

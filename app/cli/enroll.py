@@ -52,9 +52,9 @@ def run(args: argparse.Namespace) -> int:
     ]  # fmt: skip
     added = []
     try:  # all of them or none: a rep refused takes back those of the files before it
+        labels = {"correct": not args.incorrect, "error": args.error}
         for rep, source, group in reps:
-            kind = {"correct": not args.incorrect, "error": args.error}
-            added.append(library.add(rep, args.exercise, **kind, source=source, group=group))
+            added.append(library.add(rep, args.exercise, **labels, source=source, group=group))
     except BaseException:
         for template in added:
             with contextlib.suppress(KinefitError, OSError):

@@ -121,7 +121,7 @@ class TemplateLibrary:
         try:
             data = json.loads((self.root / INDEX).read_text(encoding="utf-8"))
             self._templates = [Template(**t) for t in data["templates"]]
-            self._next = int(data.get("next", 0))  # indexes before session 40 have none
+            self._next = int(data.get("next", 0))  # an index older than the counter has none
         except (ValueError, KeyError, TypeError) as exc:  # ValueError: bad JSON, not UTF-8
             raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
         self._mtime = mtime

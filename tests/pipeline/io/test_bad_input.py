@@ -111,7 +111,7 @@ def test_structural_json_errors_name_frame_and_joint(tmp_path):
     path.write_text('{"fps": 30, "layout": "kinefit15", "frames": [[[0,0,0]]]}')
     _raises(path, "layout kinefit15 has 15 joints, frames have 1")
     for fps in ("-1", "0.001", "1e9", "NaN", '"30"'):  # 0.001 put every rep at frame 0
-        path.write_text('{"fps": %s, "frames": []}' % fps)
+        path.write_text('{"fps": ' + fps + ', "frames": []}')
         _raises(path, '"fps" must be a number of frames a second, 0.1-1000')
     path.write_text("[1, 2, 3]")
     _raises(path, "expected a JSON object")
