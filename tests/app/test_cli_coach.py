@@ -105,5 +105,6 @@ def test_enroll_adds_all_files_or_none(tmp_path, capsys):
     args = ["enroll", again, str(tmp_path / "one.json"), "--exercise", "deep_squat"]
     assert main([*args, "--templates", str(lib)]) == 1
     assert "one.json:0-0: a template needs at least 2 frames" in capsys.readouterr().err
-    assert json.loads((lib / "index.json").read_text()) == json.loads(index)
+    after = json.loads((lib / "index.json").read_text())
+    assert after["templates"] == json.loads(index)["templates"]  # (ids used stay used)
     assert len(list((lib / "templates").iterdir())) == len(json.loads(index)["templates"])
