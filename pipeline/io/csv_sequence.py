@@ -144,10 +144,17 @@ def read_csv(path: Path, text: str) -> SkeletonSequence:
     n_coords = 3 * layout.n_joints
     positions = table[:, :n_coords].reshape(len(rows), layout.n_joints, 3)
     confidence = table[:, n_coords : n_coords + layout.n_joints] if has_confidence else None
-    if confidence is not None and (
-        not np.isfinite(confidence).all() or (confidence < 0).any() or (confidence > 1).any()
-    ):
-        raise SequenceFormatError("confidence columns must hold numbers in [0, 1]", source=path)
+    if confidence is not None:
+        missing = ~np.isfinite(positions).all(axis=2)  # its confidence may be left empty too
+        confidence = np.where(missing & np.isnan(confidence), 0.0, confidence)
+        with np.errstate(invalid="ignore"):
+            bad = np.flatnonzero(~((confidence >= 0) & (confidence <= 1)).all(axis=1))
+        if bad.size:
+            raise SequenceFormatError(
+                "confidence columns must hold numbers in [0, 1]",
+                source=path,
+                line=line_numbers[bad[0]],
+            )
     rate = DEFAULT_FPS
     if timed:
         rate, frames = _timing(table[:, -1], np.array(line_numbers), path)

@@ -155,3 +155,17 @@ def test_check_readable_refuses_what_read_sequence_refuses(tmp_path, monkeypatch
     check_readable(_good(tmp_path, ".npz"))
     with pytest.raises(SequenceFormatError, match="neither a skeleton sequence nor"):
         check_readable(other)
+
+
+def test_a_bad_confidence_names_its_line_and_a_missing_joint_may_leave_it_empty(tmp_path):
+    csv = _good(tmp_path, ".csv")
+    lines = csv.read_text().splitlines()  # three comments, the header, five frames
+    row = lines[5].split(",")
+    row[45] = "nan"  # spine base's confidence, its position given
+    csv.write_text("\n".join([*lines[:5], ",".join(row), *lines[6:]]))
+    _raises(csv, r"good\.csv:6: confidence columns must hold numbers in \[0, 1\]")
+    row[0:3] = ["", "", ""]  # no spine base in that frame: its confidence may be empty too
+    row[45] = ""
+    csv.write_text("\n".join([*lines[:5], ",".join(row), *lines[6:]]))
+    seq = read_sequence(csv)
+    assert seq.confidence[1, 0] == 0 and np.isnan(seq.positions[1, 0]).all()
