@@ -35,13 +35,12 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.errors import KinefitError
     from pipeline.io import read_sequence
 
-    if args.error and not args.incorrect:
+    if args.error is not None and not args.incorrect:
         raise KinefitError("--error needs --incorrect")
     check_name("exercise", args.exercise)
-    if args.error:
-        check_name("error", args.error)
-    if args.person:
-        check_name("person", args.person)
+    for kind, name in (("error", args.error), ("person", args.person)):
+        if name is not None:  # given empty, it is a mistake too, not "no name"
+            check_name(kind, name)
     sequences = [(path, read_sequence(path)) for path in args.files]  # all readable first
     library = TemplateLibrary(args.templates, create=True)
     reps = [

@@ -87,6 +87,8 @@ def test_enroll_person_names_the_group(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--person", "../x"]) == 1
     assert "person name '../x' must be 1-64 letters" in capsys.readouterr().err
+    assert main([*args, "--person", ""]) == 1  # was taken for no name at all
+    assert "person name '' must be 1-64 letters" in capsys.readouterr().err
 
 
 def test_enroll_adds_all_files_or_none(tmp_path, capsys):
