@@ -29,7 +29,9 @@ from pipeline.io.json_sequence import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 
 NAME = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9 _.-]{0,62}[A-Za-z0-9_.-])?$")
-NAME_RULE = "1-64 letters, digits, spaces, '_', '-' or '.', beginning with a letter or digit"
+NAME_RULE = (
+    "1-64 letters (A-Z, a-z), digits, spaces, '_', '-' or '.', beginning with a letter or digit"
+)
 INDEX = "index.json"
 FOLDER = "templates"
 
