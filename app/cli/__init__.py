@@ -15,6 +15,7 @@ import os
 import pkgutil
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from pipeline.errors import KinefitError
 
@@ -38,7 +39,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KinefitError as exc:
         print(f"kinefit {args.command}: error: {exc}", file=sys.stderr)
     except FileNotFoundError as exc:
-        print(f"kinefit {args.command}: error: {exc.filename}: no such file", file=sys.stderr)
+        folder = Path(str(exc.filename)).parent  # an output's folder, often: say which
+        missing = "no such file" if folder.is_dir() else f"no such folder {str(folder)!r}"
+        print(f"kinefit {args.command}: error: {exc.filename}: {missing}", file=sys.stderr)
     except PermissionError as exc:
         print(f"kinefit {args.command}: error: {exc.filename}: permission denied", file=sys.stderr)
     except BrokenPipeError:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from pipeline.io import read_sequence
+from pipeline.io import read_sequence, write_sequence
+from pipeline.sequence import SkeletonSequence
 
 
 @pytest.fixture
@@ -69,6 +70,10 @@ def test_bad_input_is_one_line_on_stderr_with_exit_1(tmp_path, capsys):
     assert err.startswith("kinefit info: error: ") and str(bad) in err and err.count("\n") == 1
     assert main(["convert", str(tmp_path / "absent.json"), str(tmp_path / "x.json")]) == 1
     assert "absent.json: no such file" in capsys.readouterr().err
+    good = tmp_path / "good.json"
+    write_sequence(SkeletonSequence(30.0, "kinefit15", np.ones((3, 15, 3))), good)
+    assert main(["convert", str(good), str(tmp_path / "nowhere" / "x.csv")]) == 1
+    assert f"no such folder {str(tmp_path / 'nowhere')!r}" in capsys.readouterr().err
 
 
 def test_installed_console_script(tmp_path):
