@@ -192,3 +192,16 @@ def test_an_uploaded_datasets_file_name_says_whose_move_it_is(client):
         assert response.status_code == 201, response.text
         assert [t["group"] for t in response.json()] == [group]
         client.delete(f"/api/templates/{response.json()[0]['id']}")
+
+
+def test_a_take_trimmed_backwards_says_so(client):
+    """A reversed or empty trim said the frames were outside the take."""
+    take = client.app.state.store.add_recording(sequence_to_dict(_squats(1).slice(0, 30)))
+    for (start, end), message in [
+        ((10, 0), "trim 10-0: the end must come after the start"),
+        ((5, 5), "trim 5-5: the end must come after the start"),
+        ((0, 30), "trim 0-30 is outside the take's frames 0-29"),
+    ]:
+        trim = {"recording_id": take, "start": start, "end": end}
+        response = client.post("/api/templates", json={"exercise": "ok", "recording": trim})
+        assert response.status_code == 422 and response.json()["detail"] == message

@@ -122,9 +122,14 @@ def create_template(
             raise HTTPException(404, f"no recording {trim.recording_id}")
         seq = sequence_from_dict(stored)
         end = seq.n_frames - 1 if trim.end is None else trim.end
-        if not trim.start < end < seq.n_frames:
+        if end >= seq.n_frames:
             raise HTTPException(
                 422, f"trim {trim.start}-{end} is outside the take's frames 0-{seq.n_frames - 1}"
+            )
+        if trim.start >= end:
+            raise HTTPException(
+                422,
+                f"trim {trim.start}-{end}: the end must come after the start",
             )
         seq = seq.slice(trim.start, end + 1)
         source = f"recording {trim.recording_id}:{trim.start}-{end}"
