@@ -1,6 +1,7 @@
 """The simulator's frames from a process of their own: the same frames, the child gone once
 they are no longer read, and a failure said by the worker's side."""
 
+import os
 from itertools import islice
 from pathlib import Path
 
@@ -13,12 +14,15 @@ from pipeline.sim.session import stream
 
 
 def _children() -> int:
-    """Running processes of ``python -m app.sim_process``."""
+    """Running processes of ``python -m app.sim_process`` started by this one (a server
+    elsewhere on the machine has its own, which come and go as they like)."""
     count = 0
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+    for process in Path("/proc").glob("[0-9]*"):
         try:
-            count += b"app.sim_process" in cmdline.read_bytes()
-        except OSError:  # it ended while we looked
+            state, parent = (process / "stat").read_text().rsplit(")", 1)[1].split()[:2]
+            ours = int(parent) == os.getpid() and state != "Z"
+            count += ours and b"app.sim_process" in (process / "cmdline").read_bytes()
+        except (OSError, IndexError, ValueError):  # it ended while we looked
             continue
     return count
 
