@@ -348,9 +348,13 @@ async function loadSessions() {
   for (const s of sessions) {
     const tr = document.createElement("tr");
     tr.className = `clickable ${s.id === selectedSession ? "selected" : ""}`;
-    tr.innerHTML = `<td>${s.id}</td><td>${dateOf(s.started_at)}</td><td>${s.source.label || s.source.kind}</td>` +
-      `<td>${s.n_reps}</td><td>${s.mean_score ?? "–"}</td>` +
-      `<td><a href="/api/sessions/${s.id}/export?format=csv">CSV</a> · <a href="/api/sessions/${s.id}/export">JSON</a></td>`;
+    // the source's label holds a file name, which may hold markup: text only, never HTML
+    tr.append(cell(s.id), cell(dateOf(s.started_at)), cell(s.source.label || s.source.kind),
+      cell(s.n_reps), cell(s.mean_score ?? "–"));
+    const links = document.createElement("td");
+    links.innerHTML = `<a href="/api/sessions/${Number(s.id)}/export?format=csv">CSV</a> · ` +
+      `<a href="/api/sessions/${Number(s.id)}/export">JSON</a>`;
+    tr.append(links);
     tr.onclick = () => { selectedSession = s.id; loadReps(s.id); loadSessions(); };
     body.appendChild(tr);
   }

@@ -417,6 +417,25 @@ def test_a_file_name_is_shown_as_text_never_as_markup(server, page):
 
 
 @pytest.mark.without_avatar
+def test_a_replayed_files_name_is_shown_as_text_in_the_session_history(server, page, tmp_path):
+    """The history's rows were HTML built from the session's label, which holds the file's
+    name: a replay of a file named as markup ran it on every later visit to the page."""
+    seq = httpx.get(f"{server}/api/templates").json()[0]
+    body = httpx.get(f"{server}/api/templates/{seq['id']}").json()["sequence"]
+    path = tmp_path / "<img src=x onerror=\"document.title='owned'\">take.json"
+    path.write_text(json.dumps(body))
+    try:
+        httpx.post(f"{server}/api/source", json={"kind": "replay", "path": str(path)})
+        page.goto(server)
+        row = page.locator("#sessions tr", has_text="take.json").first
+        row.wait_for()
+        assert row.locator("img").count() == 0 and page.title() != "owned"
+        assert "<img" in row.text_content()
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+
+
+@pytest.mark.without_avatar
 def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exercise(
     server, page, tmp_path
 ):
