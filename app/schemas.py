@@ -66,7 +66,7 @@ class TemplateCreate(BaseModel):
     )
     person: str | None = Field(
         None,
-        description="who did the move (a name or number, as the exercise's rule): one"
+        description="who did the move (a name or number, in any script): one"
         " person's references are one group, and λ is calibrated across groups (when no"
         " two groups hold two references, the coach infers the persons from the reps)",
     )

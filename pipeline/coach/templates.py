@@ -32,6 +32,10 @@ NAME = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9 _.-]{0,62}[A-Za-z0-9_.-])?$")
 NAME_RULE = (
     "1-64 letters (A-Z, a-z), digits, spaces, '_', '-' or '.', beginning with a letter or digit"
 )
+PERSON = re.compile(r"^[^\W_](?:[\w .-]{0,62}[\w.-])?$")
+PERSON_RULE = (
+    "1-64 letters of any script, digits, spaces, '_', '-' or '.', beginning with a letter or digit"
+)
 INDEX = "index.json"
 FOLDER = "templates"
 
@@ -63,9 +67,11 @@ def group_of(source: str, subject: object = None, person: str | None = None) -> 
 
 def check_name(kind: str, name: str) -> str:
     """Exercise and error names are what people call them ("Deep squat", "lateral-raise",
-    "Exercise1"), but never a path or markup: no slash, dot-dot or angle bracket can pass."""
-    if not isinstance(name, str) or not NAME.match(name) or ".." in name:
-        raise TemplateError(f"{kind} name {name!r} must be {NAME_RULE}")
+    "Exercise1"), but never a path or markup: no slash, dot-dot or angle bracket can pass.
+    A person's name may be in any script ("Zoë Müller", "李"): it names no file."""
+    pattern, rule = (PERSON, PERSON_RULE) if kind == "person" else (NAME, NAME_RULE)
+    if not isinstance(name, str) or not pattern.fullmatch(name) or ".." in name:
+        raise TemplateError(f"{kind} name {name!r} must be {rule}")
     return name
 
 

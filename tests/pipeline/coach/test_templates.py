@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.coach.templates import TemplateError, TemplateLibrary
+from pipeline.coach.templates import TemplateError, TemplateLibrary, check_name
 from pipeline.sequence import SkeletonSequence
 
 
@@ -96,3 +96,14 @@ def test_a_removed_templates_id_is_never_given_again(tmp_path):
     lib.remove(last.id)
     again = TemplateLibrary(tmp_path / "lib").add(_seq(30), "deep_squat")  # another process
     assert again.id not in {first.id, last.id}
+
+
+def test_a_persons_name_may_be_in_any_script_but_never_a_path_or_markup():
+    """Zoë, Müller or José could not be named as the person behind a reference."""
+    for name in ("Zoë Ñúñez 李", "José", "Ana 2"):
+        assert check_name("person", name) == name
+    for bad in ("<b>anna</b>", "../x", "a/b", "", "_x", "anna\n", "x" * 65):
+        with pytest.raises(TemplateError, match=r"person name .* must be 1-64 letters of any"):
+            check_name("person", bad)
+    with pytest.raises(TemplateError, match="exercise name"):
+        check_name("exercise", "squat\n")  # a trailing newline passed the old match
