@@ -142,6 +142,8 @@ def read_upload(name: str, data: bytes, *, max_bytes: int, max_frames: int) -> S
         try:
             seq = read_sequence(path)
         except (KinefitError, ValueError, UnicodeDecodeError, RecursionError) as exc:
-            message = str(exc).replace(str(path), name)
+            message = str(exc).replace(str(path), name).replace(folder + "/", "")  # ours
+            if "need their Angles file" in message:  # one upload holds one file
+                message += " (an upload is one file; `kinefit enroll` and `score` find both)"
             raise HTTPException(422, f"cannot read {message}") from None
     return check_sequence(name, seq, max_frames)

@@ -205,3 +205,13 @@ def test_a_take_trimmed_backwards_says_so(client):
         trim = {"recording_id": take, "start": start, "end": end}
         response = client.post("/api/templates", json={"exercise": "ok", "recording": trim})
         assert response.status_code == 422 and response.json()["detail"] == message
+
+
+def test_a_uiprmd_upload_says_what_it_lacks_without_the_servers_paths(client, uiprmd_dir):
+    """The Angles file was "expected at /tmp/tmpifvdihrx/…", a folder of the server's."""
+    path = uiprmd_dir / "correct" / "Positions" / "m01_s01_e01_positions.txt.gz"
+    files = {"file": (path.name, path.read_bytes(), "application/gzip")}
+    response = client.post("/api/templates/upload", files=files, data={"exercise": "squat"})
+    detail = response.json()["detail"]
+    assert response.status_code == 422 and "/tmp" not in detail, detail
+    assert "expected at m01_s01_e01_angles.txt.gz" in detail and "kinefit enroll" in detail
