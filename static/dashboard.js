@@ -5,6 +5,7 @@ const $ = (id) => document.getElementById(id);
 const WINDOW = 450; // frames on the plot (15 s at 30 fps)
 const trace = { live: [], ghost: [], marks: [], name: "", index: null }; // index: last frame plotted
 let exercises = [], currentSession = null, selectedSession = null, latencies = [];
+let followLive = true; // the reps panel shows the live session until an older one is clicked
 
 function showRep(rep) {
   $("count").textContent = rep.count;
@@ -175,7 +176,11 @@ function onStatus(status) {
   if (status.fps != null) showFps(status);
   showBanner(status);
   showFraming(status.state === "running" ? status.framing : null);
-  if (status.session != null && status.session !== currentSession) { currentSession = status.session; loadSessions(); }
+  if (status.session != null && status.session !== currentSession) {
+    currentSession = status.session; // a switch or a restart: a new session
+    if (followLive) { selectedSession = currentSession; loadReps(currentSession); }
+    loadSessions();
+  }
 }
 
 async function pollHealth() {
@@ -324,7 +329,8 @@ function onRep(rep) {
   speak(rep);
   onSetRep(rep);
   markRep(rep);
-  if (selectedSession === rep.session || selectedSession == null) loadReps(rep.session);
+  if (followLive) selectedSession = rep.session;
+  if (selectedSession === rep.session) loadReps(rep.session);
   loadSessions();
 }
 
@@ -355,7 +361,7 @@ async function loadSessions() {
     links.innerHTML = `<a href="/api/sessions/${Number(s.id)}/export?format=csv">CSV</a> · ` +
       `<a href="/api/sessions/${Number(s.id)}/export">JSON</a>`;
     tr.append(links);
-    tr.onclick = () => { selectedSession = s.id; loadReps(s.id); loadSessions(); };
+    tr.onclick = () => { selectedSession = s.id; followLive = s.id === currentSession; loadReps(s.id); loadSessions(); };
     body.appendChild(tr);
   }
 }

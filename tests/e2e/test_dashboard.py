@@ -605,6 +605,29 @@ def test_the_source_picker_shows_the_running_source_after_a_reload(server, page)
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
 
 
+@pytest.mark.without_avatar
+def test_the_reps_panel_follows_the_live_session_unless_an_older_one_is_picked(server, page):
+    """After a switch (or a restart) the panel stayed on the session the page opened with."""
+    page.goto(server)
+    first = httpx.get(f"{server}/api/status").json()["session"]
+    page.locator("#reps-title", has_text=f"session {first}").wait_for()
+    try:
+        spec = {"kind": "sim", "exercise": "lateral_raise"}
+        second = httpx.post(f"{server}/api/source", json=spec).json()["session"]
+        page.locator("#reps-title", has_text=f"session {second}").wait_for()
+        newest = "() => document.querySelector('#sessions tbody tr td')?.textContent"
+        page.wait_for_function(f"{newest} === '{second}'")
+        page.locator(
+            "#sessions tbody tr", has=page.locator(f"td:first-child:text-is('{first}')")
+        ).click()
+        page.locator("#reps-title", has_text=f"session {first}").wait_for()  # picked: it stays
+        third = httpx.post(f"{server}/api/source", json={"kind": "sim"}).json()["session"]
+        page.wait_for_function(f"{newest} === '{third}'")
+        assert page.locator("#reps-title").text_content() == f"Reps — session {first}"
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+
+
 def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
     """The simulated person put 1.5 m from the camera with the source picker: a press's
     raised hands, the head and the feet leave the images, the worker's advice shows over
