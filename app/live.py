@@ -39,6 +39,7 @@ from app.wire import event_message, frame_message
 RESTART_S = (1.0, 30.0)  # first and longest wait before a dead worker is started again
 FIRST_WORDS_S = 60.0  # a new worker's allowance for its imports before it must speak
 LIVE_ONLY = ("withdraws", "end_index")  # a rep message's parts for the pages, not the store
+NOT_STORED = ("type", "count", "source", *LIVE_ONLY)  # a rep message's parts not its result
 log = logging.getLogger("kinefit")
 
 
@@ -90,6 +91,7 @@ class Live:
         self._watchdog = threading.Thread(target=self._watch, name="kinefit-watch", daemon=True)
         self._killed_silent: float | None = None  # the silence the watchdog killed a worker for
         self._lock = threading.Lock()
+        self._ended: tuple[dict | None, int | None] = (None, None)  # source, session switched from
         self.session_id: int | None = None
         self.last_status: dict[str, Any] = {"type": "status", "state": "starting"}
         self.last_rep: dict[str, Any] | None = None
@@ -154,6 +156,7 @@ class Live:
     def switch(self, spec: SourceSpec) -> int:
         """Change the source (and exercise); returns the new session's id."""
         with self._lock:
+            self._ended = (self.spec.model_dump(), self.session_id)
             self.spec = spec
             self._new_session()
             self._commands.put({"cmd": "source", "spec": spec.model_dump()})
@@ -254,8 +257,17 @@ class Live:
             self._publish(frame_message(message), droppable=True)
         elif kind == "rep":
             with self._lock:
-                session = self.session_id
-            rep = {k: v for k, v in message.items() if k not in ("type", "count", *LIVE_ONLY)}
+                session, current = self.session_id, self.spec.model_dump()
+                ended_source, ended_session = self._ended
+            rep = {k: v for k, v in message.items() if k not in NOT_STORED}
+            source = message.get("source", current)
+            if source != current:  # the old source's last rep, sent before the switch reached
+                if source == ended_source and ended_session is not None:  # the worker
+                    withdraws = message.get("withdraws")  # its own session, not the new one
+                    if withdraws is not None:
+                        self.store.withdraw_rep(ended_session, **withdraws)
+                    self.store.add_rep(ended_session, rep)
+                return
             withdraws = message.get("withdraws")
             if withdraws is not None and self.store.withdraw_rep(session, **withdraws):
                 self.count -= 1  # it was this rep's set-up (LiveCoach.withdrawn)

@@ -399,7 +399,8 @@ class Worker:
             if not self.send(message, droppable=True):
                 dropped += 1
             for rep in reps:
-                self.send({"type": "rep", "count": pipeline.live.count, **rep})
+                whose = spec.model_dump()  # the source's: the app may have switched meanwhile
+                self.send({"type": "rep", "count": pipeline.live.count, "source": whose, **rep})
             if time.monotonic() - last_status >= STATUS_EVERY_S:
                 last_status = time.monotonic()
                 floor = pipeline.floor.floor

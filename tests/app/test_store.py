@@ -1,5 +1,6 @@
 """SQLite store: schema on start, sessions and reps, the templates' mirror, nothing lost."""
 
+import queue
 import sqlite3
 
 from app.hub import Hub
@@ -84,3 +85,23 @@ def test_the_app_takes_back_a_withdrawn_rep_from_its_count_and_history(tmp_path)
     assert live.last_rep["end_index"] == 180  # where the plot marks it
     assert [r["exercise"] for r in store.reps(live.session_id)] == ["sit_to_stand"]
     assert not {"withdraws", "end_index"} & set(store.reps(live.session_id)[0])
+
+
+def test_a_rep_the_old_source_sent_after_a_switch_goes_to_its_own_session(tmp_path):
+    """The worker takes the switch a moment after the app does: a rep it finished
+    meanwhile was stored (and counted) in the new source's session (a 1-frame replay's
+    session showed a deep squat)."""
+    store = Store(tmp_path / "db.sqlite3")
+    old = SourceSpec()
+    live = Live(store=store, hub=Hub(), templates_dir=str(tmp_path), spec=old)
+    live._new_session()
+    live._commands = queue.Queue()  # where the worker would take the switch from
+    before = live.session_id
+    after = live.switch(SourceSpec(kind="sim", exercise="lateral_raise"))
+    live._handle({"type": "rep", "count": 1, "source": old.model_dump(), **REP})
+    assert [r["exercise"] for r in store.reps(before)] == ["deep_squat"]
+    assert store.reps(after) == [] and live.count == 0 and live.last_rep is None
+    new = {**REP, "exercise": "lateral_raise"}
+    live._handle({"type": "rep", "count": 1, "source": live.spec.model_dump(), **new})
+    assert [r["exercise"] for r in store.reps(after)] == ["lateral_raise"] and live.count == 1
+    assert "source" not in store.reps(after)[0]
