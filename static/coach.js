@@ -77,13 +77,17 @@ function drawTrim() {
   $("trim-info").textContent = `${take.angle_name}: frames ${start}–${end} (${((end - start + 1) / take.fps).toFixed(1)} s of ${(take.frames / take.fps).toFixed(1)} s)`;
 }
 
-async function startRecording() {
-  $("record-error").textContent = "";
-  await postJSON("/api/templates/record", { action: "start" });
+function showRecording() {
   recording = true; take = null;
   $("trim").classList.add("hidden");
   $("record-start").disabled = true; $("record-stop").disabled = false;
   $("rec-indicator").classList.remove("hidden");
+}
+
+async function startRecording() {
+  $("record-error").textContent = "";
+  await postJSON("/api/templates/record", { action: "start" });
+  showRecording();
 }
 
 async function stopRecording() {
@@ -167,6 +171,11 @@ async function start() {
   linkKind($("rec-kind"), $("rec-error"), (value) => value === "error");
   linkKind($("upload-kind"), $("upload-error-name"), (value) => value === "false");
   let frames = 0;
+  if (status.recording) { // a take under way when the page was (re)loaded: it goes on
+    frames = status.recorded_frames || 0;
+    $("rec-frames").textContent = frames;
+    showRecording();
+  }
   connectLive({
     frame: () => { if (recording) $("rec-frames").textContent = ++frames; },
     status: showState,
