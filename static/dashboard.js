@@ -6,6 +6,7 @@ const WINDOW = 450; // frames on the plot (15 s at 30 fps)
 const trace = { live: [], ghost: [], marks: [], name: "", index: null }; // index: last frame plotted
 let exercises = [], currentSession = null, selectedSession = null, latencies = [];
 let followLive = true; // the reps panel shows the live session until an older one is clicked
+let shownSource = null; // the running source the picker was last filled with (JSON), once ready
 
 function showRep(rep) {
   $("count").textContent = rep.count;
@@ -176,6 +177,11 @@ function onStatus(status) {
   if (status.fps != null) showFps(status);
   showBanner(status);
   showFraming(status.state === "running" ? status.framing : null);
+  const running = status.source ? JSON.stringify(status.source) : null;
+  if (shownSource != null && running != null && running !== shownSource) {
+    shownSource = running; // another page, a restart or this one switched: show what runs
+    showSource(status.source);
+  }
   if (status.session != null && status.session !== currentSession) {
     currentSession = status.session; // a switch or a restart: a new session
     if (followLive) { selectedSession = currentSession; loadReps(currentSession); }
@@ -495,6 +501,7 @@ async function start() {
   exercises = (await api("/api/exercises")).filter((e) => e.simulated);
   exercises.forEach((e) => $("exercise-select").add(new Option(prettyName(e.name), e.name)));
   showSource(status.source);
+  shownSource = JSON.stringify(status.source ?? null);
   $("kind").onchange = updatePicker;
   $("exercise-select").onchange = updatePicker;
   $("picker").onsubmit = switchSource;

@@ -609,6 +609,23 @@ def test_the_source_picker_shows_the_running_source_after_a_reload(server, page)
 
 
 @pytest.mark.without_avatar
+def test_the_source_picker_follows_a_switch_made_elsewhere(server, page):
+    """It was filled once, at load: after another client's switch (or a restart) it showed
+    another source than the one running, and Switch then changed more than was asked."""
+    page.goto(server)
+    page.wait_for_function("() => document.getElementById('exercise-select').options.length")
+    try:
+        spec = {"kind": "sim", "exercise": "lateral_raise", "seed": 4}
+        httpx.post(f"{server}/api/source", json=spec).raise_for_status()
+        page.wait_for_function(
+            "() => { const f = document.getElementById('picker').elements;"
+            " return f.exercise.value === 'lateral_raise' && f.seed.value === '4'; }"
+        )
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+
+
+@pytest.mark.without_avatar
 def test_the_reps_panel_follows_the_live_session_unless_an_older_one_is_picked(server, page):
     """After a switch (or a restart) the panel stayed on the session the page opened with."""
     page.goto(server)
