@@ -93,8 +93,9 @@ def _atomic_write(path: Path, text: str) -> None:
         raise
 
 
-def _check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
-    """``seq`` if it can be a template: two frames or more in which some joint is seen."""
+def check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
+    """``seq`` if it can be a template: two frames or more in which some joint is seen
+    (checked when a template is added and read; the API checks a batch before adding)."""
     if seq.n_frames < 2:
         raise TemplateError(f"{source}: a template needs at least 2 frames")
     body = seq.to_kinefit15()
@@ -155,7 +156,7 @@ class TemplateLibrary:
         is an error here as at :meth:`add`, not a reference that skews every score."""
         if template.id not in self._sequences:
             path = self.root / FOLDER / f"{template.id}.json"
-            self._sequences[template.id] = _check_movement(read_sequence(path), str(path))
+            self._sequences[template.id] = check_movement(read_sequence(path), str(path))
         return self._sequences[template.id]
 
     # ---- writing -------------------------------------------------------------------
@@ -180,7 +181,7 @@ class TemplateLibrary:
         if error is not None:
             check_name("error", error)
             correct = False
-        _check_movement(seq, source or "template")
+        check_movement(seq, source or "template")
         self.refresh()
         used = {t.id for t in self._templates}
         number, stem = max(self._next, len(self._templates)), _slug(exercise)

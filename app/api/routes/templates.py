@@ -24,7 +24,13 @@ from app.recorder import RecordingError
 from app.schemas import RecordCommand, RecordState, TemplateCreate, TemplatePublic
 from app.store import Store
 from pipeline.coach.reps import split_reps
-from pipeline.coach.templates import NAME_RULE, TemplateError, check_name, group_of
+from pipeline.coach.templates import (
+    NAME_RULE,
+    TemplateError,
+    check_movement,
+    check_name,
+    group_of,
+)
 from pipeline.errors import SequenceFormatError
 from pipeline.io import sequence_from_dict, sequence_to_dict
 from pipeline.sequence import SkeletonSequence
@@ -81,8 +87,10 @@ def _add_all(
     group = group_of(group, person=body.person)
     for seq, source in takes:
         check_sequence(source, seq, max_frames)
-        if seq.n_frames < 2:
-            raise HTTPException(422, f"{source}: a template needs at least 2 frames")
+        try:
+            check_movement(seq, source)
+        except TemplateError as exc:
+            raise HTTPException(422, str(exc)) from None
     added = []
     try:
         for seq, source in takes:
