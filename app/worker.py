@@ -56,6 +56,7 @@ MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of ca
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
 STALL_S = 1.0  # no frame for this long: report "stalled"
 STALL_GIVE_UP_S = 15.0  # ... and for this long: reopen the source
+OPENING = "waiting for the source's first frame"  # what a source slow to start is doing
 SEEN_FRAMES = 512  # frames whose time is kept, to find where a rep ended (it is cut < 1 s later)
 
 
@@ -294,25 +295,29 @@ class Worker:
 
     def poll(self, wait: float = 0.0) -> None:
         """Handle queued commands; raise :class:`Restart` when the source must change or the
-        web process is gone (an orphaned worker must not go on using the CPU)."""
+        web process is gone (an orphaned worker must not go on using the CPU). Of several
+        switches queued (a user clicking through sources) only the last is opened: opening
+        each in turn took a second or more apiece (the simulator's process starts, a camera
+        opens) before the one asked for came."""
         if self._parent is not None and not self._parent.is_alive():
             self.running = False
             raise Restart
         deadline = time.monotonic() + wait
         while True:
             try:
-                timeout = max(0.0, deadline - time.monotonic())
+                timeout = 0.0 if self.pending else max(0.0, deadline - time.monotonic())
                 command = (
                     self.commands.get(timeout=timeout) if timeout else self.commands.get_nowait()
                 )
             except queue.Empty:
+                if self.pending:
+                    raise Restart from None
                 return
             if command["cmd"] == "stop":
                 self.running = False
                 raise Restart
-            if command["cmd"] == "source":
-                self.pending = SourceSpec.model_validate(command["spec"])
-                raise Restart
+            if command["cmd"] == "source":  # the newest of queued switches: the rest are
+                self.pending = SourceSpec.model_validate(command["spec"])  # never opened
 
     # ---- the loop ------------------------------------------------------------------
     def run(self, spec: SourceSpec) -> None:
@@ -371,7 +376,11 @@ class Worker:
                     last_status = now
                     if now - last_frame > STALL_GIVE_UP_S:
                         raise SourceStalled(f"no frame for {now - last_frame:.0f} s")
-                    self.status(spec, "stalled", stalled_s=round(now - last_frame, 1), fps=0.0)
+                    waited = round(now - last_frame, 1)
+                    if delivered:
+                        self.status(spec, "stalled", stalled_s=waited, fps=0.0)
+                    else:  # a source opening (a camera, the simulator's process) is no stall
+                        self.status(spec, "starting", doing=OPENING, waited_s=waited, fps=0.0)
                 continue
             last_frame = now
             if not source.paced:

@@ -75,3 +75,20 @@ def test_dropped_frames_leave_gaps_and_the_stream_goes_on(templates):
     indices = [m["index"] for m in kinds(messages, "frame")]
     gaps = sum(b - a > 1 for a, b in itertools.pairwise(indices))
     assert gaps >= 5 and indices[-1] > 50
+
+
+def test_a_source_slow_to_give_its_first_frame_is_starting_not_stalled(templates):
+    """A camera opening or the simulator's process starting takes a second or two before
+    the first frame: that is no stall, and the pages said "source stalled" at every
+    switch. The same wait after frames came is one."""
+    slow = FaultSpec(kind="stall", after=0, seconds=2.5)
+    run = Running(templates, SourceSpec(kind="sim", fault=slow))
+    try:
+        messages = run.until(lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
+    finally:
+        run.stop()
+    before = messages[: next(i for i, m in enumerate(messages) if m["type"] == "frame")]
+    waiting = [m for m in kinds(before, "status") if m.get("waited_s") is not None]
+    assert waiting, "the wait for the first frame was not reported"
+    assert all(m["state"] == "starting" and "first frame" in m["doing"] for m in waiting)
+    assert not [m for m in kinds(before, "status") if m["state"] == "stalled"]

@@ -328,3 +328,22 @@ def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_bus
     assert all(b["doing"] == "loading templates" and b["source"]["kind"] == "sim" for b in beats)
     time.sleep(1.5)
     assert out.empty()  # the thread stops with the work
+
+
+def test_of_switches_queued_faster_than_sources_open_only_the_last_is_opened(templates):
+    """A user clicking through the picker: each source opened in turn took a second or more
+    (the simulator's process starts, a camera opens), so the one asked for last came after
+    all of them; the skipped ones are never opened."""
+    run = Running(templates, SourceSpec(kind="sim", seed=0))
+    try:
+        run.until(lambda ms: len(kinds(ms, "frame")) >= 3)
+        run.messages.clear()
+        for seed in (1, 2, 3, 4):
+            run.commands.put(
+                {"cmd": "source", "spec": SourceSpec(kind="sim", seed=seed).model_dump()}
+            )
+        opened = lambda m: m["type"] == "status" and m["source"]["seed"] != 0  # noqa: E731
+        messages = run.until(lambda ms: any(m["state"] == "running" for m in filter(opened, ms)))
+    finally:
+        run.stop()
+    assert {m["source"]["seed"] for m in filter(opened, messages)} == {4}
