@@ -182,7 +182,9 @@ function onStatus(status) {
     shownSource = running; // another page, a restart or this one switched: show what runs
     showSource(status.source);
   }
+  if (status.state !== "running") $("phase").textContent = ""; // no frames, no phase
   if (status.session != null && status.session !== currentSession) {
+    if (currentSession != null) clearLastRep(); // the old source's count and rep are not this one's
     currentSession = status.session; // a switch or a restart: a new session
     if (followLive) { selectedSession = currentSession; loadReps(currentSession); }
     loadSessions();
@@ -486,11 +488,24 @@ async function switchSource(event) {
   else spec.path = form.get("path") || null;  // realsense without a file: the camera
   $("picker-error").textContent = "";
   try {
-    await postJSON("/api/source", spec);
-    Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
-    $("count").textContent = "0"; $("exercise").textContent = "waiting for the first rep";
-    restSince = null; showSet();
+    const started = await postJSON("/api/source", spec);
+    if (started.session !== currentSession) { clearLastRep(); currentSession = started.session; }
   } catch (error) { $("picker-error").textContent = error.message; }
+}
+
+// A new session (a switch here or elsewhere, a worker restart): the count, the last rep,
+// the phase and the plot were the old source's, and stayed on screen when the new one
+// sent nothing (a webcam that is not there).
+function clearLastRep() {
+  Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
+  $("count").textContent = "0"; $("phase").textContent = "";
+  $("exercise").textContent = "waiting for the first rep";
+  $("score").innerHTML = "–<small></small>"; $("score").style.color = "";
+  $("verdict").textContent = "–"; $("verdict").className = "badge";
+  const none = Object.assign(document.createElement("li"), { className: "none", textContent: "Cues appear here after each rep." });
+  $("cues").replaceChildren(none);
+  $("tempo").textContent = "–"; $("rom").textContent = "–";
+  restSince = null; showSet();
 }
 
 async function start() {

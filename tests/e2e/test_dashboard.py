@@ -648,6 +648,30 @@ def test_the_reps_panel_follows_the_live_session_unless_an_older_one_is_picked(s
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
 
 
+@pytest.mark.without_avatar
+def test_a_switch_to_a_source_that_sends_nothing_clears_the_old_sources_rep(server, page):
+    """Switched to a webcam that is not there, the count, the phase and the last rep of the
+    simulator stayed on screen as if they were the new source's."""
+    page.goto(server)
+    page.wait_for_function("() => document.querySelector('#score').textContent.trim() !== '–'")
+    page.wait_for_function("() => document.getElementById('phase').textContent !== ''")
+    try:
+        page.select_option("#kind", "webcam")
+        page.fill("input[name=device]", "9")
+        page.click("#switch")
+        page.wait_for_function(
+            "() => document.querySelector('[data-testid=state]').textContent.includes('error')"
+        )
+        shown = page.evaluate(
+            "() => ['count', 'phase', 'score', 'verdict', 'cues', 'tempo', 'rom'].map("
+            "(id) => document.getElementById(id).textContent.trim())"
+        )
+        assert shown == ["0", "", "–", "–", "Cues appear here after each rep.", "–", "–"]
+        assert page.locator("#picker-error").text_content() == ""
+    finally:
+        httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
+
+
 def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
     """The simulated person put 1.5 m from the camera with the source picker: a press's
     raised hands, the head and the feet leave the images, the worker's advice shows over
