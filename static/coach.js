@@ -180,6 +180,7 @@ async function start() {
     frame: () => { if (recording) $("rec-frames").textContent = ++frames; },
     status: showState,
     close: () => showState({ state: "offline" }),
+    reopen: () => reloadAvatar($("avatar")),
   });
   $("record-start").addEventListener("click", () => { frames = 0; });
   loadTemplates();

@@ -31,13 +31,18 @@ function postJSON(path, body) {
   return api(path, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
 }
 
-// The live stream: reconnects by itself; handlers by message type.
+// The live stream: reconnects by itself; handlers by message type, ``reopen`` once the
+// stream is back after a close (the server may have restarted).
 function connectLive(handlers) {
-  let socket, retry = 500;
+  let socket, retry = 500, closed = false;
   const open = () => {
     const scheme = location.protocol === "https:" ? "wss" : "ws";
     socket = new WebSocket(`${scheme}://${location.host}/ws/live`);
-    socket.onopen = () => { retry = 500; (handlers.open || (() => {}))(); };
+    socket.onopen = () => {
+      retry = 500;
+      if (closed && handlers.reopen) handlers.reopen();
+      closed = false;
+    };
     let frames = 0;
     socket.onmessage = (event) => {
       const message = JSON.parse(event.data);
@@ -46,16 +51,18 @@ function connectLive(handlers) {
       // frames handled: the server sends at most a few ahead of this, so a busy tab never lags
       if (message.type === "frame" && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify({ ack: ++frames }));
     };
-    socket.onclose = () => { (handlers.close || (() => {}))(); setTimeout(open, retry); retry = Math.min(retry * 2, 5000); };
+    socket.onclose = () => { closed = true; (handlers.close || (() => {}))(); setTimeout(open, retry); retry = Math.min(retry * 2, 5000); };
   };
   open();
 }
 
 function viserUrl(port) { return `${location.protocol}//${location.hostname}:${port}/`; }
 
-function embedAvatar(frame, port) {
+// ``reload``: after the server restarted, whose viser client in the frame stayed on the old
+// scene, disconnected, for good.
+function embedAvatar(frame, port, { reload = false } = {}) {
   const url = viserUrl(port);
-  if (port && frame.dataset.src !== url) { frame.dataset.src = url; loadAvatar(frame, url); }
+  if (port && (reload || frame.dataset.src !== url)) { frame.dataset.src = url; loadAvatar(frame, url); }
   if (!frame.dataset.fitted) {
     frame.dataset.fitted = "1";
     fitAvatar(frame);
@@ -86,6 +93,11 @@ async function loadAvatar(frame, url) {
   }
   notice?.remove();
   if (frame.dataset.src === url) frame.src = url;
+}
+
+// The avatar again once the live stream is back: a restarted server's viser is new.
+async function reloadAvatar(frame) {
+  embedAvatar(frame, (await api("/api/status")).viser_port, { reload: true });
 }
 
 // Below 576 px (Mantine's xs breakpoint) viser turns its control panel into a bottom sheet,

@@ -525,7 +525,7 @@ async function start() {
   setUpSpeech();
   setUpSets();
   setUpCamera();
-  connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => { lastPicture = 0; showPicture({}); onStatus({ ...lastStatus, state: "offline" }); } });
+  connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => { lastPicture = 0; showPicture({}); onStatus({ ...lastStatus, state: "offline" }); }, reopen: () => reloadAvatar($("avatar")) });
   pollHealth(); setInterval(pollHealth, 5000);
   requestAnimationFrame(render);
 }

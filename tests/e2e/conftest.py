@@ -36,6 +36,57 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+class Server:
+    """One ``kinefit serve`` on a data folder; ``start`` again after a kill or a ``stop``
+    (same port and data, a new viser port: as a restart may give)."""
+
+    def __init__(self, data, *, token: str | None = None, silent_s: float | None = None) -> None:
+        self.data, self.port = data, _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.process: subprocess.Popen | None = None
+        self.env = {**os.environ}
+        if token is not None:
+            self.env["KINEFIT_TOKEN"] = token
+        if silent_s is not None:
+            self.env["KINEFIT_WORKER_SILENT_S"] = str(silent_s)
+
+    def start(self) -> None:
+        log = open(self.data / "server.log", "a")  # noqa: SIM115 (the child keeps it)
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "app", "serve", "--port", str(self.port), "--viser-port",
+             str(_free_port()), "--data", str(self.data)],
+            stdout=log, stderr=subprocess.STDOUT, env=self.env,
+        )  # fmt: skip
+        until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
+
+    def get(self, path: str) -> dict:
+        response = httpx.get(self.url + path, timeout=5)
+        response.raise_for_status()
+        return response.json()
+
+    def stop(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+
+
+def until(check, timeout: float, what: str):
+    """Poll ``check`` (exceptions count as not yet) until it is truthy."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            value = check()
+            if value:
+                return value
+        except (httpx.HTTPError, KeyError, TypeError):
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f"timed out waiting for: {what}")
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     """The app as a user starts it; yields its base URL. Module-scoped: it stops when its

@@ -8,63 +8,14 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
-import time
 
 import httpx2 as httpx
 import pytest
 
-from tests.e2e.conftest import _free_port
+from tests.e2e.conftest import Server, until
 
 TOKEN = "resilience-test-token-0123"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-
-
-class Server:
-    """One ``kinefit serve`` on a data folder; ``start`` again after a kill."""
-
-    def __init__(self, data) -> None:
-        self.data, self.port = data, _free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.process: subprocess.Popen | None = None
-
-    def start(self) -> None:
-        env = {**os.environ, "KINEFIT_TOKEN": TOKEN, "KINEFIT_WORKER_SILENT_S": "3"}
-        log = open(self.data / "server.log", "a")  # noqa: SIM115 (the child keeps it)
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "app", "serve", "--port", str(self.port), "--viser-port",
-             str(_free_port()), "--data", str(self.data)],
-            stdout=log, stderr=subprocess.STDOUT, env=env,
-        )  # fmt: skip
-        until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
-
-    def get(self, path: str) -> dict:
-        response = httpx.get(self.url + path, timeout=5)
-        response.raise_for_status()
-        return response.json()
-
-    def stop(self) -> None:
-        if self.process is not None and self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-
-
-def until(check, timeout: float, what: str):
-    """Poll ``check`` (exceptions count as not yet) until it is truthy."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            value = check()
-            if value:
-                return value
-        except (httpx.HTTPError, KeyError, TypeError):
-            pass
-        time.sleep(0.2)
-    raise AssertionError(f"timed out waiting for: {what}")
 
 
 def _alive(pid: int) -> bool:
@@ -96,7 +47,7 @@ def _reported(server: Server) -> dict[int, set[int]]:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    server = Server(tmp_path_factory.mktemp("resilience"))
+    server = Server(tmp_path_factory.mktemp("resilience"), token=TOKEN, silent_s=3)
     server.start()
     yield server
     server.stop()
