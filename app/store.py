@@ -155,11 +155,17 @@ class Store:
             self._db.execute("COMMIT")
         return bool(deleted)
 
-    def sessions(self, limit: int = 100) -> list[dict]:
+    def sessions(self, limit: int = 100, *, include_empty: bool = False) -> list[dict]:
+        """The newest sessions first; without ``include_empty``, not those that ended with
+        no rep at all (a source switched away from at once, one of several clicked through,
+        a camera that never came): the open session is always listed."""
+        kept = "" if include_empty else (
+            " WHERE s.ended_at IS NULL OR EXISTS (SELECT 1 FROM reps e WHERE e.session_id = s.id)"
+        )  # fmt: skip
         rows = self._query(
             "SELECT s.*, COUNT(r.id) AS n_reps, AVG(r.score) AS mean_score"
             " FROM sessions s LEFT JOIN reps r ON r.session_id = s.id AND r.exercise != 'unknown'"
-            " GROUP BY s.id ORDER BY s.id DESC LIMIT ?",
+            f"{kept} GROUP BY s.id ORDER BY s.id DESC LIMIT ?",
             (limit,),
         )
         return [_session(row) for row in rows]

@@ -13,6 +13,7 @@ from pipeline.io import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
+from tests.app.test_store import REP
 from tests.pipeline.io.test_ntu_skeleton import _file as _ntu_file
 
 
@@ -167,6 +168,23 @@ def test_sessions_and_export(client):
     assert client.get("/api/sessions/99999").status_code == 404
     xml = client.get(f"/api/sessions/{session}/export", params={"format": "xml"})
     assert xml.status_code == 422
+
+
+def test_sessions_that_ended_with_no_rep_are_left_out_of_the_list_unless_asked_for(client):
+    """Clicking through five sources left five empty sessions in the dashboard's history."""
+    store = client.app.state.store
+    skipped = store.start_session({"kind": "sim", "label": "one clicked past"})
+    store.end_session(skipped)
+    unknown = store.start_session({"kind": "sim", "label": "a rep like no exercise"})
+    store.add_rep(unknown, {**REP, "exercise": "unknown"})
+    store.end_session(unknown)
+    running = store.start_session({"kind": "sim", "label": "the open one, no rep yet"})
+    listed = [s["id"] for s in client.get("/api/sessions").json()]
+    assert running in listed and unknown in listed and skipped not in listed
+    every = client.get("/api/sessions", params={"include_empty": True}).json()
+    assert skipped in [s["id"] for s in every]
+    assert client.get(f"/api/sessions/{skipped}").json()["n_reps"] == 0  # still readable
+    store.end_session(running)
 
 
 def test_live_routes_need_the_worker(client):

@@ -96,5 +96,5 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
     for session, reps in (before | reported).items():
         assert reps <= after.get(session, set()), f"session {session} lost reps"
     assert sum(map(len, reported.values())) >= 1
-    ended = {s["id"]: s["ended_at"] for s in server.get("/api/sessions")}
-    assert all(ended[s] is not None for s in reported)  # the killed sessions were closed
+    ended = {s: server.get(f"/api/sessions/{s}")["ended_at"] for s in reported}
+    assert None not in ended.values()  # the killed sessions were closed

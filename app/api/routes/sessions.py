@@ -20,8 +20,13 @@ CSV_FIELDS = (
 
 
 @router.get("")
-def list_sessions(store: StoreDep, limit: int = Query(50, ge=1, le=1000)) -> list[SessionPublic]:
-    return [SessionPublic(**s) for s in store.sessions(limit)]
+def list_sessions(
+    store: StoreDep,
+    limit: int = Query(50, ge=1, le=1000),
+    include_empty: bool = Query(False, description="also sessions that ended with no rep"),
+) -> list[SessionPublic]:
+    """The newest first; the open session always, ended ones only if they hold a rep."""
+    return [SessionPublic(**s) for s in store.sessions(limit, include_empty=include_empty)]
 
 
 def _detail(store: StoreDep, session_id: int) -> SessionDetail:
