@@ -22,10 +22,11 @@ import queue
 import threading
 from collections.abc import Iterator
 
+from pipeline.errors import KinefitError
 from pipeline.frame import Frame
 
 
-class SourceEnded(Exception):
+class SourceEnded(KinefitError):
     """The source has no more frames."""
 
 

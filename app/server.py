@@ -130,7 +130,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         parts = []
         for error in exc.errors():
             where = ".".join(str(p) for p in error.get("loc", ()) if p != "body")
-            parts.append(f"{where}: {error.get('msg')}" if where else str(error.get("msg")))
+            said = str(error.get("msg")).removeprefix("Value error, ")  # a validator's words
+            parts.append(f"{where}: {said}" if where else said)
         return JSONResponse(
             {"detail": "; ".join(parts), "errors": jsonable(exc.errors())}, status_code=422
         )

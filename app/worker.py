@@ -43,6 +43,7 @@ from app.reader import Reader
 from app.sources import Source, SourceSpec, open_source, sanitised
 from pipeline import Coach, Fuser, LiveCoach
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.errors import KinefitError
 from pipeline.floor import FloorTracker
 from pipeline.frame import Frame
 from pipeline.framing import FramingTracker, joints_of
@@ -64,7 +65,7 @@ class Restart(Exception):
     """A command asked for a different source: leave the frame loop."""
 
 
-class SourceStalled(Exception):
+class SourceStalled(KinefitError):
     """No frame for :data:`STALL_GIVE_UP_S`: reopen the source."""
 
 
@@ -213,6 +214,12 @@ def picture(color: np.ndarray) -> bytes:
     return data.tobytes() if ok else b""
 
 
+def said(exc: Exception) -> str:
+    """An error as the pages show it: ours are written for people ("webcam 9: not
+    found"), the rest keep their type, which a bug report needs."""
+    return str(exc) if isinstance(exc, KinefitError) else f"{type(exc).__name__}: {exc}"
+
+
 def status_message(spec: SourceSpec, state: str, **extra: Any) -> dict[str, Any]:
     return {"type": "status", "state": state, "source": spec.model_dump(), **extra}
 
@@ -329,7 +336,7 @@ class Worker:
                 spec, backoff = self.switched(spec), BACKOFF_S[0]
             except Exception as exc:  # a failing source is reported and reopened, never fatal
                 try:
-                    self.wait(spec, f"{type(exc).__name__}: {exc}", backoff)
+                    self.wait(spec, said(exc), backoff)
                 except Restart:
                     spec, backoff = self.switched(spec), BACKOFF_S[0]
                     continue

@@ -59,7 +59,8 @@ def test_a_failing_source_is_reported_and_a_switch_recovers(templates, tmp_path)
     try:
         errors = run.until(lambda ms: len(kinds(ms, "status")) >= 2)
         assert all(m["state"] == "error" for m in kinds(errors, "status"))
-        assert "vanishing.json" in kinds(errors, "status")[0]["error"]
+        said = kinds(errors, "status")[0]["error"]
+        assert "vanishing.json" in said and "Error" not in said.split(":")[0], said  # no class
         replay = SourceSpec(kind="replay", path=_replay_file(tmp_path, holes=False))
         run.commands.put({"cmd": "source", "spec": replay.model_dump()})
         run.until(lambda ms: len(kinds(ms, "frame")) >= 30)

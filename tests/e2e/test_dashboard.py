@@ -318,6 +318,11 @@ def _a_file_that_cannot_be_played_leaves_the_source_running(server) -> None:
     status = httpx.get(f"{server}/api/status").json()
     assert status["state"] != "error" and status["source"]["kind"] == "sim", status
     assert len(httpx.get(f"{server}/api/sessions").json()) == sessions  # no session begun
+    missing = httpx.post(f"{server}/api/source", json={"kind": "replay", "path": "/no/such.npz"})
+    assert missing.status_code == 422
+    assert (
+        missing.json()["detail"] == "/no/such.npz: no such file"
+    )  # not pydantic's "Value error, …"
 
 
 @pytest.mark.without_avatar
