@@ -21,7 +21,7 @@ import numpy as np
 
 from pipeline.skeleton import BONES
 
-GHOST_OFFSET_M = 0.9  # beside the user, on the screen's right
+GHOST_OFFSET_M = 0.9  # beside the user: +x, on the screen's left as the camera looks along +z
 FOOT_DROP_M = 0.07  # ankle joint above the floor
 FLOOR_SMOOTHING, SPOT_SMOOTHING = 0.05, 0.05
 BONE_RADIUS, JOINT_RADIUS = 0.028, 0.045

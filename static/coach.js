@@ -3,6 +3,8 @@
 
 const $ = (id) => document.getElementById(id);
 let take = null, recording = false;
+let listedIds = new Set(); // the library's template ids, as last listed
+const savedTakes = new Map(); // what was saved of a take (its request, as JSON) → template id
 
 // One line per exercise in the filter, with how many references and mistakes it holds:
 // a library soon holds dozens of templates, and a coach looks for one exercise's.
@@ -54,6 +56,7 @@ function templateRow(t) {
 
 async function loadTemplates() {
   const templates = await api("/api/templates");
+  listedIds = new Set(templates.map((t) => t.id));
   fillFilter(templates);
   const shown = $("template-filter").value;
   $("templates").querySelector("tbody").replaceChildren(
@@ -68,9 +71,14 @@ function linkKind(kind, mistake, isMistake) {
   update();
 }
 
-function drawTrim() {
+// The slider being moved stops at the other: a start past the end saved nothing.
+function drawTrim(event) {
   if (!take) return;
-  const start = Number($("trim-start").value), end = Number($("trim-end").value);
+  let start = Number($("trim-start").value), end = Number($("trim-end").value);
+  if (start > end) {
+    if (event && event.target.id === "trim-end") end = start; else start = end;
+    $("trim-start").value = start; $("trim-end").value = end;
+  }
   drawPlot($("trim-plot"), [{ values: take.angle, colour: "#7dd3fc", width: 2.5 }], {
     markers: [{ at: start, text: "start", colour: "#34d399" }, { at: end, text: "end", colour: "#f87171" }],
   });
@@ -114,11 +122,23 @@ async function saveTake() {
     person: $("rec-person").value.trim() || null,
     recording: { recording_id: take.recording_id, start: Number($("trim-start").value), end: Number($("trim-end").value) },
   };
+  // the same part of the same take saved again (a second click) would be a second,
+  // identical template, counted twice in every score; once it is deleted, it may be again
+  const key = JSON.stringify(body), earlier = savedTakes.get(key);
+  if (earlier && listedIds.has(earlier)) {
+    $("save-error").textContent = `already saved as ${earlier}: trim it otherwise or change its details to save another`;
+    return;
+  }
+  $("save-take").disabled = true; // a double click while the first is on its way
   try {
     const template = await postJSON("/api/templates", body);
-    $("save-error").innerHTML = `<span style="color:var(--accent)">saved as ${template.id}</span>`;
+    savedTakes.set(key, template.id); listedIds.add(template.id);
+    const saved = Object.assign(document.createElement("span"), { textContent: `saved as ${template.id}` });
+    saved.style.color = "var(--accent)";
+    $("save-error").replaceChildren(saved);
     loadTemplates();
   } catch (e) { $("save-error").textContent = e.message; }
+  finally { $("save-take").disabled = false; }
 }
 
 async function upload(event) {

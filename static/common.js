@@ -167,7 +167,10 @@ function drawPlot(canvas, series, { markers = [], label = "", yUnit = "°" } = {
     ctx.strokeStyle = m.colour || "#334155"; ctx.setLineDash([3, 4]);
     ctx.beginPath(); ctx.moveTo(x(m.at), top); ctx.lineTo(x(m.at), height - bottom); ctx.stroke();
     ctx.setLineDash([]);
-    if (m.text) { ctx.fillStyle = m.colour || "#94a3b8"; ctx.fillText(m.text, x(m.at) + 4, top + 12); }
+    if (m.text) { // beside its line, on the line's left where the right edge would cut it
+      const w = ctx.measureText(m.text).width, after = x(m.at) + 4 + w <= width;
+      ctx.fillStyle = m.colour || "#94a3b8"; ctx.fillText(m.text, after ? x(m.at) + 4 : x(m.at) - 4 - w, top + 12);
+    }
   }
   for (const s of series) {
     ctx.strokeStyle = s.colour; ctx.lineWidth = s.width || 2.5; ctx.setLineDash(s.dash || []);

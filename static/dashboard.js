@@ -309,11 +309,12 @@ function setUpSets() {
   const input = $("set-size");
   input.value = setSize() || "";
   input.onchange = () => {
-    const size = Math.round(Number(input.value));
-    if (size >= 1 && size <= 100) {
+    const size = Number(input.value);
+    if (input.value === "") localStorage.removeItem(SET_KEY);
+    else if (Number.isInteger(size) && size >= 1 && size <= 100) {
       const base = Number($("count").textContent) || 0;
       localStorage.setItem(SET_KEY, JSON.stringify({ size, session: currentSession, base }));
-    } else { localStorage.removeItem(SET_KEY); input.value = ""; }
+    } else { input.value = setSize() || ""; return; } // 2.5 or 500 is no target: the last stays
     restSince = null;
     showSet();
   };

@@ -156,6 +156,11 @@ def _sets_roll_over_by_themselves(page) -> None:
         return $('set-progress').textContent;
     }"""  # in one task, so no rep can come between
     assert page.evaluate(set_four) == "set 1 · 0 of 4"  # from the next rep on
+    for typo in ("2.5", "0", "500"):  # no target (2.5 counted sets of 3): the last one stays
+        page.fill("#set-size", typo)
+        page.dispatch_event("#set-size", "change")
+        assert page.input_value("#set-size") == "4"
+        assert page.text_content("#set-progress").endswith(" of 4")
     page.reload()
     page.wait_for_function("$('set-progress').textContent.startsWith('set ')")
     assert page.input_value("#set-size") == "4"
@@ -386,10 +391,15 @@ def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.click("#record-stop")
     page.locator("#trim").wait_for(state="visible")
     page.fill("#trim-start", "5")
+    page.fill("#trim-end", "2")  # the end stops at the start: a start past the end saved nothing
+    assert page.input_value("#trim-end") == "5"
+    page.fill("#trim-end", str(int(page.get_attribute("#trim-end", "max"))))
     page.fill("#rec-exercise", "browser_move")
     page.fill("#rec-person", "bea")
     page.click("#save-take")
     page.locator("#templates td", has_text="browser_move").first.wait_for()
+    page.click("#save-take")  # again: the same template twice would count twice in every score
+    page.locator("#save-error", has_text="already saved as").wait_for()
     screenshot(page, "coach")
     listed = httpx.get(f"{server}/api/templates", params={"exercise": "browser_move"}).json()
     assert len(listed) == 1 and listed[0]["n_frames"] >= 40
