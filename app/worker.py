@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from app import faults
+from app import faults, sim_process
 from app.ghost import Ghost
 from app.library import GuardedLibrary
 from app.reader import Reader
@@ -342,6 +342,7 @@ class Worker:
                     continue
                 backoff = min(2 * backoff, BACKOFF_S[1])
         self.flush()
+        sim_process.close_spare()
 
     def switched(self, spec: SourceSpec) -> SourceSpec:
         """The source a command chose (``spec`` itself if none): a fresh device."""
