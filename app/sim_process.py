@@ -19,11 +19,13 @@ kernels loading and the simulator's first session), which every switch of the si
 exercise, person or placement waited for. So once a source has streamed a few seconds
 (:data:`SPARE_AFTER_FRAMES`: not while it starts, when both cores are busy), the next
 child is started and warmed up, and waits for its spec: a switch takes it, and its
-first frame comes in ~0.2 s. A spare whose parent is gone sees its stdin end and exits.
+first frame comes in 0.35-0.9 s against 2-3.3 s (measured with the machine under load).
+A spare whose parent is gone sees its stdin end and exits.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import pickle
 import subprocess
@@ -80,7 +82,7 @@ def simulated_frames(session: SessionSpec) -> Iterator[Frame]:
     try:
         pickle.dump(session, stdin)
         stdin.close()
-        for count in range(1, sys.maxsize):
+        for count in itertools.count(1):
             try:
                 kind, item = pickle.load(stdout)
             except EOFError:

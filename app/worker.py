@@ -215,8 +215,8 @@ def picture(color: np.ndarray) -> bytes:
 
 
 def said(exc: Exception) -> str:
-    """An error as the pages show it: ours are written for people ("webcam 9: not
-    found"), the rest keep their type, which a bug report needs."""
+    """An error as the pages show it: ours are written for people ("webcam 9: cannot
+    be opened"), the rest keep their type, which a bug report needs."""
     return str(exc) if isinstance(exc, KinefitError) else f"{type(exc).__name__}: {exc}"
 
 
