@@ -92,6 +92,7 @@ class Live:
         self._killed_silent: float | None = None  # the silence the watchdog killed a worker for
         self._lock = threading.Lock()
         self._ended: tuple[dict | None, int | None] = (None, None)  # source, session switched from
+        self._switching = False  # frames now are the old source's, until the new one speaks
         self.session_id: int | None = None
         self.last_status: dict[str, Any] = {"type": "status", "state": "starting"}
         self.last_rep: dict[str, Any] | None = None
@@ -157,7 +158,7 @@ class Live:
         """Change the source (and exercise); returns the new session's id."""
         with self._lock:
             self._ended = (self.spec.model_dump(), self.session_id)
-            self.spec = spec
+            self.spec, self._switching = spec, True
             self._new_session()
             self._commands.put({"cmd": "source", "spec": spec.model_dump()})
             return self.session_id
@@ -251,6 +252,8 @@ class Live:
     def _handle(self, message: dict[str, Any]) -> None:
         kind = message["type"]
         if kind == "frame":
+            if self._switching:  # sent before the switch reached the worker: its count and
+                return  # pose are the old source's (the page showed the old count again)
             self.recorder.offer(message)
             if self.on_frame is not None:
                 self.on_frame(message)
@@ -283,5 +286,6 @@ class Live:
         elif kind == "status":
             if message.get("source") not in (None, self.spec.model_dump()):
                 return  # the old source's last words
+            self._switching = False  # the worker has the new source: its frames follow
             self.last_status = {k: v for k, v in message.items() if k != "source"}
             self._publish(event_message({**self.status(), "type": "status"}))

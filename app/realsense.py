@@ -35,9 +35,27 @@ from pipeline.frame import Frame
 
 TURN = np.diag([-1.0, -1.0, 1.0])  # librealsense camera axes → the Kinect's
 RECORDING_SUFFIXES = (".bag", ".db3")  # librealsense's recordings: ROS 1 bag, ROS 2 (2.56+)
+RECORDING_HEADERS = (b"#ROSBAG V2.0", b"SQLite format 3\x00")  # how those files begin
 LIVE_SIZE, LIVE_FPS = (640, 480), 30
 WAIT_MS = 5000  # a live camera that sends nothing this long has stopped
 POLL_MS = 100  # how often a recording is asked whether it has ended
+
+
+def check_recording(path: str) -> None:
+    """Raise, naming the file, unless it begins as a librealsense recording does: without
+    this, any file was taken and librealsense then failed to open it every few seconds, for
+    ever ("Failed to create ros reader: Error reading version line"). Needs no librealsense,
+    which the web process may lack."""
+    try:
+        with open(path, "rb") as file:
+            head = file.read(max(map(len, RECORDING_HEADERS)))
+    except OSError as exc:
+        raise KinefitError(f"{path}: {exc.strerror or exc}") from None
+    if not head.startswith(RECORDING_HEADERS):
+        raise KinefitError(
+            f"{path}: not a RealSense recording (a ROS bag, .bag, or ROS 2 .db3 as"
+            " librealsense writes them)"
+        )
 
 
 def _rs() -> Any:

@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field, StrictBool
 
 from app.sources import SourceSpec as SourceSpec
+from app.store import SQLITE_INT_MAX
 from pipeline.coach.templates import NAME_RULE
 
 
@@ -51,7 +52,7 @@ class TemplatePublic(BaseModel):
 
 
 class Trim(BaseModel):
-    recording_id: int
+    recording_id: int = Field(ge=1, le=SQLITE_INT_MAX)
     start: int = Field(0, ge=0, description="first frame kept")
     end: int | None = Field(None, ge=0, description="last frame kept (default: the last)")
 

@@ -61,7 +61,7 @@ class SourceSpec(BaseModel):
     path: str | None = Field(
         None, description="replay / video: the file; realsense: a recording (none: the camera)"
     )
-    device: int = Field(0, ge=0, description="webcam: OpenCV device number")
+    device: int = Field(0, ge=0, le=1023, description="webcam: OpenCV device number")
     fault: FaultSpec | None = Field(None, description="testing: make the source misbehave")
 
     @model_validator(mode="after")
@@ -165,8 +165,13 @@ def check_playable(spec: SourceSpec) -> None:
     """Raise (a :class:`~pipeline.errors.KinefitError` naming the file) when a file source
     could not be played. Asked where a switch is requested, so a bad file is an HTTP 422
     and the running source goes on; the worker, asked first, stopped it to report the
-    error. A RealSense recording is left to its library, which the web process may lack."""
-    if spec.kind == "replay":
+    error. A RealSense recording is only checked to begin as one (its library, which the
+    web process may lack, reads the rest)."""
+    if spec.kind == "realsense" and spec.path:
+        from app.realsense import check_recording
+
+        check_recording(spec.path)
+    elif spec.kind == "replay":
         from pipeline.io import check_readable
 
         check_readable(spec.path)

@@ -62,6 +62,9 @@ MIGRATIONS = (
 )
 
 
+SQLITE_INT_MAX = 2**63 - 1  # the largest integer (an id) SQLite holds; beyond: OverflowError
+
+
 class Store:
     """The app's database; every method is one short transaction."""
 

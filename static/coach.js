@@ -29,7 +29,7 @@ function templateRow(t) {
   tr.dataset.id = t.id;
   const name = cell(prettyName(t.exercise));
   const id = document.createElement("small");
-  id.textContent = t.id;
+  id.append(breakable(t.id));
   name.appendChild(id);
   const kind = t.correct ? cell("reference", "color:var(--accent)") : cell(t.error || "mistake", "color:var(--warn)");
   const source = cell(t.source);
@@ -144,11 +144,17 @@ async function saveTake() {
 async function upload(event) {
   event.preventDefault();
   $("upload-error").textContent = "";
+  const button = $("upload").querySelector("button[type=submit]");
+  if (button.disabled) return; // a double click: the same file twice, counted twice in every score
+  button.disabled = true;
   try {
     const added = await api("/api/templates/upload", { method: "POST", body: new FormData($("upload")) });
-    $("upload-error").innerHTML = `<span style="color:var(--accent)">added ${added.length} template(s)</span>`;
+    const done = Object.assign(document.createElement("span"), { textContent: `added ${added.length} template(s)` });
+    done.style.color = "var(--accent)";
+    $("upload-error").replaceChildren(done);
     loadTemplates();
   } catch (e) { $("upload-error").textContent = e.message; }
+  finally { button.disabled = false; }
 }
 
 // What `kinefit score` says of a file, on the page: a coach checks a client's recorded set

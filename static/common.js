@@ -128,6 +128,15 @@ function describeState(status) {
 
 function prettyName(name) { return (name || "").replaceAll("_", " "); }
 
+// An id such as "standing_shoulder_abduction-0012" that may wrap after its "_" and "-" on
+// a narrow screen, not inside a word (<wbr>: nothing added to what is copied).
+function breakable(text) {
+  const parts = String(text).split(/(?<=[_-])/);
+  const fragment = document.createDocumentFragment();
+  parts.forEach((part, i) => { fragment.append(part); if (i < parts.length - 1) fragment.append(document.createElement("wbr")); });
+  return fragment;
+}
+
 // A table cell holding text, never markup: names, file labels and cues come from users.
 function cell(text, style = "") {
   const td = document.createElement("td");

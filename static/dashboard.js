@@ -11,6 +11,7 @@ let shownSource = null; // the running source the picker was last filled with (J
 function showRep(rep) {
   $("count").textContent = rep.count;
   $("exercise").textContent = prettyName(rep.exercise);
+  $("exercise").classList.remove("waiting");
   const score = $("score");
   score.innerHTML = `${Math.round(rep.score)}<small>/100</small>`;
   score.style.color = scoreColour(rep.score, rep.standard);
@@ -174,7 +175,7 @@ function onStatus(status) {
   $("state").className = `pill ${colour}`;
   if (status.label) $("source-label").textContent = status.label;
   $("source-label").title = cameraTilt(status);
-  if (status.fps != null) showFps(status);
+  if (status.fps != null && status.state === "running") showFps(status);
   showBanner(status);
   showFraming(status.state === "running" ? status.framing : null);
   const running = status.source ? JSON.stringify(status.source) : null;
@@ -182,13 +183,22 @@ function onStatus(status) {
     shownSource = running; // another page, a restart or this one switched: show what runs
     showSource(status.source);
   }
-  if (status.state !== "running") $("phase").textContent = ""; // no frames, no phase
-  if (status.session != null && status.session !== currentSession) {
-    if (currentSession != null) clearLastRep(); // the old source's count and rep are not this one's
-    currentSession = status.session; // a switch or a restart: a new session
-    if (followLive) { selectedSession = currentSession; loadReps(currentSession); }
-    loadSessions();
+  if (status.state !== "running") { // no frames: no phase, no frame rate, no delay
+    $("phase").textContent = "";
+    $("fps").textContent = "– fps"; $("fps").classList.remove("warn"); $("fps").title = "";
+    latencies = []; $("latency").textContent = "– ms";
   }
+  if (status.session != null) enterSession(status.session);
+}
+
+// A switch (here, elsewhere) or a restart: a new session, whichever tells first — the
+// switch's answer or the next status. The old source's count and rep are not this one's.
+function enterSession(session) {
+  if (session === currentSession) return;
+  if (currentSession != null) clearLastRep();
+  currentSession = session;
+  if (followLive) { selectedSession = currentSession; loadReps(currentSession); }
+  loadSessions();
 }
 
 async function pollHealth() {
@@ -489,8 +499,7 @@ async function switchSource(event) {
   else spec.path = form.get("path") || null;  // realsense without a file: the camera
   $("picker-error").textContent = "";
   try {
-    const started = await postJSON("/api/source", spec);
-    if (started.session !== currentSession) { clearLastRep(); currentSession = started.session; }
+    enterSession((await postJSON("/api/source", spec)).session);
   } catch (error) { $("picker-error").textContent = error.message; }
 }
 
@@ -498,9 +507,10 @@ async function switchSource(event) {
 // the phase and the plot were the old source's, and stayed on screen when the new one
 // sent nothing (a webcam that is not there).
 function clearLastRep() {
-  Object.assign(trace, { live: [], ghost: [], marks: [], index: null });
+  Object.assign(trace, { live: [], ghost: [], marks: [], index: null, name: "" });
+  latencies = []; $("latency").textContent = "– ms";
   $("count").textContent = "0"; $("phase").textContent = "";
-  $("exercise").textContent = "waiting for the first rep";
+  $("exercise").textContent = "waiting for the first rep"; $("exercise").classList.add("waiting");
   $("score").innerHTML = "–<small></small>"; $("score").style.color = "";
   $("verdict").textContent = "–"; $("verdict").className = "badge";
   const none = Object.assign(document.createElement("li"), { className: "none", textContent: "Cues appear here after each rep." });

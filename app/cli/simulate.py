@@ -42,6 +42,27 @@ def _list() -> None:
             print(f"    --form-error {error.name}: {error.description}")
 
 
+RANGES = {  # option: (lowest, highest, unit); the body's limits are pipeline.sim.body's
+    "reps": (1, 100, ""),  # as the API's; 100 000 filled the machine's 24 GB and was killed
+    "seed": (0, 2**32 - 1, ""),
+    "distance": (1.0, 5.0, " m"),
+    "yaw": (0.0, 90.0, "°"),
+    "height": (1.2, 2.2, " m"),
+    "build": (0.6, 1.6, ""),
+}
+
+
+def _check_ranges(args: argparse.Namespace) -> None:
+    """Refuse a number out of range before anything runs: a traceback from deep in the
+    simulator (a body of height 0), or memory filled, is no answer to a typo."""
+    from pipeline.errors import KinefitError
+
+    for name, (lowest, highest, unit) in RANGES.items():
+        value = getattr(args, name)
+        if value is not None and not lowest <= value <= highest:
+            raise KinefitError(f"--{name} must lie in {lowest}-{highest}{unit}, got {value}")
+
+
 def run(args: argparse.Namespace) -> int:
     from pipeline.errors import KinefitError
     from pipeline.io import write_recording, write_sequence
@@ -53,8 +74,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.out is None:
         raise KinefitError("--out FILE.npz|.json|.csv is required")
-    if not 1.0 <= args.distance <= 5.0 or not 0.0 <= args.yaw <= 90.0:
-        raise KinefitError("--distance must lie in 1.0-5.0 m and --yaw in 0-90°")
+    _check_ranges(args)
     try:
         spec = SessionSpec(
             exercise=args.exercise,

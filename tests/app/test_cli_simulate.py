@@ -61,5 +61,10 @@ def test_list_and_bad_arguments(tmp_path, capsys):
     assert "deep_squat has no form error" in capsys.readouterr().err
     assert main(["simulate", "--distance", "9", "--out", out]) == 1
     assert "--distance" in capsys.readouterr().err
+    for option, value in (("--reps", "100000"), ("--height", "0"), ("--build", "0"),
+                          ("--seed", "-1"), ("--reps", "0")):  # fmt: skip
+        assert main(["simulate", option, value, "--out", out]) == 1  # a traceback, or OOM
+        said = capsys.readouterr().err
+        assert f"{option} must lie in" in said and "Traceback" not in said, said
     assert main(["simulate"]) == 1
     assert "--out" in capsys.readouterr().err

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from app.cli import main
 from app.realsense import TURN, RealSenseStream, rig_from
-from app.sources import SourceSpec, open_source
+from app.sources import SourceSpec, check_playable, open_source
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
 from tests.app.realsense_recording import extrinsics, intrinsics, write_recording
@@ -65,6 +65,7 @@ def test_a_recording_plays_as_mirror_images_with_depth_in_millimetres(tmp_path, 
         tmp_path / "take.db3", colors, depths, small, small, TILTED,
         depth_scale=0.0001, color_format=color_format,
     )  # fmt: skip
+    check_playable(SourceSpec(kind="realsense", path=str(path)))  # it begins as one
     stream = RealSenseStream(str(path))
     frames = list(stream.frames())
     # librealsense's pipeline may drop a first frameset or two while its syncer pairs the
@@ -87,6 +88,9 @@ def test_a_file_that_is_no_recording_is_named(tmp_path):
     bad.write_text("hello")
     with pytest.raises(KinefitError, match=r"notes\.db3"):
         open_source(SourceSpec(kind="realsense", path=str(bad)))
+    # before the switch, so the running source goes on (it was taken, then retried for ever)
+    with pytest.raises(KinefitError, match=r"notes\.db3: not a RealSense recording"):
+        check_playable(SourceSpec(kind="realsense", path=str(bad)))
     with pytest.raises(ValidationError, match="no such file"):
         SourceSpec(kind="realsense", path=str(tmp_path / "missing.db3"))
 

@@ -117,6 +117,7 @@ def test_an_upload_names_whose_move_it_is(client):
         ({"exercise": "ok"}, "exactly one"),
         ({"exercise": "ok", "sequence": {"fps": -1, "frames": []}}, "fps"),
         ({"exercise": "ok", "recording": {"recording_id": 12345}}, "no recording"),
+        ({"exercise": "ok", "recording": {"recording_id": 10**23}}, "less than or equal"),  # a 500
         ({"exercise": "ok", "sequence": sequence_to_dict(NO_ONE)}, "no joint is seen"),
         ({"exercise": "ok", "error": "knees", "sequence": {}}, "with correct: false"),
         ({"exercise": "ok", "correct": "yes", "sequence": {}}, "valid boolean"),
@@ -166,6 +167,11 @@ def test_sessions_and_export(client):
     assert csv.text.splitlines()[0].startswith("number,at,exercise,score")
     assert client.get(f"/api/sessions/{session}/export").json()["id"] == session
     assert client.get("/api/sessions/99999").status_code == 404
+    for beyond_sqlite in (
+        "/api/sessions/9223372036854775808",
+        "/api/sessions/10000000000000000000/export",
+    ):
+        assert client.get(beyond_sqlite).status_code == 422  # it was a 500 (OverflowError)
     xml = client.get(f"/api/sessions/{session}/export", params={"format": "xml"})
     assert xml.status_code == 422
 

@@ -3,6 +3,8 @@
 import queue
 import sqlite3
 
+import numpy as np
+
 from app.hub import Hub
 from app.live import Live
 from app.sources import SourceSpec
@@ -105,3 +107,27 @@ def test_a_rep_the_old_source_sent_after_a_switch_goes_to_its_own_session(tmp_pa
     live._handle({"type": "rep", "count": 1, "source": live.spec.model_dump(), **new})
     assert [r["exercise"] for r in store.reps(after)] == ["lateral_raise"] and live.count == 1
     assert "source" not in store.reps(after)[0]
+
+
+def test_frames_the_old_source_sent_after_a_switch_are_not_passed_on(tmp_path):
+    """Frames carry the count and the pose: the old source's, still in the queue when the
+    app switched, showed the old count again on a page that had just cleared it."""
+    store = Store(tmp_path / "db.sqlite3")
+    passed: list[dict] = []
+    live = Live(store=store, hub=Hub(), templates_dir=str(tmp_path), spec=SourceSpec(),
+                on_frame=passed.append)  # fmt: skip
+    live._new_session()
+    live._commands = queue.Queue()
+    frame = {"type": "frame", "index": 7, "captured": 0.0, "count": 10,
+             "positions": np.zeros((15, 3)), "confidence": np.ones(15)}  # fmt: skip
+    live._handle(frame)
+    new = SourceSpec(kind="sim", exercise="lateral_raise")
+    live.switch(new)
+    live._handle(frame)  # sent before the worker took the switch
+    live._handle({"type": "status", "state": "running", "source": SourceSpec().model_dump()})
+    live._handle(frame)  # the old source's last words change nothing
+    assert passed == [frame]
+    live._handle({"type": "status", "state": "starting", "source": new.model_dump()})
+    first = {**frame, "index": 0, "count": 0}
+    live._handle(first)
+    assert passed == [frame, first]

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import csv
 import io
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Path, Query
 from fastapi.responses import JSONResponse, Response
 
 from app.api.deps import StoreDep
 from app.schemas import Advice, ExerciseSummary, SessionDetail, SessionPublic, SessionSummary
+from app.store import SQLITE_INT_MAX
 from pipeline.coach.session_summary import summarise_session
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
@@ -52,14 +53,17 @@ def _summary(reps: list[dict]) -> SessionSummary:
     )  # fmt: skip
 
 
+SessionId = Annotated[int, Path(ge=1, le=SQLITE_INT_MAX, description="a session's id")]
+
+
 @router.get("/{session_id}")
-def get_session(session_id: int, store: StoreDep) -> SessionDetail:
+def get_session(session_id: SessionId, store: StoreDep) -> SessionDetail:
     return _detail(store, session_id)
 
 
 @router.get("/{session_id}/export")
 def export_session(
-    session_id: int, store: StoreDep, format: Literal["json", "csv"] = "json"
+    session_id: SessionId, store: StoreDep, format: Literal["json", "csv"] = "json"
 ) -> Response:
     """The session with every rep, as a JSON document or one CSV row per rep."""
     detail = _detail(store, session_id)
