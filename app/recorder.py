@@ -38,7 +38,13 @@ class Recorder:
             return len(self._frames or ())
 
     def start(self) -> None:
+        """RecordingError while a take is under way: another page's (or a second click's)
+        start threw that take away without a word."""
         with self._lock:
+            if self._frames is not None:
+                raise RecordingError(
+                    f"a take is being recorded ({len(self._frames)} frames so far): stop it first"
+                )
             self._frames, self._times = [], []
 
     def offer(self, frame: dict) -> None:

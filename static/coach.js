@@ -94,7 +94,13 @@ function showRecording() {
 
 async function startRecording() {
   $("record-error").textContent = "";
-  await postJSON("/api/templates/record", { action: "start" });
+  try {
+    await postJSON("/api/templates/record", { action: "start" });
+  } catch (error) {
+    $("record-error").textContent = error.message; // e.g. another page's take under way
+    const status = await api("/api/status");
+    if (!status.recording) return;
+  }
   showRecording();
 }
 

@@ -185,10 +185,10 @@ async def upload_template(
 def record(command: RecordCommand, live: LiveDep, store: StoreDep) -> RecordState:
     """Start, or stop and keep, a take of the live source (a kinefit15 sequence in the
     store); the answer to ``stop`` has the take's main angle per frame, for trimming."""
-    if command.action == "start":
-        live.recorder.start()
-        return RecordState(recording=True)
     try:
+        if command.action == "start":
+            live.recorder.start()
+            return RecordState(recording=True)
         take = live.recorder.stop()
     except RecordingError as exc:
         raise HTTPException(409, str(exc)) from None
