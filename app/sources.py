@@ -78,10 +78,9 @@ class SourceSpec(BaseModel):
         elif self.kind in ("replay", "video"):
             if not self.path:
                 raise ValueError(f"source {self.kind} needs a file path")
-            if not Path(self.path).is_file():
-                raise ValueError(f"{self.path}: no such file")
-        elif self.kind == "realsense" and self.path and not Path(self.path).is_file():
-            raise ValueError(f"{self.path}: no such file")
+            _check_file(self.path)
+        elif self.kind == "realsense" and self.path:
+            _check_file(self.path)
         return self
 
     def label(self) -> str:
@@ -159,6 +158,14 @@ def sanitised(frame: Frame) -> Frame:
         if confidence is not k.confidence:
             changes["keypoints"] = Keypoints2D(k.layout, k.pixels, confidence)
     return replace(frame, **changes) if changes else frame
+
+
+def _check_file(path: str) -> None:
+    """A file source's path names a file (a folder or /dev/zero said "no such file")."""
+    if Path(path).is_dir():
+        raise ValueError(f"{path}: a folder, not a file")
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: not a file" if Path(path).exists() else f"{path}: no such file")
 
 
 def check_playable(spec: SourceSpec) -> None:

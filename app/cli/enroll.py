@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
             with contextlib.suppress(KinefitError, OSError):
                 library.remove(template.id)
         raise
-    kind = "error examples" if args.incorrect else "references"
-    print(f"enrolled {len(added)} {kind} of {args.exercise} in {args.templates}")
+    kind = "error example" if args.incorrect else "reference"
+    plural = "" if len(added) == 1 else "s"
+    print(f"enrolled {len(added)} {kind}{plural} of {args.exercise} in {args.templates}")
     return 0

@@ -113,6 +113,8 @@ class TemplateLibrary:
             raise TemplateError(f"{self.root}: not a folder (a template library is one)")
         if not (self.root / INDEX).is_file():
             if not create:
+                if not self.root.exists():
+                    raise TemplateError(f"{self.root}: no such folder (no template library)")
                 raise TemplateError(f"{self.root}: not a template library (no {INDEX})")
             (self.root / FOLDER).mkdir(parents=True, exist_ok=True)
             _atomic_write(self.root / INDEX, json.dumps({"version": 1, "templates": []}))

@@ -47,7 +47,10 @@ def test_bad_input(tmp_path, capsys):
     lib = str(tmp_path / "lib")
     good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
     assert main(["score", good, "--templates", str(tmp_path / "nowhere"), "--json"]) == 1
-    assert "not a template library" in capsys.readouterr().err
+    assert "nowhere: no such folder (no template library)" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main(["score", good, "--templates", str(tmp_path / "empty"), "--json"]) == 1
+    assert "empty: not a template library (no index.json)" in capsys.readouterr().err
     assert main(["enroll", good, "--exercise", "../squat", "--templates", lib]) == 1
     assert "must be 1-64 letters" in capsys.readouterr().err
     empty = tmp_path / "empty.json"

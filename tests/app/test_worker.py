@@ -75,6 +75,10 @@ def test_source_specs_are_validated():
         SourceSpec(kind="sim", exercise="deep_squat", form_error="juggling")
     with pytest.raises(ValidationError, match="needs a file"):
         SourceSpec(kind="video")
+    with pytest.raises(ValidationError, match="a folder, not a file"):  # said "no such file"
+        SourceSpec(kind="replay", path="/tmp")
+    with pytest.raises(ValidationError, match="/dev/zero: not a file"):
+        SourceSpec(kind="realsense", path="/dev/zero")
     assert SourceSpec(kind="sim", exercise="deadlift").label() == "simulator: deadlift"
     with pytest.raises(ValidationError, match="side"):
         SourceSpec(kind="sim", side="middle")

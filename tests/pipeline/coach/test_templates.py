@@ -36,7 +36,7 @@ def test_names_are_checked_and_folders_must_exist(tmp_path):
     ]  # fmt: skip
     names = TemplateLibrary(tmp_path / "lib").exercises()
     assert names == ["Deep Squat", "Exercise1", "a.b-c", "deep_squat"]
-    with pytest.raises(TemplateError, match="not a template library"):
+    with pytest.raises(TemplateError, match="missing: no such folder"):
         TemplateLibrary(tmp_path / "missing")
     with pytest.raises(TemplateError, match="no template"):
         lib.remove("deep_squat-9999")
