@@ -16,6 +16,7 @@ user's joint is from the ghost's (green within 5 cm, amber at 10, red beyond 15)
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
@@ -28,6 +29,7 @@ BONE_RADIUS, JOINT_RADIUS = 0.028, 0.045
 GOOD, FAIR, BAD = np.array([52, 211, 153]), np.array([251, 191, 36]), np.array([248, 113, 113])
 NEUTRAL, GHOST = np.array([125, 211, 252]), np.array([148, 163, 184])
 MIRROR = np.array([-1.0, 1.0, 1.0])
+STALE_S = 2.0  # no frame for this long (a source that sends none): the skeletons go
 
 
 def _sphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -205,18 +207,31 @@ class Avatar:
 
     def _draw_loop(self) -> None:
         period = 1.0 / self.hz
+        drawn: float | None = None  # when the shown frame came; None: nothing shown
         while not self._stop.is_set():
-            self._wake.wait(timeout=1.0)
+            self._wake.wait(timeout=STALE_S / 4)
             self._wake.clear()
             with self._lock:
                 frame, self._latest = self._latest, None
             if frame is None:
+                if drawn is not None and time.monotonic() - drawn > STALE_S:
+                    self.clear()  # the last pose of a source gone quiet is no one's now
+                    drawn = None
                 continue
             try:
                 self.draw(frame)
             except Exception:  # a bad frame must not end the drawing thread
                 continue
+            drawn = time.monotonic()
             self._stop.wait(period)
+
+    def clear(self) -> None:
+        """Nobody shown: a webcam that is not there, a worker restarting."""
+        nobody = np.full((15, 3), np.nan)
+        with self.server.atomic():
+            self.user.update(nobody)
+            self.ghost.update(nobody)
+        self.server.flush()
 
     def _place(self, points: np.ndarray) -> np.ndarray:
         """Camera space → display space (mirrored, floor at 0, user near the origin)."""
