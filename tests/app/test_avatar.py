@@ -14,7 +14,8 @@ def _standing() -> dict:
     positions = np.zeros((15, 3))
     positions[:, 1] = np.linspace(0.1, 1.7, 15)  # a column of joints, all seen
     positions[:, 2] = 2.5
-    return {"positions": positions, "ghost": positions + [0.1, 0.0, 0.0], "deviation": None}
+    beside = positions + np.array([0.1, 0.0, 0.0])
+    return {"positions": positions, "ghost": beside, "deviation": None}
 
 
 def _shown(skeleton) -> int:

@@ -646,6 +646,9 @@ def test_the_reps_panel_follows_the_live_session_unless_an_older_one_is_picked(s
     page.goto(server)
     first = httpx.get(f"{server}/api/status").json()["session"]
     page.locator("#reps-title", has_text=f"session {first}").wait_for()
+    page.wait_for_function(  # a session that ends with no rep is not listed, so not picked
+        "() => Number(document.querySelector('[data-testid=rep-count]').textContent) >= 1"
+    )
     try:
         spec = {"kind": "sim", "exercise": "lateral_raise"}
         second = httpx.post(f"{server}/api/source", json=spec).json()["session"]
