@@ -686,6 +686,12 @@ def test_a_switch_to_a_source_that_sends_nothing_clears_the_old_sources_rep(serv
         )
         assert shown == ["0", "", "–", "–", "Cues appear here after each rep.", "–", "–"]
         assert page.locator("#picker-error").text_content() == ""
+        assert page.text_content("#fps") == "– fps" and page.text_content("#latency") == "– ms"
+        session = httpx.get(f"{server}/api/status").json()["session"]
+        page.locator("#reps-title", has_text=f"session {session}").wait_for()  # not the old one
+        assert page.locator("#reps tbody tr").count() == 0
+        newest = "() => document.querySelector('#sessions tbody tr td')?.textContent"
+        page.wait_for_function(f"{newest} === '{session}'")  # listed while open, rep or none
     finally:
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
 
