@@ -42,13 +42,11 @@ def _list() -> None:
             print(f"    --form-error {error.name}: {error.description}")
 
 
-RANGES = {  # option: (lowest, highest, unit); the body's limits are pipeline.sim.body's
+RANGES = {  # option: (lowest, highest, unit); the body's are pipeline.sim.body's
     "reps": (1, 100, ""),  # as the API's; 100 000 filled the machine's 24 GB and was killed
     "seed": (0, 2**32 - 1, ""),
     "distance": (1.0, 5.0, " m"),
     "yaw": (0.0, 90.0, "°"),
-    "height": (1.2, 2.2, " m"),
-    "build": (0.6, 1.6, ""),
 }
 
 
@@ -56,8 +54,10 @@ def _check_ranges(args: argparse.Namespace) -> None:
     """Refuse a number out of range before anything runs: a traceback from deep in the
     simulator (a body of height 0), or memory filled, is no answer to a typo."""
     from pipeline.errors import KinefitError
+    from pipeline.sim.body import BUILD, HEIGHT_M
 
-    for name, (lowest, highest, unit) in RANGES.items():
+    body = {"height": (*HEIGHT_M, " m"), "build": (*BUILD, "")}
+    for name, (lowest, highest, unit) in (RANGES | body).items():
         value = getattr(args, name)
         if value is not None and not lowest <= value <= highest:
             raise KinefitError(f"--{name} must lie in {lowest}-{highest}{unit}, got {value}")

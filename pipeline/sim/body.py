@@ -56,6 +56,10 @@ POSE_PARAMS: tuple[str, ...] = (
 K25 = {name: i for i, name in enumerate(KINECT_V2_25.joints)}
 
 
+HEIGHT_M = (1.2, 2.2)  # a plausible body's height, metres (the seeds draw 1.50-1.95)
+BUILD = (0.6, 1.6)  # ... and build (the seeds draw 0.85-1.25)
+
+
 @dataclass(frozen=True)
 class BodyShape:
     """Size of the simulated person.
@@ -68,7 +72,7 @@ class BodyShape:
     build: float = 1.0
 
     def __post_init__(self) -> None:
-        if not 1.2 <= self.height <= 2.2 or not 0.6 <= self.build <= 1.6:
+        if not HEIGHT_M[0] <= self.height <= HEIGHT_M[1] or not BUILD[0] <= self.build <= BUILD[1]:
             raise ValueError(f"implausible body: height {self.height} m, build {self.build}")
 
     @property
