@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -31,7 +32,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.coach.reps import split_reps
-    from pipeline.coach.templates import TemplateLibrary, check_name, group_of
+    from pipeline.coach.templates import DuplicateTemplate, TemplateLibrary, check_name, group_of
     from pipeline.errors import KinefitError
     from pipeline.io import read_sequence
 
@@ -49,11 +50,15 @@ def run(args: argparse.Namespace) -> int:
         for path, seq in sequences
         for start, end in split_reps(seq)
     ]  # fmt: skip
-    added = []
+    added, again = [], []
     try:  # all of them or none: a rep refused takes back those of the files before it
         labels = {"correct": not args.incorrect, "error": args.error}
         for rep, source, group in reps:
-            added.append(library.add(rep, args.exercise, **labels, source=source, group=group))
+            try:
+                added.append(library.add(rep, args.exercise, **labels, source=source, group=group))
+            except DuplicateTemplate as exc:  # enrolling a file again changes nothing
+                print(f"kinefit enroll: {exc}; not enrolled again", file=sys.stderr)
+                again.append(exc.template)
     except BaseException:
         for template in added:
             with contextlib.suppress(KinefitError, OSError):
@@ -61,5 +66,6 @@ def run(args: argparse.Namespace) -> int:
         raise
     kind = "error example" if args.incorrect else "reference"
     plural = "" if len(added) == 1 else "s"
-    print(f"enrolled {len(added)} {kind}{plural} of {args.exercise} in {args.templates}")
+    skipped = f" ({len(again)} already there)" if again else ""
+    print(f"enrolled {len(added)} {kind}{plural} of {args.exercise} in {args.templates}{skipped}")
     return 0

@@ -35,7 +35,7 @@ def _print_text(path: str, results) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.coach.coach import Coach
-    from pipeline.coach.reps import score_file
+    from pipeline.coach.reps import NotScorable, score_file
     from pipeline.coach.templates import TemplateLibrary
     from pipeline.errors import KinefitError
     from pipeline.io import read_sequence
@@ -50,7 +50,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"kinefit score: error: {reason}", file=sys.stderr)
             failed += 1
             continue
-        results = score_file(coach, seq, whole=args.whole)
+        try:
+            results = score_file(coach, seq, whole=args.whole)
+        except NotScorable as exc:
+            print(f"kinefit score: error: {path}: {exc}", file=sys.stderr)
+            failed += 1
+            continue
         if args.json:
             print(json.dumps({"file": path, "reps": [r.to_json() for r in results]}))
         else:

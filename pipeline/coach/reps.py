@@ -24,6 +24,7 @@ from pipeline.coach.rest_search import split_by_rest
 from pipeline.coach.segmentation import segment
 from pipeline.coach.templates import Template
 from pipeline.coach.travel import floor_places, walked
+from pipeline.errors import KinefitError
 from pipeline.sequence import SkeletonSequence
 
 SET_REPS = 3  # a file in which this many reps are cut and recognised holds a set
@@ -130,6 +131,27 @@ def _recut(
     return cut if len(cut) >= 2 else []
 
 
+class NotScorable(KinefitError, ValueError):
+    """A sequence with nothing to score: no joint seen, or taken as one rep shorter than
+    any rep. Such a file gave no reps, or a 3-frame part of a squat taken whole scored 92,
+    as if it were a rep."""
+
+
+def check_scorable(seq: SkeletonSequence, *, whole: bool = False) -> SkeletonSequence:
+    """``seq`` if :func:`score_file` can score it, else :class:`NotScorable` saying why."""
+    body = seq.to_kinefit15()
+    if not (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any():
+        raise NotScorable("no joint is seen in any frame")
+    shortest = SegmenterConfig.min_seconds
+    if whole and seq.n_frames < shortest * seq.fps:
+        raise NotScorable(
+            f"{seq.n_frames} frame{'s' if seq.n_frames != 1 else ''}"
+            f" ({seq.n_frames / seq.fps:.2f} s) is shorter than any rep the coach counts"
+            f" ({shortest:g} s), and taken whole the file is one rep"
+        )
+    return seq
+
+
 def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> list[RepResult]:
     """Score every rep of ``seq`` frame by frame as live: the reps the live coach counts, so
     a movement recognised as no exercise (``unknown``) is not listed, as it is not counted
@@ -139,7 +161,8 @@ def score_file(coach: Coach, seq: SkeletonSequence, *, whole: bool = False) -> l
     counted exactly in 0.82 of streams cut at their own rate, 0.96 on the grid (30 Hz: 0.97),
     the counted reps' form judged right 0.64 and 0.78; at 15 Hz 0.89 and 0.98. With
     ``whole``, one result: ``seq`` as one rep, or, when it holds a set, the set judged by
-    its reps (:func:`judge_set`)."""
+    its reps (:func:`judge_set`). Nothing to score is :class:`NotScorable`."""
+    check_scorable(seq, whole=whole)
     live = LiveCoach(coach)
     for i, (values, place) in enumerate(zip(*_features_and_places(seq), strict=True)):
         live.push_features_at(i / seq.fps, values, place)

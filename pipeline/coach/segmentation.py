@@ -56,11 +56,12 @@ from itertools import islice
 
 import numpy as np
 
-from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, Features
+from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, START_FRAMES, Features
 from pipeline.coach.form import running_median
 from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
 from pipeline.coach.phase import phase
 from pipeline.coach.sides import filled, one_side, one_sided, rest_and_peak
+from pipeline.median import nanmedian
 
 
 def rotation_activity(directions: np.ndarray, rest: np.ndarray) -> np.ndarray:
@@ -71,6 +72,19 @@ def rotation_activity(directions: np.ndarray, rest: np.ndarray) -> np.ndarray:
         angles = np.where(np.isfinite(cos), np.arccos(np.clip(cos, -1.0, 1.0)), -np.inf)
     top = np.sort(angles, axis=-1)[..., -2:]
     return np.where(np.isfinite(top).all(axis=-1), top.mean(axis=-1), 0.0)
+
+
+def largest_turn(values: np.ndarray, smooth_frames: int = SegmenterConfig.smooth_frames) -> float:
+    """How far a recorded move goes (radians): the largest :func:`rotation_activity` from
+    its starting pose (the median of its first frames), median-filtered over
+    ``smooth_frames`` so that a sensor's glitch is no movement; 0 when fewer than two
+    segments are seen."""
+    directions = np.asarray(values, dtype=np.float64)[:, SEGMENT_COLUMNS]
+    with np.errstate(all="ignore"):
+        rest = nanmedian(directions[:START_FRAMES], axis=0)
+        rest = rest / np.linalg.norm(rest, axis=1, keepdims=True)
+    level = running_median(rotation_activity(directions, rest)[:, None], smooth_frames)
+    return float(np.nanmax(level, initial=0.0))
 
 
 def _overlap(a: RepSpan, b: RepSpan) -> float:

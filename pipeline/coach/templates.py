@@ -23,6 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.coach.features import compute_features
+from pipeline.coach.hysteresis import SegmenterConfig
+from pipeline.coach.segmentation import largest_turn
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
 from pipeline.io.json_sequence import sequence_to_dict
@@ -42,6 +45,14 @@ FOLDER = "templates"
 
 class TemplateError(KinefitError, ValueError):
     """A bad template request (unknown folder, bad name, missing template)."""
+
+
+class DuplicateTemplate(TemplateError):
+    """The rep is already a template of the exercise (``template``)."""
+
+    def __init__(self, message: str, template: Template) -> None:
+        super().__init__(message)
+        self.template = template
 
 
 @dataclass(frozen=True)
@@ -104,6 +115,34 @@ def check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     return seq
 
 
+MIN_SECONDS = SegmenterConfig.min_seconds  # the shortest rep the coach counts
+MIN_TURN = 0.1  # radians (≈ 6°): the smallest deviation a cue names (cues.MIN_DEVIATION)
+
+
+def check_reference(seq: SkeletonSequence, source: str) -> SkeletonSequence:
+    """``seq`` if it can be a new reference: a template (:func:`check_movement`) as long as
+    the shortest rep the coach counts, whose body moves. A take of three frames or of a
+    person standing still was enrolled, and then matched anything as still at 99: its
+    movement axis scaled a sensor's jitter into reps. Of UI-PRMD's 1000 reps the one that
+    moves least (an incorrect shoulder extension) turns 0.24 rad, the simulator's 0.81;
+    KIMORE's sample, where its people rest, 0.02-0.06 over 20 frames. Checked when a
+    template is added, not when read: a library enrolled before keeps working."""
+    check_movement(seq, source)
+    if seq.n_frames < MIN_SECONDS * seq.fps:
+        raise TemplateError(
+            f"{source}: {seq.n_frames} frames ({seq.n_frames / seq.fps:.2f} s) is too short"
+            f" for a rep; a reference lasts at least {MIN_SECONDS:g} s"
+        )
+    body = seq.to_kinefit15()
+    turn = largest_turn(compute_features(body.positions, body.confidence).values)
+    if turn < MIN_TURN:
+        raise TemplateError(
+            f"{source}: the body hardly moves (no part of it turns more than"
+            f" {np.degrees(turn):.0f}°); a reference is one rep of the movement"
+        )
+    return seq
+
+
 class TemplateLibrary:
     """A folder of templates (see the module docstring)."""
 
@@ -161,6 +200,23 @@ class TemplateLibrary:
             self._sequences[template.id] = check_movement(read_sequence(path), str(path))
         return self._sequences[template.id]
 
+    def same_as(self, seq: SkeletonSequence, exercise: str) -> Template | None:
+        """The template of ``exercise`` that holds exactly ``seq``'s frames, if any: the
+        same file enrolled twice counted twice in every vote, and its zero distance to
+        itself halved the spread λ is calibrated from. A template unreadable on disk is
+        no match (the coach skips it too)."""
+        body = seq.to_kinefit15()
+        for template in self.templates(exercise):
+            if template.n_frames != seq.n_frames or template.fps != seq.fps:
+                continue
+            try:
+                stored = self.sequence(template)
+            except (KinefitError, OSError, ValueError):
+                continue
+            if np.array_equal(stored.positions, body.positions, equal_nan=True):
+                return template
+        return None
+
     # ---- writing -------------------------------------------------------------------
     def _write_index(self) -> None:
         data = {"version": 1, "next": self._next, "templates": [asdict(t) for t in self._templates]}
@@ -183,8 +239,14 @@ class TemplateLibrary:
         if error is not None:
             check_name("error", error)
             correct = False
-        check_movement(seq, source or "template")
+        check_reference(seq, source or "template")
         self.refresh()
+        same = self.same_as(seq, exercise)
+        if same is not None:
+            origin = f" (from {same.source})" if same.source not in ("", source) else ""
+            raise DuplicateTemplate(
+                f"{source or 'template'}: already enrolled as {same.id}{origin}", same
+            )
         used = {t.id for t in self._templates}
         number, stem = max(self._next, len(self._templates)), _slug(exercise)
         while f"{stem}-{number:04d}" in used:

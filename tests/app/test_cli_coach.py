@@ -113,3 +113,40 @@ def test_enroll_adds_all_files_or_none(tmp_path, capsys):
     after = json.loads((lib / "index.json").read_text())
     assert after["templates"] == json.loads(index)["templates"]  # (ids used stay used)
     assert len(list((lib / "templates").iterdir())) == len(json.loads(index)["templates"])
+
+
+def test_enrolling_a_file_again_adds_nothing_and_says_so(tmp_path, capsys):
+    """It stored the file's reps twice: each counted twice in every vote, and its zero
+    distance to itself halved the spread the exercise's λ is calibrated from."""
+    lib = str(tmp_path / "lib")
+    good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
+    other = _sim(tmp_path, "other", exercise="deep_squat", seed=2)
+    assert main(["enroll", good, "--exercise", "deep_squat", "--templates", lib]) == 0
+    capsys.readouterr()
+    assert main(["enroll", good, other, "--exercise", "deep_squat", "--templates", lib]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("enrolled 3 references of deep_squat")
+    assert captured.out.rstrip().endswith("(3 already there)")
+    assert captured.err.count("already enrolled as deep_squat-000") == 3
+    assert len(json.loads((tmp_path / "lib" / "index.json").read_text())["templates"]) == 6
+
+
+def test_score_says_when_a_file_holds_nothing_to_score(tmp_path, capsys):
+    """An all-NaN file printed no reps and exit 0, as a file without a rep in it; three
+    frames taken whole scored as a good rep."""
+    lib = str(tmp_path / "lib")
+    good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
+    assert main(["enroll", good, "--exercise", "deep_squat", "--templates", lib]) == 0
+    seq = json.loads((tmp_path / "good.json").read_text())
+    blank = {**seq, "frames": [[None] * len(frame) for frame in seq["frames"]]}
+    (tmp_path / "blank.json").write_text(json.dumps(blank))
+    short = {**seq, "frames": seq["frames"][100:103], "confidence": seq["confidence"][100:103]}
+    (tmp_path / "short.json").write_text(json.dumps(short))
+    capsys.readouterr()
+    args = [str(tmp_path / "blank.json"), good, "--templates", lib, "--json"]
+    assert main(["score", *args]) == 1
+    captured = capsys.readouterr()
+    assert [json.loads(line)["file"] for line in captured.out.splitlines()] == [good]
+    assert "blank.json: no joint is seen in any frame" in captured.err
+    assert main(["score", str(tmp_path / "short.json"), "--whole", *args[2:]]) == 1
+    assert "short.json: 3 frames (0.10 s) is shorter than any rep" in capsys.readouterr().err

@@ -85,7 +85,8 @@ def test_fuse_a_video_as_the_live_worker_would(templates, tmp_path, capsys):
     assert seq.layout == "kinefit15" and seq.fps == 15.0
     assert facing(np.nan_to_num(seq.positions[-1]))[2] < -0.5
     assert seq.positions[-1, 3, 0] < seq.positions[-1, 6, 0]  # the left shoulder at −X
-    assert main(["score", str(out), "--templates", templates, "--whole", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["file"] == str(out)
+    # 8 frames are shorter than a rep: cut, not taken whole (which is an error then)
+    assert main(["score", str(out), "--templates", templates, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"file": str(out), "reps": []}
     assert main(["fuse", str(video), str(out), "--sources", "kinect"]) == 1
     assert "no sensor skeleton" in capsys.readouterr().err

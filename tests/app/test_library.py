@@ -7,6 +7,7 @@ import pytest
 
 from app.library import GuardedLibrary
 from pipeline.coach.coach import Coach
+from pipeline.coach.reps import split_reps
 from pipeline.coach.templates import TemplateError
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -16,10 +17,10 @@ from pipeline.sim.session import SimulatedSession
 @pytest.fixture
 def library(tmp_path):
     library = GuardedLibrary(tmp_path / "templates", create=True)
-    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=2, seed=2))
+    session = SimulatedSession(SessionSpec(exercise="deep_squat", reps=3, seed=2))
     seq = SkeletonSequence(30.0, "kinefit15", session.truth)
-    for start in (60, 200, 340):
-        library.add(seq.slice(start, start + 90), "deep_squat", group=f"p{start}")
+    for start, end in split_reps(seq):  # three reps: a still tail is no template
+        library.add(seq.slice(start, end + 1), "deep_squat", group=f"p{start}")
     return library
 
 

@@ -195,8 +195,9 @@ def test_kinefit_info_and_fuse_read_a_recording_and_score_reads_the_skeleton(
     assert 1.85 < np.nanmedian(shoulders[..., 2]) < 2.3
     width = np.linalg.norm(shoulders[:, 0] - shoulders[:, 1], axis=-1)
     assert 0.25 < np.median(width) < 0.5  # life-sized: a body's width apart
-    assert main(["score", str(out), "--templates", templates, "--json", "--whole"]) == 0
-    assert json.loads(capsys.readouterr().out)["file"] == str(out)
+    # 12 frames are shorter than a rep: cut, not taken whole (which is an error then)
+    assert main(["score", str(out), "--templates", templates, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"file": str(out), "reps": []}
     assert main(["fuse", str(path), str(out), "--sources", "kinect"]) == 1
     assert "no sensor skeleton" in capsys.readouterr().err
 

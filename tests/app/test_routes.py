@@ -143,11 +143,43 @@ def test_score_gives_the_cli_rep_json(client):
         assert {"start_frame", "end_frame", "template", "distance", "standard", "cues"} <= set(rep)
 
 
+def test_a_rep_already_enrolled_is_a_conflict_and_a_still_take_no_template(client):
+    """The same take saved twice (two pages, a script) counted twice in every score; a
+    take of three frames or of someone standing still matched any still take at 99."""
+    body = {"exercise": "twice", "sequence": sequence_to_dict(_squats(1).slice(60, 150))}
+    first = client.post("/api/templates", json=body)
+    assert first.status_code == 201
+    again = client.post("/api/templates", json={**body, "correct": False})
+    assert again.status_code == 409
+    assert again.json()["detail"] == f"api: already enrolled as {first.json()['id']}"
+    short = {"exercise": "twice", "sequence": sequence_to_dict(_squats(1).slice(60, 63))}
+    response = client.post("/api/templates", json=short)
+    assert response.status_code == 422 and "is too short for a rep" in response.json()["detail"]
+    still = np.repeat(_squats(1).positions[:1], 60, axis=0)
+    body = {
+        "exercise": "twice",
+        "sequence": sequence_to_dict(SkeletonSequence(30.0, "kinefit15", still)),
+    }
+    response = client.post("/api/templates", json=body)
+    assert response.status_code == 422 and "the body hardly moves" in response.json()["detail"]
+    assert [t["id"] for t in client.get("/api/templates?exercise=twice").json()] == [
+        first.json()["id"]
+    ]
+    client.delete(f"/api/templates/{first.json()['id']}")
+
+
 def test_score_rejects_what_it_cannot_read(client):
     assert client.post("/api/score", content=b"").status_code == 422
     bad = client.post("/api/score", content=b'{"fps": 30, "frames": [[1, 2]]}')
     assert bad.status_code == 422 and "cannot read" in bad.json()["detail"]
     assert "body" in bad.json()["detail"]  # names the input, not a temporary path
+    short = json.dumps(sequence_to_dict(_squats(1).slice(60, 63)))
+    whole = client.post("/api/score", params={"whole": True}, content=short)
+    assert whole.status_code == 422  # 3 frames of a squat taken whole scored 92
+    assert whole.json()["detail"] == (
+        "body: 3 frames (0.10 s) is shorter than any rep the coach counts (0.6 s), and"
+        " taken whole the file is one rep"
+    )
 
 
 def test_sessions_and_export(client):

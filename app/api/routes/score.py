@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import threading
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, HTTPException, Request
 from fastapi.concurrency import run_in_threadpool
 
 from app.api.deps import CoachDep, SettingsDep
 from app.api.uploads import read_upload, request_file
 from app.schemas import ScoreResult
 from pipeline.coach.coach import Coach
-from pipeline.coach.reps import score_file
+from pipeline.coach.reps import NotScorable, check_scorable, score_file
 from pipeline.sequence import SkeletonSequence
 
 router = APIRouter(prefix="/api", tags=["score"])
@@ -42,6 +42,10 @@ async def score(
     name, data = await request_file(request)
     limits = {"max_bytes": settings.max_upload_bytes, "max_frames": settings.max_frames}
     seq = await run_in_threadpool(read_upload, name, data, **limits)
+    try:
+        check_scorable(seq, whole=whole)
+    except NotScorable as exc:
+        raise HTTPException(422, f"{name}: {exc}") from None
     results = await run_in_threadpool(_score, request.app.state.coach_lock, coach, seq, whole)
     return ScoreResult(file=name, reps=[r.to_json() for r in results])
 

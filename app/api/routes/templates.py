@@ -3,8 +3,9 @@ and record a take from the live source. The template library folder is the truth
 store's index is re-synced after every change, and the worker's coach re-reads the folder
 when it changes (no restart).
 
-A request either adds everything it asks for or nothing: names and every rep's length are
-checked before the first write, and a write that still fails takes back the ones before it.
+A request either adds everything it asks for or nothing: names and every rep (its length,
+that the body moves) are checked before the first write, and a write that still fails (a
+rep already enrolled: 409) takes back the ones before it.
 The library refuses names that could be paths or markup (templates.NAME), and template
 files are named by id, never by the name as given."""
 
@@ -26,9 +27,10 @@ from app.store import Store
 from pipeline.coach.reps import split_reps
 from pipeline.coach.templates import (
     NAME_RULE,
+    DuplicateTemplate,
     TemplateError,
-    check_movement,
     check_name,
+    check_reference,
     group_of,
 )
 from pipeline.errors import SequenceFormatError
@@ -53,8 +55,10 @@ def _synced(store: Store, library: GuardedLibrary) -> Store:
 
 
 def _refuse(exc: TemplateError, library: GuardedLibrary) -> HTTPException:
-    """409 while the index is corrupt (the library refuses writes), else 422."""
-    return HTTPException(409 if library.index_problem else 422, str(exc))
+    """409 while the index is corrupt (the library refuses writes) or for a rep already
+    enrolled, else 422."""
+    conflict = library.index_problem or isinstance(exc, DuplicateTemplate)
+    return HTTPException(409 if conflict else 422, str(exc))
 
 
 def _check(body: TemplateCreate) -> None:
@@ -88,7 +92,7 @@ def _add_all(
     for seq, source in takes:
         check_sequence(source, seq, max_frames)
         try:
-            check_movement(seq, source)
+            check_reference(seq, source)
         except TemplateError as exc:
             raise HTTPException(422, str(exc)) from None
     added = []

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.coach.templates import TemplateError, TemplateLibrary, check_name
+from pipeline.coach.templates import DuplicateTemplate, TemplateError, TemplateLibrary, check_name
 from pipeline.sequence import SkeletonSequence
 
 
@@ -107,3 +107,40 @@ def test_a_persons_name_may_be_in_any_script_but_never_a_path_or_markup():
             check_name("person", bad)
     with pytest.raises(TemplateError, match="exercise name"):
         check_name("exercise", "squat\n")  # a trailing newline passed the old match
+
+
+def test_a_reference_lasts_a_rep_and_the_body_moves(tmp_path):
+    """Three frames, or a person standing still, were enrolled and then matched any still
+    take at 99. Both are refused when added, naming the take; a library holding such a
+    template from before still reads."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    moving = _seq(40)
+    with pytest.raises(TemplateError, match=r"take:0-2: 3 frames \(0\.10 s\) is too short"):
+        lib.add(moving.slice(0, 3), "deep_squat", source="take:0-2")
+    rng = np.random.default_rng(0)
+    standing = np.repeat(moving.positions[:1], 90, axis=0)
+    jitter = SkeletonSequence(30.0, "kinefit15", standing + rng.normal(0, 0.003, standing.shape))
+    with pytest.raises(TemplateError, match=r"still: the body hardly moves \(no part of it turns"):
+        lib.add(jitter, "deep_squat", source="still")
+    assert lib.templates() == []
+    old = lib.add(moving, "deep_squat")
+    (tmp_path / "lib" / "templates" / f"{old.id}.json").write_text(
+        json.dumps({"fps": 30.0, "layout": "kinefit15", "frames": standing[:3].tolist()})
+    )  # as an older Kinefit stored it
+    assert TemplateLibrary(tmp_path / "lib").sequence(old).n_frames == 3
+
+
+def test_the_same_rep_is_not_enrolled_twice(tmp_path):
+    """The same file enrolled twice counted twice in every vote and halved the spread λ is
+    calibrated from. The library names the template that holds it; another exercise's
+    template of the same frames, or a rep that differs in one joint, is no duplicate."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    first = lib.add(_seq(), "deep_squat", source="a.json")
+    with pytest.raises(DuplicateTemplate, match=r"b\.json: already enrolled as deep_squat-0000"):
+        lib.add(_seq(), "deep_squat", correct=False, source="b.json")
+    assert TemplateLibrary(tmp_path / "lib").same_as(_seq(), "deep_squat") == first
+    assert lib.add(_seq(), "lunge").exercise == "lunge"
+    nudged = _seq().positions.copy()
+    nudged[5, 3] += 0.001
+    lib.add(SkeletonSequence(30.0, "kinefit15", nudged), "deep_squat")
+    assert len(lib.templates("deep_squat")) == 2
