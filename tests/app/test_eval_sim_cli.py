@@ -39,8 +39,9 @@ def test_quick_report_structure(tmp_path, capsys):
     uiprmd = tmp_path / "uiprmd.json"
     uiprmd.write_text(json.dumps(UIPRMD))
     report = tmp_path / "report"
-    # two of the five exercises: the report's structure is the same, at 40 % of the time
-    args = ["eval", "sim", "--quick", "--exercises", "deep_squat,lateral_raise", "--json"]
+    # one of the five exercises: the report's structure is the same, at a fifth of the time
+    # (two took ~140 s of CPU in the suite, one ~70)
+    args = ["eval", "sim", "--quick", "--exercises", "deep_squat", "--json"]
     args += ["--report", str(report)]
     assert main([*args, "--uiprmd-json", str(uiprmd)]) == 0
     result = json.loads(capsys.readouterr().out)
@@ -51,7 +52,7 @@ def test_quick_report_structure(tmp_path, capsys):
         keys = {c["key"] for c in table["columns"]}
         assert all(keys <= set(row) for row in table["rows"]), table["title"]
     exercises = [r["exercise"] for r in result["tables"]["recognition_by_exercise"]["rows"]]
-    assert exercises == ["deep_squat", "lateral_raise", "mean"]
+    assert exercises == ["deep_squat", "mean"]
     for row in result["tables"]["recognition_by_exercise"]["rows"]:
         for source in ("kinect", "lift", "paper", "kinefit"):
             assert row[source] is None or 0.0 <= row[source] <= 1.0

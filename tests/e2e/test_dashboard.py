@@ -508,6 +508,7 @@ def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
     assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 
+@pytest.mark.without_avatar
 def test_a_source_with_a_camera_shows_its_picture_and_the_simulator_none(server, page, tmp_path):
     """The astronaut photo as a video: its picture in the avatar's corner, mirrored, until
     hidden; the simulator has no camera, so no picture."""
@@ -696,6 +697,7 @@ def test_a_switch_to_a_source_that_sends_nothing_clears_the_old_sources_rep(serv
         httpx.post(f"{server}/api/source", json={"kind": "sim"}).raise_for_status()
 
 
+@pytest.mark.without_avatar
 def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
     """The simulated person put 1.5 m from the camera with the source picker: a press's
     raised hands, the head and the feet leave the images, the worker's advice shows over
