@@ -11,6 +11,12 @@ from app.store import SQLITE_INT_MAX
 from pipeline.coach.templates import NAME_RULE
 
 
+def plain_message(error: dict) -> str:
+    """A pydantic error's message as a person reads it: a validator's own words without
+    pydantic's "Value error, " in front."""
+    return str(error.get("msg")).removeprefix("Value error, ")
+
+
 class Health(BaseModel):
     """Up, and how well: the live pipeline's state and what the server had to leave out."""
 

@@ -25,6 +25,7 @@ from app.api.routes import health, live, report, score, sessions, source, templa
 from app.defaults import enroll_defaults
 from app.hub import Hub
 from app.library import GuardedLibrary
+from app.schemas import plain_message
 from app.security import Guard
 from app.settings import Settings
 from app.sources import SourceSpec
@@ -127,13 +128,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         """422 with one readable message besides pydantic's details."""
-        parts = []
+        parts, errors = [], []
         for error in exc.errors():
             where = ".".join(str(p) for p in error.get("loc", ()) if p != "body")
-            said = str(error.get("msg")).removeprefix("Value error, ")  # a validator's words
+            said = plain_message(error)
             parts.append(f"{where}: {said}" if where else said)
+            errors.append({**error, "msg": said})
         return JSONResponse(
-            {"detail": "; ".join(parts), "errors": jsonable(exc.errors())}, status_code=422
+            {"detail": "; ".join(parts), "errors": jsonable(errors)}, status_code=422
         )
 
     @app.get("/docs", include_in_schema=False)

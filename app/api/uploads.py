@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from fastapi import HTTPException, Request
+from starlette.datastructures import FormData
 
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
@@ -60,10 +61,19 @@ def label(name: str | None) -> str:
     return clean[:NAME_CHARS] if clean not in ("", ".", "..") else "upload"
 
 
+def one_file(form: FormData, field: str = "file") -> None:
+    """A form with ``field`` given twice is refused: only the last was read, the others
+    dropped without a word."""
+    given = len(form.getlist(field))
+    if given > 1:
+        raise HTTPException(422, f"the form gives {field!r} {given} times: send one file")
+
+
 async def request_file(request: Request, field: str = "file") -> tuple[str, bytes]:
     """(label, bytes) of a multipart upload's ``field``, or of the raw request body."""
     if request.headers.get("content-type", "").startswith("multipart/form-data"):
         form = await request.form()
+        one_file(form, field)
         upload = form.get(field)
         if upload is None or isinstance(upload, str):
             raise HTTPException(422, f"the form needs a file field {field!r}")

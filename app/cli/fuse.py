@@ -145,6 +145,16 @@ def run(args: argparse.Namespace) -> int:
     if Path(args.input).suffix.lower() in RECORDING_SUFFIXES or is_video(args.input):
         return _fuse_camera_file(args)
     seq, fmt = read_sequence_and_format(args.input)
+    if args.pose_model:  # it was ignored without a word
+        kind = (
+            "a simulator recording holds its keypoints"
+            if fmt == "recording"
+            else ("a skeleton file holds no images")
+        )
+        raise KinefitError(
+            f"{args.input}: --pose-model runs on colour images (a RealSense recording or a"
+            f" video), and {kind}"
+        )
     recording = read_recording(args.input) if fmt == "recording" else None
     if args.calibrate:
         from pipeline.fusion_calibration import calibrate_coefficients

@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import ValidationError
 
+    from app.schemas import plain_message
     from app.server import create_app, initial_source
     from app.settings import Settings
     from app.sources import check_playable
@@ -77,9 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
             load_topdown(settings.pose_model)  # a bad model file fails here too
     except ValidationError as exc:
-        raise KinefitError(
-            "; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())
-        ) from None
+        raise KinefitError("; ".join(plain_message(e) for e in exc.errors())) from None
     config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port)
     server = uvicorn.Server(config)
     print(f"kinefit: dashboard at http://{settings.host}:{settings.port}/ (API docs at /docs)")

@@ -66,6 +66,16 @@ def test_bad_requests(tmp_path, capsys):
     assert main(["fuse", str(rec), str(tmp_path / "o.json"), "--sources", "kinect"]) == 0
     assert main(["fuse", str(rec)]) == 1
     assert "OUT is required" in capsys.readouterr().err
+    model = tmp_path / "model.toml"  # never read: it was ignored without a word for these
+    seq = tmp_path / "s.json"
+    main(["convert", str(rec), str(seq)])
+    for given, kind in ((rec, "a simulator recording holds its keypoints"),
+                        (seq, "a skeleton file holds no images")):  # fmt: skip
+        assert main(["fuse", str(given), str(tmp_path / "o.json"), "--pose-model", str(model)]) == 1
+        assert (
+            f"--pose-model runs on colour images (a RealSense recording or a video), and {kind}"
+            in capsys.readouterr().err
+        )
 
 
 def test_fuse_a_video_as_the_live_worker_would(templates, tmp_path, capsys):

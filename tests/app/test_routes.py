@@ -168,6 +168,19 @@ def test_a_rep_already_enrolled_is_a_conflict_and_a_still_take_no_template(clien
     client.delete(f"/api/templates/{first.json()['id']}")
 
 
+def test_a_form_with_two_files_is_refused_not_cut_to_the_last(client):
+    data = json.dumps(sequence_to_dict(_squats(1)))
+    two = [
+        ("file", ("a.json", data, "application/json")),
+        ("file", ("b.json", data, "application/json")),
+    ]
+    for url, form in (("/api/score", {}), ("/api/templates/upload", {"exercise": "two_files"})):
+        response = client.post(url, files=two, data=form)
+        assert response.status_code == 422, url
+        assert response.json()["detail"] == "the form gives 'file' 2 times: send one file"
+    assert client.get("/api/templates", params={"exercise": "two_files"}).json() == []
+
+
 def test_score_rejects_what_it_cannot_read(client):
     assert client.post("/api/score", content=b"").status_code == 422
     bad = client.post("/api/score", content=b'{"fps": 30, "frames": [[1, 2]]}')

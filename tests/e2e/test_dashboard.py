@@ -328,6 +328,7 @@ def _a_file_that_cannot_be_played_leaves_the_source_running(server) -> None:
     assert (
         missing.json()["detail"] == "/no/such.npz: no such file"
     )  # not pydantic's "Value error, …"
+    assert [e["msg"] for e in missing.json()["errors"]] == ["/no/such.npz: no such file"]
 
 
 @pytest.mark.without_avatar

@@ -14,12 +14,19 @@ from __future__ import annotations
 import contextlib
 from dataclasses import asdict
 
-from fastapi import APIRouter, Form, HTTPException, UploadFile
+from fastapi import APIRouter, Form, HTTPException, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from app.angles import angle_name, joint_angles, main_angle
 from app.api.deps import LibraryDep, LiveDep, SettingsDep, StoreDep
-from app.api.uploads import MAX_JSON_DEPTH, check_sequence, json_depth, label, read_upload
+from app.api.uploads import (
+    MAX_JSON_DEPTH,
+    check_sequence,
+    json_depth,
+    label,
+    one_file,
+    read_upload,
+)
 from app.library import GuardedLibrary
 from app.recorder import RecordingError
 from app.schemas import RecordCommand, RecordState, TemplateCreate, TemplatePublic
@@ -159,6 +166,7 @@ def create_template(
 
 @router.post("/upload", status_code=201)
 async def upload_template(
+    request: Request,
     file: UploadFile,
     store: StoreDep,
     library: LibraryDep,
@@ -170,6 +178,7 @@ async def upload_template(
     person: str | None = Form(None, description="who did the move (see TemplateCreate)"),
 ) -> list[TemplatePublic]:
     """A skeleton file (any format Kinefit reads) as one template, or one per rep."""
+    one_file(await request.form())  # parsed once: FastAPI read this form already
     name = label(file.filename)
     body = TemplateCreate(
         exercise=exercise, correct=correct, error=error or None, person=person or None
