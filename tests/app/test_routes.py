@@ -1,6 +1,7 @@
 """The REST API with httpx (no worker, no viser): templates, score, sessions, errors."""
 
 import json
+from datetime import UTC, datetime
 
 import numpy as np
 import pytest
@@ -210,6 +211,8 @@ def test_sessions_and_export(client):
     csv = client.get(f"/api/sessions/{session}/export", params={"format": "csv"})
     assert csv.headers["content-type"].startswith("text/csv")
     assert csv.text.splitlines()[0].startswith("number,at,exercise,score")
+    at = datetime.fromisoformat(csv.text.splitlines()[1].split(",")[1])  # a spreadsheet's time
+    assert at.tzinfo == UTC and abs(at.timestamp() - detail["reps"][0]["at"]) < 1
     assert client.get(f"/api/sessions/{session}/export").json()["id"] == session
     assert client.get("/api/sessions/99999").status_code == 404
     for beyond_sqlite in (

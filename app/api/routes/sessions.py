@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+from datetime import UTC, datetime
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query
@@ -61,6 +62,12 @@ def get_session(session_id: SessionId, store: StoreDep) -> SessionDetail:
     return _detail(store, session_id)
 
 
+def _spreadsheet_time(at: float) -> str:
+    """A rep's time (Unix seconds, as the JSON keeps it) as ISO 8601 in UTC, which a
+    spreadsheet reads as a date and time; 1797427551.48 read as a number."""
+    return datetime.fromtimestamp(at, UTC).isoformat(timespec="seconds")
+
+
 @router.get("/{session_id}/export")
 def export_session(
     session_id: SessionId, store: StoreDep, format: Literal["json", "csv"] = "json"
@@ -77,5 +84,6 @@ def export_session(
     for rep in detail.reps:
         row = rep.model_dump()
         row["cues"], row["unseen"] = " | ".join(rep.cues), " | ".join(rep.unseen)
+        row["at"] = _spreadsheet_time(rep.at)
         writer.writerow([row[f] for f in CSV_FIELDS])
     return Response(out.getvalue(), media_type="text/csv", headers=headers)
