@@ -146,11 +146,9 @@ def run(args: argparse.Namespace) -> int:
         return _fuse_camera_file(args)
     seq, fmt = read_sequence_and_format(args.input)
     if args.pose_model:  # it was ignored without a word
-        kind = (
-            "a simulator recording holds its keypoints"
-            if fmt == "recording"
-            else ("a skeleton file holds no images")
-        )
+        kind = "a skeleton file holds no images"
+        if fmt == "recording":
+            kind = "a simulator recording holds its keypoints"
         raise KinefitError(
             f"{args.input}: --pose-model runs on colour images (a RealSense recording or a"
             f" video), and {kind}"

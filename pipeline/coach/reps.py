@@ -22,7 +22,7 @@ from pipeline.coach.live import LiveCoach
 from pipeline.coach.regrid import COACH_FPS, on_grid
 from pipeline.coach.rest_search import split_by_rest
 from pipeline.coach.segmentation import segment
-from pipeline.coach.templates import Template
+from pipeline.coach.templates import MIN_SECONDS, Template, seen_frames
 from pipeline.coach.travel import floor_places, walked
 from pipeline.errors import KinefitError
 from pipeline.sequence import SkeletonSequence
@@ -139,15 +139,13 @@ class NotScorable(KinefitError, ValueError):
 
 def check_scorable(seq: SkeletonSequence, *, whole: bool = False) -> SkeletonSequence:
     """``seq`` if :func:`score_file` can score it, else :class:`NotScorable` saying why."""
-    body = seq.to_kinefit15()
-    if not (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any():
+    if not seen_frames(seq).any():
         raise NotScorable("no joint is seen in any frame")
-    shortest = SegmenterConfig.min_seconds
-    if whole and seq.n_frames < shortest * seq.fps:
+    if whole and seq.n_frames < MIN_SECONDS * seq.fps:
         raise NotScorable(
             f"{seq.n_frames} frame{'s' if seq.n_frames != 1 else ''}"
             f" ({seq.n_frames / seq.fps:.2f} s) is shorter than any rep the coach counts"
-            f" ({shortest:g} s), and taken whole the file is one rep"
+            f" ({MIN_SECONDS:g} s), and taken whole the file is one rep"
         )
     return seq
 

@@ -109,10 +109,15 @@ def check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     (checked when a template is added and read; the API checks a batch before adding)."""
     if seq.n_frames < 2:
         raise TemplateError(f"{source}: a template needs at least 2 frames")
-    body = seq.to_kinefit15()
-    if (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1).sum() < 2:
+    if seen_frames(seq).sum() < 2:
         raise TemplateError(f"{source}: no joint is seen in 2 frames or more")
     return seq
+
+
+def seen_frames(seq: SkeletonSequence) -> np.ndarray:
+    """(T,) the frames in which some joint is seen (present, confidence above 0)."""
+    body = seq.to_kinefit15()
+    return (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1)
 
 
 MIN_SECONDS = SegmenterConfig.min_seconds  # the shortest rep the coach counts
@@ -122,8 +127,8 @@ MIN_TURN = 0.1  # radians (≈ 6°): the smallest deviation a cue names (cues.MI
 def check_reference(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     """``seq`` if it can be a new reference: a template (:func:`check_movement`) as long as
     the shortest rep the coach counts, whose body moves. A take of three frames or of a
-    person standing still was enrolled, and then matched anything as still at 99: its
-    movement axis scaled a sensor's jitter into reps. Of UI-PRMD's 1000 reps the one that
+    person standing still was enrolled, and a still take scored against it matched it at
+    99. Of UI-PRMD's 1000 reps the one that
     moves least (an incorrect shoulder extension) turns 0.24 rad, the simulator's 0.81;
     KIMORE's sample, where its people rest, 0.02-0.06 over 20 frames. Checked when a
     template is added, not when read: a library enrolled before keeps working."""
@@ -202,8 +207,8 @@ class TemplateLibrary:
 
     def same_as(self, seq: SkeletonSequence, exercise: str) -> Template | None:
         """The template of ``exercise`` that holds exactly ``seq``'s frames, if any: the
-        same file enrolled twice counted twice in every vote, and its zero distance to
-        itself halved the spread λ is calibrated from. A template unreadable on disk is
+        same file enrolled twice took two of the five nearest templates' votes and weighed
+        twice in the form model's statistics. A template unreadable on disk is
         no match (the coach skips it too)."""
         body = seq.to_kinefit15()
         for template in self.templates(exercise):

@@ -116,8 +116,8 @@ def test_enroll_adds_all_files_or_none(tmp_path, capsys):
 
 
 def test_enrolling_a_file_again_adds_nothing_and_says_so(tmp_path, capsys):
-    """It stored the file's reps twice: each counted twice in every vote, and its zero
-    distance to itself halved the spread the exercise's λ is calibrated from."""
+    """It stored the file's reps twice: each took two of the five nearest templates'
+    votes and weighed twice in the form model's statistics."""
     lib = str(tmp_path / "lib")
     good = _sim(tmp_path, "good", exercise="deep_squat", seed=1)
     other = _sim(tmp_path, "other", exercise="deep_squat", seed=2)

@@ -11,7 +11,7 @@ from app.api.deps import CoachDep, SettingsDep
 from app.api.uploads import read_upload, request_file
 from app.schemas import ScoreResult
 from pipeline.coach.coach import Coach
-from pipeline.coach.reps import NotScorable, check_scorable, score_file
+from pipeline.coach.reps import NotScorable, score_file
 from pipeline.sequence import SkeletonSequence
 
 router = APIRouter(prefix="/api", tags=["score"])
@@ -43,10 +43,9 @@ async def score(
     limits = {"max_bytes": settings.max_upload_bytes, "max_frames": settings.max_frames}
     seq = await run_in_threadpool(read_upload, name, data, **limits)
     try:
-        check_scorable(seq, whole=whole)
+        results = await run_in_threadpool(_score, request.app.state.coach_lock, coach, seq, whole)
     except NotScorable as exc:
         raise HTTPException(422, f"{name}: {exc}") from None
-    results = await run_in_threadpool(_score, request.app.state.coach_lock, coach, seq, whole)
     return ScoreResult(file=name, reps=[r.to_json() for r in results])
 
 

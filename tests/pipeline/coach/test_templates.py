@@ -131,8 +131,8 @@ def test_a_reference_lasts_a_rep_and_the_body_moves(tmp_path):
 
 
 def test_the_same_rep_is_not_enrolled_twice(tmp_path):
-    """The same file enrolled twice counted twice in every vote and halved the spread λ is
-    calibrated from. The library names the template that holds it; another exercise's
+    """The same file enrolled twice took two of the five nearest templates' votes. The
+    library names the template that holds it; another exercise's
     template of the same frames, or a rep that differs in one joint, is no duplicate."""
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     first = lib.add(_seq(), "deep_squat", source="a.json")
