@@ -132,7 +132,7 @@ async function saveTake() {
   // identical template, counted twice in every score; once it is deleted, it may be again
   const key = JSON.stringify(body), earlier = savedTakes.get(key);
   if (earlier && listedIds.has(earlier)) {
-    $("save-error").textContent = `already saved as ${earlier}: trim it otherwise or change its details to save another`;
+    $("save-error").textContent = `already saved as ${earlier}: trim it otherwise to save another`;
     return;
   }
   $("save-take").disabled = true; // a double click while the first is on its way
@@ -169,6 +169,8 @@ async function scoreFile(event) {
   event.preventDefault();
   $("score-error").textContent = "";
   const body = $("scored").querySelector("tbody");
+  body.replaceChildren(); // the last file's reps are not this file's: gone, whatever comes
+  $("scored").classList.add("hidden");
   try {
     const whole = $("score-whole").value === "true";
     const result = await api(`/api/score?whole=${whole}`, { method: "POST", body: new FormData($("score")) });

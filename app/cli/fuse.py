@@ -150,8 +150,7 @@ def run(args: argparse.Namespace) -> int:
         if fmt == "recording":
             kind = "a simulator recording holds its keypoints"
         raise KinefitError(
-            f"{args.input}: --pose-model runs on colour images (a RealSense recording or a"
-            f" video), and {kind}"
+            f"{args.input}: --pose-model runs on a RealSense recording's colour images, and {kind}"
         )
     recording = read_recording(args.input) if fmt == "recording" else None
     if args.calibrate:

@@ -133,19 +133,26 @@ def _recut(
 
 class NotScorable(KinefitError, ValueError):
     """A sequence with nothing to score: no joint seen, or taken as one rep shorter than
-    any rep. Such a file gave no reps, or a 3-frame part of a squat taken whole scored 92,
-    as if it were a rep."""
+    any rep or seen for less. Such a file gave no reps, or a 3-frame part of a squat taken
+    whole scored 92, as if it were a rep."""
 
 
 def check_scorable(seq: SkeletonSequence, *, whole: bool = False) -> SkeletonSequence:
     """``seq`` if :func:`score_file` can score it, else :class:`NotScorable` saying why."""
-    if not seen_frames(seq).any():
+    seen = int(seen_frames(seq).sum())
+    if not seen:
         raise NotScorable("no joint is seen in any frame")
-    if whole and seq.n_frames < MIN_SECONDS * seq.fps:
+    shortest = MIN_SECONDS * seq.fps
+    if whole and seq.n_frames < shortest:
         raise NotScorable(
             f"{seq.n_frames} frame{'s' if seq.n_frames != 1 else ''}"
             f" ({seq.n_frames / seq.fps:.2f} s) is shorter than any rep the coach counts"
             f" ({MIN_SECONDS:g} s), and taken whole the file is one rep"
+        )
+    if whole and seen < shortest:  # 2 frames of 73 seen scored 53, "good rep"
+        raise NotScorable(
+            f"a body is seen in {seen} of its {seq.n_frames} frames"
+            f" ({seen / seq.fps:.2f} s), less than any rep the coach counts ({MIN_SECONDS:g} s)"
         )
     return seq
 

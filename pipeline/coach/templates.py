@@ -8,16 +8,22 @@ Layout of a library folder (created by the first enrolment)::
 
 Templates are stored in kinefit15 whatever their source, so any capture can be compared
 with any template. Writes are atomic (temporary file, then rename), so a crash never leaves
-a half-written template or index. Readers re-read the index when its modification time
+a half-written template or index, and one at a time across processes (an ``flock`` on
+``.lock``, the index re-read under it): six ``kinefit enroll`` run at once had each
+written the index as it had read it, and three of their templates were lost, one file
+overwritten by another's rep. Readers re-read the index when its modification time
 changes: adding or removing a template needs no restart of anything.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import re
 import tempfile
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -41,6 +47,7 @@ PERSON_RULE = (
 )
 INDEX = "index.json"
 FOLDER = "templates"
+LOCK = ".lock"  # held by a writer while it changes the folder
 
 
 class TemplateError(KinefitError, ValueError):
@@ -109,8 +116,12 @@ def check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     (checked when a template is added and read; the API checks a batch before adding)."""
     if seq.n_frames < 2:
         raise TemplateError(f"{source}: a template needs at least 2 frames")
-    if seen_frames(seq).sum() < 2:
-        raise TemplateError(f"{source}: no joint is seen in 2 frames or more")
+    seen = int(seen_frames(seq).sum())
+    if seen < 2:
+        raise TemplateError(
+            f"{source}: no joint is seen in {'any frame' if not seen else 'more than one frame'};"
+            " a template needs a body seen in 2 frames or more"
+        )
     return seq
 
 
@@ -160,8 +171,14 @@ class TemplateLibrary:
                 if not self.root.exists():
                     raise TemplateError(f"{self.root}: no such folder (no template library)")
                 raise TemplateError(f"{self.root}: not a template library (no {INDEX})")
-            (self.root / FOLDER).mkdir(parents=True, exist_ok=True)
-            _atomic_write(self.root / INDEX, json.dumps({"version": 1, "templates": []}))
+            try:
+                (self.root / FOLDER).mkdir(parents=True, exist_ok=True)
+                _atomic_write(self.root / INDEX, json.dumps({"version": 1, "templates": []}))
+            except OSError as exc:  # a file where a folder goes, a folder named index.json
+                where = exc.filename or self.root
+                raise TemplateError(
+                    f"{self.root}: cannot make a template library here ({where}: {exc.strerror})"
+                ) from None
         self._mtime: float | None = None
         self._templates: list[Template] = []
         self._next = 0  # the next template's number: a removed one's id is never reused
@@ -223,6 +240,18 @@ class TemplateLibrary:
         return None
 
     # ---- writing -------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """One writer at a time, with the index as the last writer left it."""
+        with open(self.root / LOCK, "a") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                self._mtime = None
+                self.refresh()
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
+
     def _write_index(self) -> None:
         data = {"version": 1, "next": self._next, "templates": [asdict(t) for t in self._templates]}
         _atomic_write(self.root / INDEX, json.dumps(data, indent=1))
@@ -245,12 +274,25 @@ class TemplateLibrary:
             check_name("error", error)
             correct = False
         check_reference(seq, source or "template")
-        self.refresh()
+        with self._writing():
+            return self._add(seq, exercise, correct, error, source, group)
+
+    def _add(
+        self,
+        seq: SkeletonSequence,
+        exercise: str,
+        correct: bool,
+        error: str | None,
+        source: str,
+        group: str,
+    ) -> Template:
         same = self.same_as(seq, exercise)
         if same is not None:
-            origin = f" (from {same.source})" if same.source not in ("", source) else ""
+            kind = "a reference" if same.correct else "an error example"
+            kind += f" ({same.error})" if same.error else ""
+            origin = f", from {same.source}" if same.source not in ("", source) else ""
             raise DuplicateTemplate(
-                f"{source or 'template'}: already enrolled as {same.id}{origin}", same
+                f"{source or 'template'}: already enrolled as {same.id}, {kind}{origin}", same
             )
         used = {t.id for t in self._templates}
         number, stem = max(self._next, len(self._templates)), _slug(exercise)
@@ -278,10 +320,10 @@ class TemplateLibrary:
         return template
 
     def remove(self, template_id: str) -> None:
-        self.refresh()
-        match = [t for t in self._templates if t.id == template_id]
-        if not match:
-            raise TemplateError(f"no template {template_id!r} in {self.root}")
-        self._templates = [t for t in self._templates if t.id != template_id]
-        self._write_index()
-        (self.root / FOLDER / f"{template_id}.json").unlink(missing_ok=True)
+        with self._writing():
+            match = [t for t in self._templates if t.id == template_id]
+            if not match:
+                raise TemplateError(f"no template {template_id!r} in {self.root}")
+            self._templates = [t for t in self._templates if t.id != template_id]
+            self._write_index()
+            (self.root / FOLDER / f"{template_id}.json").unlink(missing_ok=True)

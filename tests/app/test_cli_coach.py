@@ -128,6 +128,7 @@ def test_enrolling_a_file_again_adds_nothing_and_says_so(tmp_path, capsys):
     assert captured.out.startswith("enrolled 3 references of deep_squat")
     assert captured.out.rstrip().endswith("(3 already there)")
     assert captured.err.count("already enrolled as deep_squat-000") == 3
+    assert captured.err.count(", a reference; not enrolled again") == 3
     assert len(json.loads((tmp_path / "lib" / "index.json").read_text())["templates"]) == 6
 
 
@@ -150,3 +151,9 @@ def test_score_says_when_a_file_holds_nothing_to_score(tmp_path, capsys):
     assert "blank.json: no joint is seen in any frame" in captured.err
     assert main(["score", str(tmp_path / "short.json"), "--whole", *args[2:]]) == 1
     assert "short.json: 3 frames (0.10 s) is shorter than any rep" in capsys.readouterr().err
+    glimpse = {**blank, "frames": list(blank["frames"])}  # two frames of 456 seen: scored 53
+    glimpse["frames"][0], glimpse["frames"][36] = seq["frames"][0], seq["frames"][36]
+    (tmp_path / "glimpse.json").write_text(json.dumps(glimpse))
+    assert main(["score", str(tmp_path / "glimpse.json"), "--whole", *args[2:]]) == 1
+    err = capsys.readouterr().err
+    assert f"glimpse.json: a body is seen in 2 of its {len(seq['frames'])} frames (0.07 s)" in err

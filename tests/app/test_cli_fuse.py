@@ -73,7 +73,7 @@ def test_bad_requests(tmp_path, capsys):
                         (seq, "a skeleton file holds no images")):  # fmt: skip
         assert main(["fuse", str(given), str(tmp_path / "o.json"), "--pose-model", str(model)]) == 1
         assert (
-            f"--pose-model runs on colour images (a RealSense recording or a video), and {kind}"
+            f"--pose-model runs on a RealSense recording's colour images, and {kind}"
             in capsys.readouterr().err
         )
 

@@ -152,7 +152,7 @@ def test_a_rep_already_enrolled_is_a_conflict_and_a_still_take_no_template(clien
     assert first.status_code == 201
     again = client.post("/api/templates", json={**body, "correct": False})
     assert again.status_code == 409
-    assert again.json()["detail"] == f"api: already enrolled as {first.json()['id']}"
+    assert again.json()["detail"] == f"api: already enrolled as {first.json()['id']}, a reference"
     short = {"exercise": "twice", "sequence": sequence_to_dict(_squats(1).slice(60, 63))}
     response = client.post("/api/templates", json=short)
     assert response.status_code == 422 and "is too short for a rep" in response.json()["detail"]

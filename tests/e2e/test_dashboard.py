@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 import httpx2 as httpx
+import numpy as np
 import pytest
 
 from pipeline.io import write_sequence
@@ -506,6 +507,12 @@ def test_a_file_scored_on_the_coach_page_lists_its_reps(server, page, tmp_path):
         "deep squat",
     ]
     screenshot(page, "coach-score")
+    nobody = tmp_path / "nobody.json"  # its error stood above the squats' two rows
+    write_sequence(SkeletonSequence(30.0, "kinefit15", np.full((60, 15, 3), np.nan)), nobody)
+    page.set_input_files("#score input[type=file]", str(nobody))
+    page.click("#score button[type=submit]")
+    page.locator("#score-error", has_text="nobody.json: no joint is seen").wait_for()
+    assert rows.count() == 0 and page.locator("#scored").is_hidden()
     assert not page.blocked, f"the coach page reached outside: {page.blocked}"
 
 

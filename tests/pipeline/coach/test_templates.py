@@ -1,4 +1,6 @@
 import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -53,7 +55,7 @@ def test_a_recording_in_which_no_one_is_seen_is_no_template(tmp_path):
         lib.add(empty, "deep_squat", source="empty.json:0-39")
     positions = _seq().positions.copy()
     positions[1:] = np.nan  # one frame with a body is no movement either
-    with pytest.raises(TemplateError, match="no joint is seen in 2 frames"):
+    with pytest.raises(TemplateError, match="no joint is seen in more than one frame"):
         lib.add(SkeletonSequence(30.0, "kinefit15", positions), "deep_squat")
     assert lib.templates() == []
 
@@ -136,7 +138,9 @@ def test_the_same_rep_is_not_enrolled_twice(tmp_path):
     template of the same frames, or a rep that differs in one joint, is no duplicate."""
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     first = lib.add(_seq(), "deep_squat", source="a.json")
-    with pytest.raises(DuplicateTemplate, match=r"b\.json: already enrolled as deep_squat-0000"):
+    with pytest.raises(
+        DuplicateTemplate, match=r"b\.json: .* deep_squat-0000, a reference, from a"
+    ):
         lib.add(_seq(), "deep_squat", correct=False, source="b.json")
     assert TemplateLibrary(tmp_path / "lib").same_as(_seq(), "deep_squat") == first
     assert lib.add(_seq(), "lunge").exercise == "lunge"
@@ -144,3 +148,34 @@ def test_the_same_rep_is_not_enrolled_twice(tmp_path):
     nudged[5, 3] += 0.001
     lib.add(SkeletonSequence(30.0, "kinefit15", nudged), "deep_squat")
     assert len(lib.templates("deep_squat")) == 2
+
+
+def _add_when_all_are_ready(root, barrier, n):
+    library = TemplateLibrary(root)
+    barrier.wait()
+    return library.add(_seq(n), "deep_squat", source=f"writer {n}").id
+
+
+def test_writers_at_once_lose_nothing(tmp_path):
+    """Six ``kinefit enroll`` at once each wrote the index as it had read it: three of
+    their templates were lost, and one template file held another writer's rep."""
+    TemplateLibrary(tmp_path / "lib", create=True)
+    writers = 6
+    with multiprocessing.Manager() as manager, ProcessPoolExecutor(writers) as pool:
+        barrier = manager.Barrier(writers)
+        ids = list(pool.map(_add_when_all_are_ready, [tmp_path / "lib"] * writers,
+                            [barrier] * writers, range(20, 20 + writers)))  # fmt: skip
+    library = TemplateLibrary(tmp_path / "lib")
+    assert sorted(t.id for t in library.templates()) == sorted(ids) and len(set(ids)) == writers
+    for template in library.templates():
+        n = int(template.source.split()[-1])
+        np.testing.assert_array_equal(library.sequence(template).positions, _seq(n).positions)
+
+
+def test_a_library_where_none_can_be_made_is_a_clear_error(tmp_path):
+    (tmp_path / "afile").write_text("x")  # was NotADirectoryError with a traceback
+    with pytest.raises(TemplateError, match=r"afile/sub: cannot make a template library here"):
+        TemplateLibrary(tmp_path / "afile" / "sub", create=True)
+    (tmp_path / "lib" / "index.json").mkdir(parents=True)  # was IsADirectoryError
+    with pytest.raises(TemplateError, match=r"lib: cannot make a template library here"):
+        TemplateLibrary(tmp_path / "lib", create=True)
