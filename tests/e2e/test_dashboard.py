@@ -389,7 +389,9 @@ def test_a_take_recorded_on_the_coach_page_becomes_a_template(server, page):
     page.wait_for_function("() => Number(document.querySelector('#rec-frames').textContent) >= 45")
     page.reload()  # a take under way goes on (the page showed none, and Start threw it away)
     page.wait_for_function("() => !document.querySelector('#record-stop').disabled")
-    page.wait_for_function("() => Number(document.querySelector('#rec-frames').textContent) >= 50")
+    # 100 frames outlast the simulator's rests (a session's first squat begins ~2.5 s in):
+    # a take in which the body hardly moves is no template
+    page.wait_for_function("() => Number(document.querySelector('#rec-frames').textContent) >= 100")
     page.click("#record-stop")
     page.locator("#trim").wait_for(state="visible")
     page.fill("#trim-start", "5")
