@@ -106,14 +106,11 @@ class Rep(BaseModel):
     tempo_s: float = 0.0
     rom_deg: dict[str, float] = {}
     side: str = "as_template"
-    unseen: list[str] = Field(
-        [],
-        description="live: the body parts out of the camera's view in at least a fifth of"
-        " the rep's frames, and the limbs hidden from it in half (cues about them are guesses)",
-    )
 
 
 class ScoreResult(BaseModel):
+    """``kinefit score --json``'s line for one file, field for field."""
+
     file: str
     reps: list[Rep]
 
@@ -131,6 +128,11 @@ class StoredRep(Rep):
     id: int
     number: int
     at: float
+    unseen: list[str] = Field(
+        [],
+        description="the body parts out of the camera's view in at least a fifth of the"
+        " rep's frames, and the limbs hidden from it in half (cues about them are guesses)",
+    )
 
 
 class Advice(BaseModel):

@@ -141,6 +141,7 @@ def test_score_gives_the_cli_rep_json(client):
         assert len(result["reps"]) == 2
         rep = result["reps"][0]
         assert rep["exercise"] == "deep_squat" and 0 <= rep["score"] <= 100
+        assert "unseen" not in rep  # the fields of `kinefit score --json`, no more
         assert {"start_frame", "end_frame", "template", "distance", "standard", "cues"} <= set(rep)
 
 
@@ -273,6 +274,7 @@ def test_a_take_trimmed_backwards_says_so(client):
         ((10, 0), "trim 10-0: the end must come after the start"),
         ((5, 5), "trim 5-5: the end must come after the start"),
         ((0, 30), "trim 0-30 is outside the take's frames 0-29"),
+        ((90, None), "trim start 90 is outside the take's frames 0-29"),  # "end after start"
     ]:
         trim = {"recording_id": take, "start": start, "end": end}
         response = client.post("/api/templates", json={"exercise": "ok", "recording": trim})

@@ -141,6 +141,10 @@ def create_template(
             raise HTTPException(404, f"no recording {trim.recording_id}")
         seq = sequence_from_dict(stored)
         end = seq.n_frames - 1 if trim.end is None else trim.end
+        if trim.start >= seq.n_frames:  # said "the end must come after the start"
+            raise HTTPException(
+                422, f"trim start {trim.start} is outside the take's frames 0-{seq.n_frames - 1}"
+            )
         if end >= seq.n_frames:
             raise HTTPException(
                 422, f"trim {trim.start}-{end} is outside the take's frames 0-{seq.n_frames - 1}"
