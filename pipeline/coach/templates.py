@@ -143,13 +143,13 @@ def check_reference(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     moves least (an incorrect shoulder extension) turns 0.24 rad, the simulator's 0.81;
     KIMORE's sample, where its people rest, 0.02-0.06 over 20 frames. Checked when a
     template is added, not when read: a library enrolled before keeps working."""
-    check_movement(seq, source)
+    body = seq.to_kinefit15()
+    check_movement(body, source)
     if seq.n_frames < MIN_SECONDS * seq.fps:
         raise TemplateError(
             f"{source}: {seq.n_frames} frames ({seq.n_frames / seq.fps:.2f} s) is too short"
             f" for a rep; a reference lasts at least {MIN_SECONDS:g} s"
         )
-    body = seq.to_kinefit15()
     turn = largest_turn(compute_features(body.positions, body.confidence).values)
     if turn < MIN_TURN:
         raise TemplateError(
@@ -269,6 +269,7 @@ class TemplateLibrary:
         group: str = "",
     ) -> Template:
         """Store one rep as a template of ``exercise`` (an error example if not correct)."""
+        seq = seq.to_kinefit15()  # once: the checks, the duplicate search and the file read it
         check_name("exercise", exercise)
         if error is not None:
             check_name("error", error)
@@ -309,11 +310,10 @@ class TemplateLibrary:
             str(source),
             str(group or source),
         )
-        canonical = seq.to_kinefit15()
         path = self.root / FOLDER / f"{template.id}.json"
         # fsync'd before the index names it: a power cut leaves no empty template behind
         _atomic_write(
-            path, json.dumps(sequence_to_dict(canonical), separators=(",", ":"), allow_nan=False)
+            path, json.dumps(sequence_to_dict(seq), separators=(",", ":"), allow_nan=False)
         )
         self._templates.append(template)
         self._write_index()
