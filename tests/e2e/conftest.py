@@ -57,7 +57,21 @@ class Server:
              str(_free_port()), "--data", str(self.data)],
             stdout=log, stderr=subprocess.STDOUT, env=self.env,
         )  # fmt: skip
-        until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
+        self.until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
+
+    def until(self, check, timeout: float, what: str):
+        """:func:`until`, explained on a timeout by the server's state and its log's end."""
+        return until(check, timeout, what, explain=self.explain)
+
+    def explain(self) -> str:
+        parts = []
+        for path in ("/api/status", "/api/health"):
+            try:
+                parts.append(f"{path}: {self.get(path)}")
+            except httpx.HTTPError as error:
+                parts.append(f"{path}: {error!r}")
+        tail = (self.data / "server.log").read_text(errors="replace").splitlines()[-40:]
+        return "\n".join([*parts, "server log, last lines:", *tail])
 
     def get(self, path: str) -> dict:
         response = httpx.get(self.url + path, timeout=5)
@@ -73,18 +87,25 @@ class Server:
                 self.process.kill()
 
 
-def until(check, timeout: float, what: str):
-    """Poll ``check`` (exceptions count as not yet) until it is truthy."""
+def until(check, timeout: float, what: str, *, explain=None):
+    """Poll ``check`` (exceptions count as not yet) until it is truthy. On a timeout the
+    error says what was last seen, and ``explain()``'s text if given: a wait that fails
+    once in many runs must leave enough behind to tell why."""
     deadline = time.monotonic() + timeout
+    last: object = None
     while time.monotonic() < deadline:
         try:
             value = check()
             if value:
                 return value
-        except (httpx.HTTPError, KeyError, TypeError):
-            pass
+            last = value
+        except (httpx.HTTPError, KeyError, TypeError) as error:
+            last = error
         time.sleep(0.2)
-    raise AssertionError(f"timed out waiting for: {what}")
+    message = f"timed out after {timeout:.0f} s waiting for: {what} (last seen: {last!r})"
+    if explain is not None:
+        message += "\n" + explain()
+    raise AssertionError(message)
 
 
 @pytest.fixture(scope="module")

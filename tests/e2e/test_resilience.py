@@ -12,7 +12,7 @@ import signal
 import httpx2 as httpx
 import pytest
 
-from tests.e2e.conftest import Server, until
+from tests.e2e.conftest import Server
 
 TOKEN = "resilience-test-token-0123"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -57,21 +57,27 @@ def test_a_vanished_source_is_reported_and_comes_back(server):
     spec = {"kind": "sim", "fault": {"kind": "vanish", "after": 10, "seconds": 2.0}}
     assert httpx.post(f"{server.url}/api/source", json=spec).status_code == 401  # token needed
     assert httpx.post(f"{server.url}/api/source", json=spec, headers=AUTH).status_code == 200
-    down = until(lambda: (h := server.get("/api/health"))["state"] == "error" and h, 30, "error")
+    down = server.until(
+        lambda: (h := server.get("/api/health"))["state"] == "error" and h, 30, "error"
+    )
     assert down["status"] == "degraded" and "vanished" in down["error"] + " unplugged"
-    until(lambda: server.get("/api/health")["state"] == "running", 30, "the source back")
+    server.until(lambda: server.get("/api/health")["state"] == "running", 30, "the source back")
 
 
 def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
-    until(lambda: server.get("/api/status")["count"] >= 1, 90, "a first rep")  # the sim goes on
+    server.until(
+        lambda: server.get("/api/status")["count"] >= 1, 90, "a first rep"
+    )  # the sim goes on
     status = server.get("/api/status")
     before = _reported(server)
     # counted from here: on a loaded machine a worker may already have been silent for the
     # 3 s this server allows and been restarted as hung once
     restarts = server.get("/api/health")["restarts"]
     os.kill(status["worker_pid"], signal.SIGKILL)
-    until(lambda: server.get("/api/health")["restarts"] > restarts, 30, "the worker restarted")
-    until(
+    server.until(
+        lambda: server.get("/api/health")["restarts"] > restarts, 30, "the worker restarted"
+    )
+    server.until(
         lambda: (
             (s := server.get("/api/status"))["session"] != status["session"]
             and s["state"] == "running"
@@ -82,15 +88,19 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
     hung = server.get("/api/status")["worker_pid"]
     restarts = server.get("/api/health")["restarts"]
     os.kill(hung, signal.SIGSTOP)  # alive, silent: the server must take it for hung
-    until(lambda: server.get("/api/health")["restarts"] > restarts, 30, "the hung worker replaced")
+    server.until(
+        lambda: server.get("/api/health")["restarts"] > restarts, 30, "the hung worker replaced"
+    )
     # killed; a loaded machine may take longer than the server's 5 s join to tear it down
-    until(lambda: not _alive(hung) or _zombie(hung), 30, "the hung worker gone")
-    until(lambda: server.get("/api/status")["state"] == "running", 60, "the third worker running")
+    server.until(lambda: not _alive(hung) or _zombie(hung), 30, "the hung worker gone")
+    server.until(
+        lambda: server.get("/api/status")["state"] == "running", 60, "the third worker running"
+    )
     worker = server.get("/api/status")["worker_pid"]
     reported = _reported(server)
     os.kill(server.process.pid, signal.SIGKILL)  # mid-session: the session is never ended
     server.process.wait(timeout=10)
-    until(lambda: not _alive(worker), 15, "the orphaned worker to exit")
+    server.until(lambda: not _alive(worker), 15, "the orphaned worker to exit")
     server.start()
     after = _reported(server)
     for session, reps in (before | reported).items():
