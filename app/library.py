@@ -12,6 +12,7 @@ still repair. ``problems`` says what was skipped and why (``/api/health``, the d
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 
 from pipeline.coach.templates import INDEX, Template, TemplateError, TemplateLibrary
 from pipeline.errors import KinefitError
@@ -22,8 +23,10 @@ log = logging.getLogger("kinefit")
 class GuardedLibrary(TemplateLibrary):
     """A :class:`TemplateLibrary` that skips what it cannot read instead of raising."""
 
-    def __init__(self, root, *, create: bool = False) -> None:
+    def __init__(self, root, *, create: bool = False, warn: Callable[[str], None] | None = None):
+        """``warn`` is told each problem once (default: the ``kinefit`` log)."""
         super().__init__(root, create=create)
+        self._warn = warn or log.warning
         self.skipped: dict[str, str] = {}  # template id → why its file was left out
         self.index_problem: str | None = None
         self._bad_index: int | None = None  # mtime of the corrupt index, not re-read
@@ -40,7 +43,7 @@ class GuardedLibrary(TemplateLibrary):
         except TemplateError as exc:
             return self._corrupt(mtime, str(exc))
         if self.index_problem is not None:
-            log.warning("template index readable again: %s", self.root / INDEX)
+            self._warn(f"template index readable again: {self.root / INDEX}")
         self.index_problem = self._bad_index = None
         if changed:
             self._check_files()
@@ -48,7 +51,7 @@ class GuardedLibrary(TemplateLibrary):
 
     def _corrupt(self, mtime: int | None, problem: str) -> bool:
         if problem != self.index_problem:
-            log.warning("%s; keeping the last good template list", problem)
+            self._warn(f"{problem}; keeping the last good template list")
         self.index_problem, self._bad_index = problem, mtime
         return False
 
@@ -60,7 +63,7 @@ class GuardedLibrary(TemplateLibrary):
             except (KinefitError, ValueError, OSError) as exc:
                 skipped[template.id] = str(exc)
                 if template.id not in self.skipped:
-                    log.warning("template %s skipped: %s", template.id, exc)
+                    self._warn(f"template {template.id} skipped: {exc}")
         self.skipped = skipped
 
     def templates(self, exercise: str | None = None) -> list[Template]:

@@ -33,14 +33,29 @@ def _print_text(path: str, results) -> None:
         )
 
 
+def _library(folder: str):
+    """The templates, leaving out (with a warning) any whose file cannot be read, as the
+    server does: one deleted or damaged file stopped every file from being scored. An
+    index that cannot be read is an error: there is no list to score against."""
+    from app.library import GuardedLibrary
+    from pipeline.coach.templates import TemplateError
+
+    library = GuardedLibrary(folder, warn=lambda problem: None)  # said below, once
+    library.refresh()  # the index, and each file once, read now: before any output
+    if library.index_problem is not None:
+        raise TemplateError(library.index_problem)
+    for problem in library.problems:
+        print(f"kinefit score: warning: {problem}; scoring without it", file=sys.stderr)
+    return library
+
+
 def run(args: argparse.Namespace) -> int:
     from pipeline.coach.coach import Coach
     from pipeline.coach.reps import NotScorable, score_file
-    from pipeline.coach.templates import TemplateLibrary
     from pipeline.errors import KinefitError
     from pipeline.io import read_sequence
 
-    coach = Coach(TemplateLibrary(args.templates))
+    coach = Coach(_library(args.templates))
     failed = 0
     for path in args.files:
         try:

@@ -157,3 +157,28 @@ def test_score_says_when_a_file_holds_nothing_to_score(tmp_path, capsys):
     assert main(["score", str(tmp_path / "glimpse.json"), "--whole", *args[2:]]) == 1
     err = capsys.readouterr().err
     assert f"glimpse.json: a body is seen in 2 of its {len(seq['frames'])} frames (0.07 s)" in err
+
+
+def test_score_goes_on_without_a_template_file_that_is_gone_and_stops_on_a_broken_index(
+    tmp_path, capsys
+):
+    """One deleted template file made ``kinefit score`` fail for the whole library; the
+    server skips such a file, and so does the CLI now, saying so. An index that cannot be
+    read leaves no list to score against: an error."""
+    lib = tmp_path / "lib"
+    squats = [_sim(tmp_path, f"sq{s}", exercise="deep_squat", seed=s) for s in (1, 2)]
+    assert main(["enroll", *squats, "--exercise", "deep_squat", "--templates", str(lib)]) == 0
+    (lib / "templates" / "deep_squat-0000.json").unlink()
+    test = _sim(tmp_path, "test", exercise="deep_squat", seed=5)
+    capsys.readouterr()
+    assert main(["score", test, "--templates", str(lib), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "warning: template deep_squat-0000 skipped" in captured.err
+    reps = json.loads(captured.out)["reps"]
+    assert reps and {rep["exercise"] for rep in reps} == {"deep_squat"}
+    assert "deep_squat-0000" not in {rep["template"] for rep in reps}
+    (lib / "index.json").write_text('{"version": 1, "templ')
+    assert main(["score", test, "--templates", str(lib), "--json"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert "index.json: corrupt index" in captured.err
