@@ -16,10 +16,12 @@ from dataclasses import asdict
 from pathlib import Path
 
 from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.api.routes import health, live, report, score, sessions, source, templates
 from app.defaults import enroll_defaults
@@ -125,6 +127,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in (health, source, templates, score, sessions, live, report):
         app.include_router(module.router)
 
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> Response:
+        """Our own 422s (a file too short to score, a still template) in the shape of the
+        validation 422s below, ``errors`` and all, so a client reads every 422 one way."""
+        if exc.status_code != 422:
+            return await http_exception_handler(request, exc)
+        message = str(exc.detail)
+        error = {"type": "value_error", "loc": [], "msg": message}
+        return JSONResponse(
+            {"detail": message, "errors": [error]}, status_code=422, headers=exc.headers
+        )
+
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         """422 with one readable message besides pydantic's details."""
@@ -181,7 +195,14 @@ def _with_bearer(app: FastAPI, *, private: bool) -> dict:
 
 
 def jsonable(errors: list[dict]) -> list[dict]:
-    """pydantic's error dicts with their non-JSON bits (exceptions in ``ctx``) as text."""
+    """pydantic's error dicts without the input, and ``ctx``'s values (a validator's
+    exception among them) as text: ``{"error": "must be ..."}``, not the Python repr
+    ``"{'error': ValueError('must be ...')}"`` of the whole."""
     return [
-        {k: (str(v) if k == "ctx" else v) for k, v in e.items() if k != "input"} for e in errors
+        {
+            k: ({key: str(value) for key, value in v.items()} if k == "ctx" else v)
+            for k, v in e.items()
+            if k != "input"
+        }
+        for e in errors
     ]

@@ -11,9 +11,11 @@ import pytest
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
-from app.server import create_app
+from app.server import create_app, jsonable
 from app.settings import Settings
+from app.sources import SourceSpec
 from pipeline.io import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
@@ -48,8 +50,14 @@ def _stored(client) -> list[str]:
 
 
 def _refused(response) -> None:
+    """A 4xx with a readable ``detail``; a 422, ours or pydantic's, also with ``errors``."""
     assert 400 <= response.status_code < 500, (response.status_code, response.text[:300])
     assert isinstance(response.json()["detail"], str) and response.json()["detail"]
+    if response.status_code == 422:
+        errors = response.json()["errors"]
+        assert errors and all(isinstance(e["msg"], str) and e["msg"] for e in errors), errors
+        for context in (e["ctx"] for e in errors if "ctx" in e):  # text, not Python reprs
+            assert all(isinstance(v, str) and "Error(" not in v for v in context.values())
 
 
 json_values = st.recursive(
@@ -143,6 +151,7 @@ def test_refusals_say_why(client, data, status, message):
     response = client.post("/api/score", content=data)
     assert response.status_code == status, response.text[:300]
     assert message in response.json()["detail"]
+    _refused(response)  # our own 422s carry ``errors`` as pydantic's do
 
 
 def test_size_and_value_limits(client, squat):
@@ -150,6 +159,7 @@ def test_size_and_value_limits(client, squat):
     too_far["frames"][0][0] = [1000.0, 0.0, 0.0]  # millimetres by mistake
     response = client.post("/api/templates", json={"exercise": "far_move", "sequence": too_far})
     assert response.status_code == 422 and "metres" in response.json()["detail"]
+    _refused(response)
     pose = [[round(c, 2) for c in joint] for joint in squat["frames"][0]]
     long = {"fps": 30.0, "layout": "kinefit15", "frames": [pose] * 1900}  # > 1800 in one
     response = client.post("/api/templates", json={"exercise": "long_move", "sequence": long})
@@ -197,3 +207,13 @@ def test_a_client_file_name_is_only_a_label(client, squat):
     (template,) = response.json()
     assert template["source"].startswith("evil.json:")
     assert client.delete(f"/api/templates/{template['id']}").status_code == 204
+
+
+def test_a_validators_error_is_text_in_the_422s_errors():
+    """pydantic puts the validator's exception in ``ctx``; it reached clients as the repr
+    "{'error': ValueError('source replay needs a file path')}"."""
+    with pytest.raises(ValidationError) as raised:
+        SourceSpec.model_validate({"kind": "replay"})
+    (error,) = jsonable(raised.value.errors())
+    assert error["ctx"] == {"error": "source replay needs a file path"}
+    assert "input" not in error  # the client sent it: not echoed back
