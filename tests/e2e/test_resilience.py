@@ -47,7 +47,12 @@ def _reported(server: Server) -> dict[int, set[int]]:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    server = Server(tmp_path_factory.mktemp("resilience"), token=TOKEN, silent_s=3)
+    # 8 s of silence is a hang here (the server's default is 20 s). With 3 s, on a loaded
+    # machine (a full suite beside other tests), the third worker went 3 s without a word
+    # while its source opened and was killed as hung, and the next was still waiting for
+    # its first frame when the test's 60 s ran out (session 43; a clean-clone run had
+    # failed at the wait before, leaving no trace).
+    server = Server(tmp_path_factory.mktemp("resilience"), token=TOKEN, silent_s=8)
     server.start()
     yield server
     server.stop()
@@ -71,7 +76,7 @@ def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
     status = server.get("/api/status")
     before = _reported(server)
     # counted from here: on a loaded machine a worker may already have been silent for the
-    # 3 s this server allows and been restarted as hung once
+    # 8 s this server allows and been restarted as hung once
     restarts = server.get("/api/health")["restarts"]
     os.kill(status["worker_pid"], signal.SIGKILL)
     server.until(
