@@ -133,6 +133,11 @@ class StoredRep(Rep):
         description="the body parts out of the camera's view in at least a fifth of the"
         " rep's frames, and the limbs hidden from it in half (cues about them are guesses)",
     )
+    judged: bool = Field(
+        True,
+        description="false: the rep needed correction only where the camera saw nothing, so"
+        " its score and verdict are no judgement (its cue asks to step into full view)",
+    )
 
 
 class Advice(BaseModel):
@@ -144,7 +149,8 @@ class ExerciseSummary(BaseModel):
     exercise: str
     reps: int
     standard: int = Field(description="how many of them were standard")
-    mean_score: float
+    not_judged: int = Field(0, description="how many were not judged: out of the camera's view")
+    mean_score: float | None = Field(description="over the judged reps (none: null)")
     work_on: list[Advice] = Field(
         description="the advice said most often (to at least a fifth of the reps), most first"
     )

@@ -62,6 +62,9 @@ MIGRATIONS = (
 )
 
 
+# over the judged reps: a live rep that failed only where the camera saw nothing has
+# ``judged`` false in its result (reps stored before there was such a field were judged)
+MEAN_SCORE = "AVG(CASE WHEN COALESCE(json_extract(r.result, '$.judged'), 1) THEN r.score END)"
 SQLITE_INT_MAX = 2**63 - 1  # the largest integer (an id) SQLite holds; beyond: OverflowError
 
 
@@ -166,7 +169,7 @@ class Store:
             " WHERE s.ended_at IS NULL OR EXISTS (SELECT 1 FROM reps e WHERE e.session_id = s.id)"
         )  # fmt: skip
         rows = self._query(
-            "SELECT s.*, COUNT(r.id) AS n_reps, AVG(r.score) AS mean_score"
+            f"SELECT s.*, COUNT(r.id) AS n_reps, {MEAN_SCORE} AS mean_score"
             " FROM sessions s LEFT JOIN reps r ON r.session_id = s.id AND r.exercise != 'unknown'"
             f"{kept} GROUP BY s.id ORDER BY s.id DESC LIMIT ?",
             (limit,),
@@ -175,7 +178,7 @@ class Store:
 
     def session(self, session_id: int) -> dict | None:
         rows = self._query(
-            "SELECT s.*, COUNT(r.id) AS n_reps, AVG(r.score) AS mean_score"
+            f"SELECT s.*, COUNT(r.id) AS n_reps, {MEAN_SCORE} AS mean_score"
             " FROM sessions s LEFT JOIN reps r ON r.session_id = s.id AND r.exercise != 'unknown'"
             " WHERE s.id = ? GROUP BY s.id",
             (session_id,),

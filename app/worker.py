@@ -153,7 +153,7 @@ class Pipeline:
             if set_up is not None:  # the rep counted last was this one's set-up
                 rep["withdraws"] = dict(start_frame=set_up.start_frame, end_frame=set_up.end_frame)
             if self.framed:
-                rep["unseen"] = unseen
+                rep["unseen"], rep["judged"] = unseen, result.judged
             if rep["exercise"] != "unknown" and self._follows_recognition():
                 self.exercise = rep["exercise"]  # the ghost follows what the user does
             reps.append(rep)

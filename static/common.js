@@ -151,6 +151,13 @@ function scoreColour(score, standard) {
   return score >= 40 ? "var(--warn)" : "var(--bad)";
 }
 
+// A colour a canvas can use: "var(--accent)" (as scoreColour gives for the page's text) is
+// no colour to a canvas, which ignores it and keeps drawing in its last one.
+function canvasColour(colour) {
+  const name = /^var\((--[\w-]+)\)$/.exec(colour || "");
+  return name ? getComputedStyle(document.documentElement).getPropertyValue(name[1]).trim() : colour;
+}
+
 // Lines on a canvas: series = [{values, colour, width, dash}], y range from the data.
 function drawPlot(canvas, series, { markers = [], label = "", yUnit = "°" } = {}) {
   const dpr = window.devicePixelRatio || 1;
@@ -173,12 +180,13 @@ function drawPlot(canvas, series, { markers = [], label = "", yUnit = "°" } = {
     ctx.fillText(`${v}${yUnit}`, 4, y(v) + 4);
   }
   for (const m of markers) {
-    ctx.strokeStyle = m.colour || "#334155"; ctx.setLineDash([3, 4]);
+    const colour = canvasColour(m.colour);
+    ctx.strokeStyle = colour || "#334155"; ctx.setLineDash([3, 4]);
     ctx.beginPath(); ctx.moveTo(x(m.at), top); ctx.lineTo(x(m.at), height - bottom); ctx.stroke();
     ctx.setLineDash([]);
     if (m.text) { // beside its line, on the line's left where the right edge would cut it
       const w = ctx.measureText(m.text).width, after = x(m.at) + 4 + w <= width;
-      ctx.fillStyle = m.colour || "#94a3b8"; ctx.fillText(m.text, after ? x(m.at) + 4 : x(m.at) - 4 - w, top + 12);
+      ctx.fillStyle = colour || "#94a3b8"; ctx.fillText(m.text, after ? x(m.at) + 4 : x(m.at) - 4 - w, top + 12);
     }
   }
   for (const s of series) {

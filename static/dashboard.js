@@ -8,16 +8,26 @@ let exercises = [], currentSession = null, selectedSession = null, latencies = [
 let followLive = true; // the reps panel shows the live session until an older one is clicked
 let shownSource = null; // the running source the picker was last filled with (JSON), once ready
 
+// A live rep that needed correction only where the camera saw nothing (app/worker.py,
+// RepResult.judged_without) has a score but no verdict: shown as not judged.
+function judged(rep) { return rep.judged !== false; }
+
+function verdictText(rep) {
+  if (rep.exercise === "unknown") return "not recognised";
+  if (!judged(rep)) return "not judged";
+  return rep.standard ? "good form" : "needs correction";
+}
+
 function showRep(rep) {
   $("count").textContent = rep.count;
   $("exercise").textContent = prettyName(rep.exercise);
   $("exercise").classList.remove("waiting");
   const score = $("score");
-  score.innerHTML = `${Math.round(rep.score)}<small>/100</small>`;
-  score.style.color = scoreColour(rep.score, rep.standard);
+  score.innerHTML = judged(rep) ? `${Math.round(rep.score)}<small>/100</small>` : "–<small></small>";
+  score.style.color = judged(rep) ? scoreColour(rep.score, rep.standard) : "var(--muted)";
   const verdict = $("verdict");
-  verdict.textContent = rep.exercise === "unknown" ? "not recognised" : rep.standard ? "good form" : "needs correction";
-  verdict.className = `badge ${rep.standard ? "good" : "fix"}`;
+  verdict.textContent = verdictText(rep);
+  verdict.className = `badge ${!judged(rep) ? "" : rep.standard ? "good" : "fix"}`;
   const cues = rep.cues.length ? rep.cues : ["Good rep — keep it up."];
   $("cues").innerHTML = "";
   cues.slice(0, 3).forEach((cue) => {
@@ -28,17 +38,17 @@ function showRep(rep) {
     $("cues").appendChild(li);
   });
   if (rep.exercise === "unknown") $("cues").appendChild(enrolHint());
-  if (rep.unseen && rep.unseen.length) $("cues").appendChild(unseenNote(rep.unseen));
+  if (rep.unseen && rep.unseen.length) $("cues").appendChild(unseenNote(rep));
   $("tempo").textContent = `${rep.tempo_s.toFixed(1)} s`;
   $("rom").textContent = romText(rep.rom_deg || {}, trace.name);
 }
 
 // Parts the camera did not see during the rep (app/worker.py, pipeline/framing.py): the
 // rep was judged without them, and its cues say nothing about them.
-function unseenNote(unseen) {
+function unseenNote(rep) {
   const li = document.createElement("li");
   li.className = "hint";
-  li.textContent = `Judged without your ${unseen.join(", ")}: out of the camera's view or hidden`;
+  li.textContent = `${judged(rep) ? "Judged without" : "Not judged: the camera did not see"} your ${rep.unseen.join(", ")}${judged(rep) ? ": out of the camera's view or hidden" : ""}`;
   return li;
 }
 
@@ -217,6 +227,7 @@ const SPEAK_KEY = "kinefit-speak";
 
 function speechText(rep) {
   if (rep.exercise === "unknown") return `Rep ${rep.count}: not recognised.`;
+  if (!judged(rep)) return `Rep ${rep.count}: not judged. ${rep.cues[0]}.`;
   const cue = rep.cues.length ? rep.cues[0] : "good rep";
   return `Rep ${rep.count}, ${Math.round(rep.score)}. ${cue}.`;
 }
@@ -340,7 +351,8 @@ function markRep(rep) {
   if (rep.withdraws) trace.marks.pop(); // the rep shown last was this one's set-up
   const ago = rep.end_index == null || trace.index == null ? 0 : Math.max(0, trace.index - rep.end_index);
   const at = trace.live.length - 1 - ago;
-  if (at >= 0) trace.marks.push({ at, text: `${Math.round(rep.score)}`, colour: scoreColour(rep.score, rep.standard) });
+  const text = judged(rep) ? `${Math.round(rep.score)}` : "–";
+  if (at >= 0) trace.marks.push({ at, text, colour: judged(rep) ? scoreColour(rep.score, rep.standard) : "var(--muted)" });
 }
 
 function onRep(rep) {
@@ -397,7 +409,8 @@ async function loadReps(sessionId) {
     tr.className = "clickable";
     tr.dataset.number = r.number;
     tr.append(cell(r.number), cell(prettyName(r.exercise)),
-      cell(Math.round(r.score), `color:${scoreColour(r.score, r.standard)}`), cell(r.cues[0] || ""));
+      judged(r) ? cell(Math.round(r.score), `color:${scoreColour(r.score, r.standard)}`) : cell("–", "color:var(--muted)"),
+      cell(r.cues[0] || ""));
     const key = `${sessionId}:${r.number}`;
     tr.onclick = () => { openReps.has(key) ? openReps.delete(key) : openReps.add(key); toggleRepDetail(tr, r); };
     body.appendChild(tr);
@@ -411,7 +424,9 @@ function repsText(n) { return n === 1 ? "1 rep" : `${n} reps`; }
 function summaryLines(summary) {
   const lines = summary.exercises.map((e) => {
     const fix = e.work_on.length ? ` · work on: ${e.work_on.map((w) => `${w.advice} (${w.reps} of ${e.reps})`).join("; ")}` : "";
-    return `${prettyName(e.exercise)}: ${repsText(e.reps)}, ${e.standard} in good form, mean score ${Math.round(e.mean_score)}${fix}`;
+    const unjudged = e.not_judged ? `, ${e.not_judged} not judged (out of view)` : "";
+    const mean = e.mean_score == null ? "" : `, mean score ${Math.round(e.mean_score)}`;
+    return `${prettyName(e.exercise)}: ${repsText(e.reps)}, ${e.standard} in good form${unjudged}${mean}${fix}`;
   });
   if (summary.unrecognised) lines.push(`${repsText(summary.unrecognised)} not recognised`);
   return lines;
@@ -446,7 +461,7 @@ function toggleRepDetail(row, rep) {
   }
   const ranges = Object.entries(rep.rom_deg || {}).map(([joint, deg]) => `${prettyName(joint)} ${Math.round(deg)}°`);
   const facts = [
-    `${rep.standard ? "good form" : "needs correction"} · tempo ${rep.tempo_s.toFixed(1)} s`,
+    `${verdictText(rep)} · tempo ${rep.tempo_s.toFixed(1)} s`,
     `range: ${ranges.join(", ") || "–"}`,
     `side: ${SIDES[rep.side] || rep.side} · nearest template ${rep.template || "–"} (DTW ${rep.distance < 0 ? "–" : rep.distance.toFixed(3)})`,
     `frames ${rep.start_frame}–${rep.end_frame}`,

@@ -102,6 +102,7 @@ class RepResult:
     rom_deg: dict[str, float] = field(default_factory=dict)
     side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
     cue_joints: tuple[frozenset[str], ...] = ()  # per cue, the joints it speaks of (none)
+    judged: bool = True  # False: live, it failed only on what the camera did not see
 
     def __post_init__(self) -> None:
         if not self.cue_joints:
@@ -113,22 +114,26 @@ class RepResult:
         """This rep without the cues about ``unseen`` joints: a live camera did not see them
         for much of the rep (:mod:`pipeline.framing`), so what the fit put there is a guess
         and so is any advice about it ("left forearm: about 60° higher" for a press's hands
-        above the image). The verdict and score stand. When no cue is left, a standard rep
-        is a good one, and one that needs correction is told it was not fully seen; so is
-        one whose only cue was the generic "not quite: slow down", which a part of the body
-        the features read but nobody saw explains better."""
+        above the image). When no cue is left, a standard rep is a good one, and one that
+        needs correction is not judged (``judged`` false; its score is kept but is no
+        verdict): it is told to step into full view, since the only faults found were
+        where the camera saw nothing. So is one whose only cue was the generic "not quite:
+        slow down", which a part of the body the features read but nobody saw explains
+        better. A rep with a cue about what was seen keeps its verdict."""
         kept = [
             (cue, joints)
             for cue, joints in zip(self.cues, self.cue_joints, strict=True)
             if not joints & unseen
         ]
         generic = [cue for cue, _ in kept] == [NOT_QUITE] and bool(unseen & FEATURE_JOINTS)
+        judged = True
         if not kept or generic:
+            judged = self.standard
             kept = [(GOOD_REP if self.standard else OUT_OF_VIEW_CUE, frozenset())]
         cues, cue_joints = zip(*kept, strict=True)
         if list(cues) == self.cues:
             return self
-        return replace(self, cues=list(cues), cue_joints=cue_joints)
+        return replace(self, cues=list(cues), cue_joints=cue_joints, judged=judged)
 
     def to_json(self) -> dict:
         """The contract's fields (``kinefit score --json``) plus tempo, ROM and side."""

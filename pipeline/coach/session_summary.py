@@ -2,8 +2,10 @@
 mean score, and what to work on.
 
 INPUT: a session's reps as ``kinefit score --json`` gives them (mappings with ``exercise``,
-``score``, ``standard``, ``cues``). OUTPUT: one :class:`ExerciseSummary` per recognised
-exercise, most reps first, and the number of reps recognised as no exercise.
+``score``, ``standard``, ``cues``; a live rep's ``judged`` false when it failed only where
+the camera saw nothing). OUTPUT: one :class:`ExerciseSummary` per recognised exercise,
+most reps first, and the number of reps recognised as no exercise. A rep not judged counts
+as a rep done, but not in the standard reps, the mean score or the advice.
 
 "What to work on" is the advice said most often to the reps that needed correction, with
 its amounts left out: one rep is told "left knee: bend about 15° more" and the next "about
@@ -43,8 +45,9 @@ class ExerciseSummary:
     exercise: str
     reps: int
     standard: int
-    mean_score: float
+    mean_score: float | None  # over the judged reps; None if none was
     work_on: tuple[tuple[str, int], ...]  # (advice without amounts, reps it was said to)
+    not_judged: int = 0  # reps that failed only where the camera saw nothing
 
 
 def advice_of(cue: str) -> str:
@@ -69,20 +72,22 @@ def summarise_session(reps: Iterable[Mapping]) -> tuple[list[ExerciseSummary], i
 
 
 def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
+    judged = [rep for rep in reps if rep.get("judged", True)]
     said = Counter(
         advice
-        for rep in reps
+        for rep in judged
         if not rep["standard"]
         for advice in dict.fromkeys(advice_of(c) for c in rep["cues"] if c not in NOT_ADVICE)
     )
-    habit = max(1.0, HABIT_SHARE * len(reps))
+    habit = max(1.0, HABIT_SHARE * len(judged))
     _fold_upright(said, habit)
     return ExerciseSummary(
         exercise=exercise,
         reps=len(reps),
-        standard=sum(bool(rep["standard"]) for rep in reps),
-        mean_score=sum(float(rep["score"]) for rep in reps) / len(reps),
+        standard=sum(bool(rep["standard"]) for rep in judged),
+        mean_score=sum(float(r["score"]) for r in judged) / len(judged) if judged else None,
         work_on=tuple((a, n) for a, n in said.most_common(MAX_ADVICE) if n >= habit),
+        not_judged=len(reps) - len(judged),
     )
 
 

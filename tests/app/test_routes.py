@@ -1,5 +1,7 @@
 """The REST API with httpx (no worker, no viser): templates, score, sessions, errors."""
 
+import csv
+import io
 import json
 from datetime import UTC, datetime
 
@@ -223,6 +225,28 @@ def test_sessions_and_export(client):
         assert client.get(beyond_sqlite).status_code == 422  # it was a 500 (OverflowError)
     xml = client.get(f"/api/sessions/{session}/export", params={"format": "xml"})
     assert xml.status_code == 422
+
+
+def test_a_rep_not_judged_is_marked_so_in_the_session_and_its_export(client):
+    """A live rep that failed only where the camera saw nothing is listed, counted and
+    exported with ``judged`` false, and kept out of the mean score."""
+    store = client.app.state.store
+    session = store.start_session({"kind": "sim", "label": "simulator: deep_squat"})
+    (good,) = client.post("/api/score", content=json.dumps(sequence_to_dict(_squats(1)))).json()[
+        "reps"
+    ]
+    store.add_rep(session, good)
+    store.add_rep(session, {**good, "score": 2.0, "standard": False, "judged": False})
+    detail = client.get(f"/api/sessions/{session}").json()
+    assert [r["judged"] for r in detail["reps"]] == [True, False]
+    assert detail["n_reps"] == 2 and detail["mean_score"] == round(good["score"], 1)
+    (summary,) = detail["summary"]["exercises"]
+    assert (summary["reps"], summary["not_judged"]) == (2, 1)
+    assert summary["mean_score"] == round(good["score"], 1)
+    rows = list(csv.DictReader(io.StringIO(client.get(
+        f"/api/sessions/{session}/export", params={"format": "csv"}
+    ).text)))  # fmt: skip
+    assert [row["judged"] for row in rows] == ["True", "False"]
 
 
 def test_sessions_that_ended_with_no_rep_are_left_out_of_the_list_unless_asked_for(client):

@@ -34,6 +34,18 @@ def test_sessions_and_reps_survive_a_restart(tmp_path):
     assert again.session(999) is None
 
 
+def test_a_rep_not_judged_counts_as_done_but_not_in_the_mean_score(tmp_path):
+    store = Store(tmp_path / "db.sqlite3")
+    session = store.start_session({"kind": "sim"})
+    store.add_rep(session, REP)
+    store.add_rep(session, {**REP, "score": 1.0, "standard": False, "judged": False})
+    assert store.session(session)["n_reps"] == 2
+    assert store.session(session)["mean_score"] == 81.5  # the blind rep's 1 is no judgement
+    assert [r.get("judged", True) for r in store.reps(session)] == [True, False]
+    store.add_rep(store.start_session({"kind": "sim"}), {**REP, "judged": False})
+    assert store.sessions()[0]["mean_score"] is None  # nothing judged: no mean
+
+
 def test_schema_is_versioned_and_uses_wal(tmp_path):
     Store(tmp_path / "db.sqlite3").close()
     db = sqlite3.connect(tmp_path / "db.sqlite3")

@@ -13,6 +13,7 @@ import pytest
 from pydantic import ValidationError
 
 from app.sources import SourceSpec
+from pipeline.coach.cues import OUT_OF_VIEW_CUE
 from pipeline.errors import KinefitError
 from pipeline.io import write_sequence
 from pipeline.sequence import SkeletonSequence
@@ -293,6 +294,8 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
         # ... and no cue speaks of the arms it did not see: the fit's hands there are a guess
         said = [cue for rep in reps for cue in rep["cues"]]
         assert said and not any(word in cue for cue in said for word in ("arm", "elbow")), said
+    for rep in reps:  # not judged: it failed only on what the camera did not see
+        assert rep["judged"] is (rep["cues"] != [OUT_OF_VIEW_CUE]), rep
 
 
 def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_busy(templates):

@@ -711,7 +711,8 @@ def test_a_switch_to_a_source_that_sends_nothing_clears_the_old_sources_rep(serv
 def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(server, page):
     """The simulated person put 1.5 m from the camera with the source picker: a press's
     raised hands, the head and the feet leave the images, the worker's advice shows over
-    the avatar, and each rep says it was judged without the hands; back at 2.5 m it goes."""
+    the avatar, and each rep says it was judged without the hands (or, failing only where
+    nothing was seen, that it was not judged); back at 2.5 m it goes."""
     page.goto(server)
     page.wait_for_function(
         "() => document.getElementById('exercise-select').options.length > 0",
@@ -726,10 +727,19 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
         )
         assert page.locator("[data-testid=framing]").is_visible()
         assert "1.5 m" in page.locator("#source-label").text_content()
-        page.wait_for_function(  # and the reps say what they were judged without
-            "() => [...document.querySelectorAll('#cues li')].some((li) => li.textContent"
-            ".startsWith('Judged without your ') && li.textContent.includes('hands'))",
-        )
+        shown = page.wait_for_function(  # and the reps say what they were judged without,
+            """() => {  // or, when every fault was there, that they were not judged
+              const note = [...document.querySelectorAll('#cues li')].map((li) => li.textContent)
+                .find((t) => /^(Judged without|Not judged: the camera did not see) your .*hands/
+                .test(t));
+              const [verdict, score] = ['verdict', 'score'].map(
+                (id) => document.getElementById(id).textContent);
+              return note && {note, verdict, score};
+            }""",
+        ).json_value()  # read at once: the next rep may come between two reads
+        not_judged = shown["note"].startswith("Not judged")
+        assert (shown["verdict"] == "not judged") == not_judged, shown
+        assert (shown["score"] == "–") == not_judged, shown  # no judgement, no number
         page.evaluate("window.scrollTo(0, 0)")
         screenshot(page, "dashboard-step-back")
     finally:

@@ -17,7 +17,8 @@ from pipeline.coach.session_summary import summarise_session
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 CSV_FIELDS = (
-    "number", "at", "exercise", "score", "standard", "tempo_s", "template", "cues", "unseen",
+    "number", "at", "exercise", "score", "standard", "judged", "tempo_s", "template", "cues",
+    "unseen",
 )  # fmt: skip
 
 
@@ -44,8 +45,8 @@ def _summary(reps: list[dict]) -> SessionSummary:
     return SessionSummary(
         exercises=[
             ExerciseSummary(
-                exercise=e.exercise, reps=e.reps, standard=e.standard,
-                mean_score=round(e.mean_score, 1),
+                exercise=e.exercise, reps=e.reps, standard=e.standard, not_judged=e.not_judged,
+                mean_score=None if e.mean_score is None else round(e.mean_score, 1),
                 work_on=[Advice(advice=a, reps=n) for a, n in e.work_on],
             )
             for e in exercises

@@ -73,14 +73,23 @@ def test_a_live_rep_says_nothing_about_joints_the_camera_did_not_see(library):
     assert result.judged_without(frozenset({"right_hand", "right_foot"})) is result
     unseen = result.judged_without(left_arm)
     assert (unseen.score, unseen.standard) == (result.score, result.standard)
-    assert unseen.cues and len(unseen.cue_joints) == len(unseen.cues)
-    assert not any(joints & left_arm for joints in unseen.cue_joints)
-    assert not any("left arm" in cue or "left forearm" in cue for cue in unseen.cues)
+    assert unseen.cues == [OUT_OF_VIEW_CUE] and not unseen.judged  # only the arm was off
+    feet = frozenset({"left_foot", "right_foot"})
+    also_feet = replace(
+        result, cues=[*result.cues, "feet: wider"], cue_joints=(*result.cue_joints, feet)
+    )
+    seen_fault = also_feet.judged_without(left_arm)
+    assert seen_fault.cues == ["feet: wider"] and seen_fault.judged  # the verdict stands
+    assert seen_fault.cue_joints == (feet,)
     everything = frozenset().union(*result.cue_joints)
-    assert result.judged_without(everything).cues == [OUT_OF_VIEW_CUE]
-    assert replace(result, standard=True).judged_without(everything).cues == [GOOD_REP]
+    blind = result.judged_without(everything)  # every fault where nothing was seen
+    assert blind.cues == [OUT_OF_VIEW_CUE] and not blind.judged
+    assert "judged" not in blind.to_json()  # a live field: not `kinefit score --json`'s
+    good = replace(result, standard=True).judged_without(everything)
+    assert good.cues == [GOOD_REP] and good.judged
     vague = replace(result, cues=[NOT_QUITE], cue_joints=())  # "not quite: slow down"
-    assert vague.judged_without(frozenset({"left_hand"})).cues == [OUT_OF_VIEW_CUE]
+    not_judged = vague.judged_without(frozenset({"left_hand"}))
+    assert not_judged.cues == [OUT_OF_VIEW_CUE] and not not_judged.judged
     assert vague.judged_without(frozenset({"head"})) is vague  # no feature reads the head
 
 

@@ -1,7 +1,14 @@
 """A session's summary: reps, good form and mean score per exercise, and the advice said to
 enough of its faulty reps to be a habit, with the amounts left out."""
 
-from pipeline.coach.cues import GOOD_REP, LEAN_FORWARD_LESS, LEAN_SIDEWAYS_LESS, NOT_QUITE, UPRIGHT
+from pipeline.coach.cues import (
+    GOOD_REP,
+    LEAN_FORWARD_LESS,
+    LEAN_SIDEWAYS_LESS,
+    NOT_QUITE,
+    OUT_OF_VIEW_CUE,
+    UPRIGHT,
+)
 from pipeline.coach.session_summary import advice_of, summarise_session
 
 
@@ -62,3 +69,23 @@ def test_a_trunk_only_too_low_counts_with_the_lean_the_session_shows_plainly():
     ]
     (squat,), _ = summarise_session(one_off)  # a sideways lean once in 15 reps: no habit
     assert squat.work_on == ((UPRIGHT, 8), ("left knee: bend more", 8))
+
+
+def test_a_rep_not_judged_is_a_rep_done_but_no_verdict_score_or_advice():
+    """A live rep that needed correction only where the camera saw nothing (``judged``
+    false, RepResult.judged_without) is counted, and left out of the rest."""
+    blind = {
+        **rep("deep_squat", 3, False, OUT_OF_VIEW_CUE, "left knee: bend more"),
+        "judged": False,
+    }
+    reps = [
+        rep("deep_squat", 80, True, GOOD_REP),
+        rep("deep_squat", 40, False, "feet: wider"),
+        blind,
+    ]
+    (squat,), _ = summarise_session(reps)
+    assert (squat.reps, squat.standard, squat.not_judged) == (3, 1, 1)
+    assert squat.mean_score == (80 + 40) / 2
+    assert squat.work_on == (("feet: wider", 1),)
+    (only,), _ = summarise_session([blind])
+    assert (only.reps, only.mean_score, only.work_on) == (1, None, ())
