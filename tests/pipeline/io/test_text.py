@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import SequenceFormatError
-from pipeline.io.text import parse_numeric_rows
+from pipeline.io.text import parse_numeric_rows, read_text
 
 SOURCE = Path("table.txt")
 
@@ -48,3 +48,40 @@ def test_runs_of_spaces_separate_fields():
 def test_a_row_split_otherwise_than_the_first_is_named_by_its_line():
     with pytest.raises(SequenceFormatError, match=r"table\.txt:3: expected 3 columns, found 1"):
         parse_numeric_rows("1\t2\t3\n4\t5\t6\n7,8,9", source=SOURCE, n_columns=3)
+
+
+def test_a_well_formed_comma_table_reads_as_row_by_row_to_the_bit(uiprmd_dir):
+    """Such tables are read by NumPy's C parser in one call; anything it would read
+    otherwise than ``float`` does (or refuse) goes row by row. A real UI-PRMD file and the
+    quirks of each kind: blank lines, trailing commas, spaces, any-case NaN and infinity,
+    Python's digit underscores, a row of another width, a comment line."""
+    real = read_text(uiprmd_dir / "correct" / "Positions" / "m01_s01_e01_positions.txt.gz")
+    cases = [
+        real,
+        "\n\n1,2,\n\n3,4,\n",
+        " 1.5 , -2e-3\nnan,NaN\nINF,-inf\n",
+        "1_0,2\n3,4\n",
+        "5,\n6,\n",
+    ]
+    for text in cases:
+        fast = parse_numeric_rows(text, source=SOURCE, n_columns=(1, 2, 66))
+        slow = row_by_row(text)
+        assert fast[0].tobytes() == slow[0].tobytes() and fast[0].shape == slow[0].shape
+        assert fast[1].tolist() == slow[1].tolist()
+    with pytest.raises(SequenceFormatError, match=r"table\.txt:3: expected 2 columns, found 1"):
+        parse_numeric_rows("1,2\n3,4\n5\n", source=SOURCE, n_columns=(1, 2))
+    with pytest.raises(SequenceFormatError, match=r"table\.txt:1: column 1: '# x' is not"):
+        parse_numeric_rows("# x,y\n1,2\n", source=SOURCE, n_columns=2)  # no comments
+
+
+def row_by_row(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """The reader without its one-call path: one ``float`` per field."""
+    rows, numbers = [], []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.strip():
+            fields = line.split(",")
+            if len(fields) > 1 and not fields[-1].strip():
+                fields.pop()
+            rows.append([float(f) for f in fields])
+            numbers.append(number)
+    return np.array(rows, dtype=np.float64), np.array(numbers)
