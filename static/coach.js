@@ -22,6 +22,9 @@ function fillFilter(templates) {
     filter.add(new Option(`${prettyName(exercise)} (${count.references} ref.${mistakes})`, exercise));
   }
   filter.value = counts.has(chosen) ? chosen : "";
+  // the names enrolled, offered as the exercise fields are typed in: another spelling of
+  // one ("Deep Squat" for deep_squat) is refused, as it would split the exercise in two
+  $("known-exercises").replaceChildren(...[...counts.keys()].sort().map((name) => new Option(name)));
 }
 
 function templateRow(t) {

@@ -44,7 +44,8 @@ function showRep(rep) {
 }
 
 // Parts the camera did not see during the rep (app/worker.py, pipeline/framing.py): the
-// rep was judged without them, and its cues say nothing about them.
+// rep was judged without them, and its cues say nothing about them; or, when all its
+// faults were there, it was not judged.
 function unseenNote(rep) {
   const li = document.createElement("li");
   li.className = "hint";

@@ -278,6 +278,25 @@ class TemplateLibrary:
         with self._writing():
             return self._add(seq, exercise, correct, error, source, group)
 
+    def _check_spelling(self, exercise: str, error: str | None) -> None:
+        """Refuse a name that is another spelling of one enrolled ("Deep Squat" beside
+        "deep_squat", "knees-caving" beside "knees caving"): the two would be two
+        exercises (or mistakes) whose templates split the nearest templates' votes, and
+        share an id stem besides."""
+        mine = [t for t in self._templates if t.exercise == exercise]
+        for kind, name, enrolled in (
+            ("exercise", exercise, {t.exercise for t in self._templates}),
+            ("error", error, {t.error for t in mine if t.error}),
+        ):
+            if name is None:
+                continue
+            other = sorted(e for e in enrolled if e != name and _slug(e) == _slug(name))
+            if other:
+                raise TemplateError(
+                    f"{kind} {name!r} is enrolled already as {other[0]!r}: use that name"
+                    f" (two spellings would be two {kind}s, splitting the votes of one)"
+                )
+
     def _add(
         self,
         seq: SkeletonSequence,
@@ -287,6 +306,7 @@ class TemplateLibrary:
         source: str,
         group: str,
     ) -> Template:
+        self._check_spelling(exercise, error)
         same = self.same_as(seq, exercise)
         if same is not None:
             kind = "a reference" if same.correct else "an error example"

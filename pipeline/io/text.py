@@ -4,10 +4,10 @@ the line, and transparent gzip.
 The datasets ship as plain or gzip'd CSV with quirks (blank leading lines, a trailing comma
 on every row); ``numpy.loadtxt`` would either reject them or report a bad row without its
 line number. So a comma table is read by ``loadtxt`` once the quirks are cut off, and any
-table it refuses is read again row by row here, one error message per problem. A table saved by
-another tool may be separated by tabs, semicolons or runs of spaces instead of commas
-(a spreadsheet set to a European locale writes semicolons and decimal commas): the first
-row decides, and every row after it is split the same way.
+table it refuses is read again row by row here, one error message per problem. A table
+saved by another tool may be separated by tabs, semicolons or runs of spaces instead of
+commas (a spreadsheet set to a European locale writes semicolons and decimal commas): the
+first row decides, and every row after it is split the same way.
 """
 
 from __future__ import annotations

@@ -227,6 +227,14 @@ def test_sessions_and_export(client):
     assert xml.status_code == 422
 
 
+def test_another_spelling_of_an_enrolled_exercise_is_refused(client):
+    """A new exercise "Deep Squat" beside the enrolled deep_squat would split it in two."""
+    body = {"exercise": "Deep Squat", "sequence": sequence_to_dict(_squats(1))}
+    response = client.post("/api/templates", json=body)
+    assert response.status_code == 422, response.text
+    assert "enrolled already as 'deep_squat'" in response.json()["detail"]
+
+
 def test_a_rep_not_judged_is_marked_so_in_the_session_and_its_export(client):
     """A live rep that failed only where the camera saw nothing is listed, counted and
     exported with ``judged`` false, and kept out of the mean score."""

@@ -481,6 +481,13 @@ def test_a_file_uploaded_on_the_coach_page_as_a_mistake_is_listed_under_its_exer
     page.locator("#upload-error", has_text="added 1 template").wait_for()
     added = httpx.get(f"{server}/api/templates", params={"exercise": "ui_upload"}).json()
     assert [(t["correct"], t["error"]) for t in added] == [(False, "knees_caving")]
+    page.wait_for_function(  # the names enrolled are offered as the name is typed
+        "[...document.querySelectorAll('#known-exercises option')].map((o) => o.value)"
+        ".includes('ui_upload')"
+    )
+    page.fill("#upload input[name=exercise]", "UI Upload")  # another spelling: refused
+    page.click("#upload button[type=submit]")
+    page.locator("#upload-error", has_text="enrolled already as 'ui_upload'").wait_for()
     option = page.locator("#template-filter option[value=ui_upload]")
     assert option.text_content() == "ui upload (0 ref., 1 mistake)"
     page.select_option("#template-filter", "ui_upload")
@@ -740,6 +747,8 @@ def test_a_person_too_near_the_camera_is_told_over_the_avatar_to_step_back(serve
         not_judged = shown["note"].startswith("Not judged")
         assert (shown["verdict"] == "not judged") == not_judged, shown
         assert (shown["score"] == "–") == not_judged, shown  # no judgement, no number
+        # the plot's rep marks in the page's colours: a canvas ignored "var(--muted)"
+        assert page.evaluate("canvasColour('var(--muted)')") == "#94a3b8"
         page.evaluate("window.scrollTo(0, 0)")
         screenshot(page, "dashboard-step-back")
     finally:

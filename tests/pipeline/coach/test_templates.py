@@ -31,13 +31,11 @@ def test_names_are_checked_and_folders_must_exist(tmp_path):
     for bad in ("../etc", "..", "", "a/b", " squat", "squat ", "<b>", "x" * 65, "a\\b"):
         with pytest.raises(TemplateError, match="must be 1-64 letters"):
             lib.add(_seq(), bad)
-    named = [lib.add(_seq(), name) for name in ("Deep Squat", "deep_squat", "Exercise1", "a.b-c")]
-    assert [t.exercise for t in named] == ["Deep Squat", "deep_squat", "Exercise1", "a.b-c"]
-    assert [t.id for t in named] == [
-        "deep_squat-0000", "deep_squat-0001", "exercise1-0002", "a_b_c-0003"
-    ]  # fmt: skip
+    named = [lib.add(_seq(), name) for name in ("Deep Squat", "Exercise1", "a.b-c")]
+    assert [t.exercise for t in named] == ["Deep Squat", "Exercise1", "a.b-c"]
+    assert [t.id for t in named] == ["deep_squat-0000", "exercise1-0001", "a_b_c-0002"]
     names = TemplateLibrary(tmp_path / "lib").exercises()
-    assert names == ["Deep Squat", "Exercise1", "a.b-c", "deep_squat"]
+    assert names == ["Deep Squat", "Exercise1", "a.b-c"]
     with pytest.raises(TemplateError, match="missing: no such folder"):
         TemplateLibrary(tmp_path / "missing")
     with pytest.raises(TemplateError, match="no template"):
@@ -148,6 +146,30 @@ def test_the_same_rep_is_not_enrolled_twice(tmp_path):
     nudged[5, 3] += 0.001
     lib.add(SkeletonSequence(30.0, "kinefit15", nudged), "deep_squat")
     assert len(lib.templates("deep_squat")) == 2
+
+
+def test_another_spelling_of_an_enrolled_name_is_refused(tmp_path):
+    """Two spellings, "Deep Squat" beside "deep_squat", were two exercises (the Coach
+    page's form and the CLI take names as their users type them), each with part of the
+    squat's templates, so a squat's nearest templates voted for both; likewise two
+    spellings of one mistake."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    lib.add(_seq(21), "deep_squat")
+    lib.add(_seq(22), "deep_squat", error="knees caving")
+    for exercise, error, enrolled in (
+        ("Deep Squat", None, "exercise 'Deep Squat' is enrolled already as 'deep_squat'"),
+        ("deep-squat", None, "exercise 'deep-squat' is enrolled already as 'deep_squat'"),
+        (
+            "deep_squat",
+            "Knees_Caving",
+            "error 'Knees_Caving' is enrolled already as 'knees caving'",
+        ),
+    ):
+        with pytest.raises(TemplateError, match=enrolled):
+            lib.add(_seq(23), exercise, error=error)
+    assert len(lib.templates()) == 2  # nothing written
+    assert lib.add(_seq(23), "lunge", error="Knees_Caving").error == "Knees_Caving"  # its own
+    assert lib.add(_seq(24), "deep_squat_jump").exercise == "deep_squat_jump"  # another name
 
 
 def _add_when_all_are_ready(root, barrier, n):
