@@ -80,6 +80,10 @@ def _the_session_is_summed_up_above_its_reps(page) -> None:
                 "work_on": [{"advice": "left knee: bend more", "reps": 3}],
             },
             {"exercise": "lateral_raise", "reps": 1, "standard": 0, "mean_score": 4, "work_on": []},
+            {
+                "exercise": "shoulder_press", "reps": 2, "standard": 0, "not_judged": 2,
+                "mean_score": None, "work_on": [],
+            },
         ],
         "unrecognised": 1,
     }  # fmt: skip
@@ -87,6 +91,7 @@ def _the_session_is_summed_up_above_its_reps(page) -> None:
         "deep squat: 10 reps, 7 in good form, mean score 72"
         " · work on: left knee: bend more (3 of 10)",
         "lateral raise: 1 rep, 0 in good form, mean score 4",
+        "shoulder press: 2 reps, 0 in good form, 2 not judged (out of view)",  # no mean
         "1 rep not recognised",
     ]
 
