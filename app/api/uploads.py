@@ -61,19 +61,21 @@ def label(name: str | None) -> str:
     return clean[:NAME_CHARS] if clean not in ("", ".", "..") else "upload"
 
 
-def one_file(form: FormData, field: str = "file") -> None:
-    """A form with ``field`` given twice is refused: only the last was read, the others
-    dropped without a word."""
-    given = len(form.getlist(field))
-    if given > 1:
-        raise HTTPException(422, f"the form gives {field!r} {given} times: send one file")
+def given_once(form: FormData, *fields: str) -> None:
+    """A form giving one of ``fields`` twice is refused: only the last was read, the
+    others dropped without a word (two files, or two exercise names)."""
+    for field in fields:
+        given = len(form.getlist(field))
+        if given > 1:
+            what = "one file" if field == "file" else "it once"
+            raise HTTPException(422, f"the form gives {field!r} {given} times: send {what}")
 
 
 async def request_file(request: Request, field: str = "file") -> tuple[str, bytes]:
     """(label, bytes) of a multipart upload's ``field``, or of the raw request body."""
     if request.headers.get("content-type", "").startswith("multipart/form-data"):
         form = await request.form()
-        one_file(form, field)
+        given_once(form, field)
         upload = form.get(field)
         if upload is None or isinstance(upload, str):
             raise HTTPException(422, f"the form needs a file field {field!r}")

@@ -172,7 +172,7 @@ def test_a_rep_already_enrolled_is_a_conflict_and_a_still_take_no_template(clien
     client.delete(f"/api/templates/{first.json()['id']}")
 
 
-def test_a_form_with_two_files_is_refused_not_cut_to_the_last(client):
+def test_a_form_with_two_files_or_names_is_refused_not_cut_to_the_last(client):
     data = json.dumps(sequence_to_dict(_squats(1)))
     two = [
         ("file", ("a.json", data, "application/json")),
@@ -183,6 +183,11 @@ def test_a_form_with_two_files_is_refused_not_cut_to_the_last(client):
         assert response.status_code == 422, url
         assert response.json()["detail"] == "the form gives 'file' 2 times: send one file"
     assert client.get("/api/templates", params={"exercise": "two_files"}).json() == []
+    names = {"exercise": ["first_name", "second_name"]}  # the last was kept
+    response = client.post("/api/templates/upload", files=two[:1], data=names)
+    assert response.status_code == 422
+    assert response.json()["detail"] == "the form gives 'exercise' 2 times: send it once"
+    assert client.get("/api/templates", params={"exercise": "second_name"}).json() == []
 
 
 def test_score_rejects_what_it_cannot_read(client):

@@ -22,9 +22,9 @@ from app.api.deps import LibraryDep, LiveDep, SettingsDep, StoreDep
 from app.api.uploads import (
     MAX_JSON_DEPTH,
     check_sequence,
+    given_once,
     json_depth,
     label,
-    one_file,
     read_upload,
 )
 from app.library import GuardedLibrary
@@ -182,7 +182,8 @@ async def upload_template(
     person: str | None = Form(None, description="who did the move (see TemplateCreate)"),
 ) -> list[TemplatePublic]:
     """A skeleton file (any format Kinefit reads) as one template, or one per rep."""
-    one_file(await request.form())  # parsed once: FastAPI read this form already
+    fields = ("file", "exercise", "correct", "error", "split", "person")
+    given_once(await request.form(), *fields)  # parsed once: FastAPI read this form already
     name = label(file.filename)
     body = TemplateCreate(
         exercise=exercise, correct=correct, error=error or None, person=person or None
