@@ -37,6 +37,7 @@ plain summary (with the smoothed one 86.1 → 85.4 %).
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -90,6 +91,15 @@ def form_summary(values: np.ndarray, two_class: bool) -> np.ndarray:
     return summarise(values if two_class else running_median(values))
 
 
+def _standardised(x: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """(x − μ)/σ for the logistic regression, 0 (the references' mean) where x is missing
+    or no correct reference has the number (μ NaN): such a number made every probability,
+    and so every score of the exercise, NaN."""
+    with np.errstate(invalid="ignore"):
+        standard = (x - mu) / sd
+    return np.where(np.isfinite(standard), standard, 0.0)
+
+
 def _z(x: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> float:
     z = np.abs((x - mu) / sd)
     z = np.sort(z[np.isfinite(z)])
@@ -109,8 +119,9 @@ class FormModel:
 
     def p_correct(self, summary: np.ndarray) -> float:
         """The two-class probability that the rep is correct (needs error examples)."""
-        x = np.where(np.isfinite(summary), summary, self.mu)
-        return float(probability((x - self.mu) / self.sd, self.coef, self.intercept))
+        return float(
+            probability(_standardised(summary, self.mu, self.sd), self.coef, self.intercept)
+        )
 
     @property
     def two_class(self) -> bool:
@@ -148,7 +159,10 @@ def _threshold(rows: np.ndarray, groups: list[str]) -> float:
     """λ: the median over persons of each person's 80 % quantile of z against the other
     persons; a person needs ``MIN_REPS`` reps for a quantile of their own, so with fewer
     such persons (files without a subject are a group each), the 80 % quantile of all the
-    cross z values, and with one group only, of leave-one-rep-out z."""
+    cross z values, and with one group only, of leave-one-rep-out z. A reference with no
+    number comparable (z infinite: a template damaged on disk into a body of one point)
+    says nothing of the spread and is left out; among the others its infinity made the
+    quantile NaN, and every rep's score NaN (which the live store refused, losing it)."""
     distinct = sorted(set(groups))
     cross: dict[str, list[float]] = {}
     for g in distinct if len(distinct) > 1 else []:
@@ -159,11 +173,12 @@ def _threshold(rows: np.ndarray, groups: list[str]) -> float:
         cross = {
             str(i): [_z(rows[i], *_stats(np.delete(rows, i, axis=0)))] for i in range(len(rows))
         }
+    cross = {g: [z for z in zs if math.isfinite(z)] for g, zs in cross.items()}
     persons = [np.quantile(z, QUANTILE) for z in cross.values() if len(z) >= MIN_REPS]
     if len(persons) > 1:
         return float(np.median(persons))
     pooled = [z for zs in cross.values() for z in zs]
-    return float(np.quantile(pooled, QUANTILE)) if len(rows) > 1 else 2.0
+    return float(np.quantile(pooled, QUANTILE)) if len(rows) > 1 and pooled else 2.0
 
 
 def fit_form(correct: list[np.ndarray], groups: list[str], errors: list[np.ndarray]) -> FormModel:
@@ -174,7 +189,6 @@ def fit_form(correct: list[np.ndarray], groups: list[str], errors: list[np.ndarr
     if not errors:
         return FormModel(mu, sd, lam)
     both = np.vstack([rows, np.array(errors)])
-    both = np.where(np.isfinite(both), both, mu)
     labels = np.arange(len(both)) < len(rows)
-    coef, intercept = fit_logistic((both - mu) / sd, labels, RIDGE)
+    coef, intercept = fit_logistic(_standardised(both, mu, sd), labels, RIDGE)
     return FormModel(mu, sd, lam, coef, intercept)

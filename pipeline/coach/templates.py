@@ -23,6 +23,7 @@ import json
 import os
 import re
 import tempfile
+import warnings
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -122,7 +123,30 @@ def check_movement(seq: SkeletonSequence, source: str) -> SkeletonSequence:
             f"{source}: no joint is seen in {'any frame' if not seen else 'more than one frame'};"
             " a template needs a body seen in 2 frames or more"
         )
+    if _largest_span(seq) < MIN_BODY_M:
+        raise TemplateError(
+            f"{source}: no body: in every frame its joints lie within"
+            f" {100 * MIN_BODY_M:.0f} cm of one another"
+        )
     return seq
+
+
+MIN_BODY_M = 0.05  # a body's joints lie further apart than this in some frame
+
+
+def _largest_span(seq: SkeletonSequence) -> float:
+    """The largest distance of a seen joint from its frame's seen joints' centroid (m): a
+    template damaged on disk into one point (every joint at the same place) is read
+    without error, but no feature of it can be measured, and its reps' statistics made
+    every score of its exercise NaN."""
+    body = seq.to_kinefit15()
+    seen = np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)
+    points = np.where(seen[..., None], body.positions, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a frame in which nothing is seen
+        centre = np.nanmean(points, axis=1, keepdims=True)
+        span = np.nanmax(np.linalg.norm(points - centre, axis=2))
+    return float(span) if np.isfinite(span) else 0.0
 
 
 def seen_frames(seq: SkeletonSequence) -> np.ndarray:
@@ -219,7 +243,12 @@ class TemplateLibrary:
         is an error here as at :meth:`add`, not a reference that skews every score."""
         if template.id not in self._sequences:
             path = self.root / FOLDER / f"{template.id}.json"
-            self._sequences[template.id] = check_movement(read_sequence(path), str(path))
+            seq = check_movement(read_sequence(path), str(path))
+            if seq.n_frames != template.n_frames:  # cut short, or another template's file
+                raise TemplateError(
+                    f"{path}: holds {seq.n_frames} frames where the index says {template.n_frames}"
+                )
+            self._sequences[template.id] = seq
         return self._sequences[template.id]
 
     def same_as(self, seq: SkeletonSequence, exercise: str) -> Template | None:

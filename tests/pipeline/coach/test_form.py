@@ -55,6 +55,26 @@ def test_error_examples_learn_the_mistakes_direction():
     assert model.standard(np.full(D, np.nan))  # nothing seen: no evidence of a mistake
 
 
+@pytest.mark.parametrize("with_errors", [False, True])
+def test_a_reference_with_no_number_or_a_number_no_reference_has_leaves_scores_finite(
+    with_errors,
+):
+    """A template damaged on disk into one point has no number at all; its infinite z made
+    the one-class threshold NaN, and a number no correct reference has made the logistic
+    regression's probabilities NaN: every score of the exercise NaN, refused by the store."""
+    rng = np.random.default_rng(3)
+    correct = [x for g in range(3) for x in _person(rng, 0.0, n=2)]  # a person's 2 reps
+    correct[0] = np.full(D, np.nan)  # the damaged one
+    for x in correct:
+        x[5] = np.nan  # a number no correct reference has
+    groups = [f"p{g}" for g in range(3) for _ in range(2)]
+    errors = list(rng.normal(0.0, 0.05, (6, D)) + np.r_[0.3, np.zeros(D - 1)])
+    model = fit_form(correct, groups, errors if with_errors else [])
+    assert np.isfinite(model.lam)
+    for rep in (np.zeros(D), np.r_[0.3, np.zeros(D - 1)], np.full(D, 0.2)):
+        assert np.isfinite(model.score(rep)), rep
+
+
 def test_a_mistake_in_one_number_among_many_is_learnt_from_a_few_examples():
     # standardised by both classes' spread, the mistake's own number would be shrunk by the
     # separation and held back by the ridge (0.84-0.93 on these reps); by the correct

@@ -1,6 +1,7 @@
 import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -126,8 +127,11 @@ def test_a_reference_lasts_a_rep_and_the_body_moves(tmp_path):
     old = lib.add(moving, "deep_squat")
     (tmp_path / "lib" / "templates" / f"{old.id}.json").write_text(
         json.dumps({"fps": 30.0, "layout": "kinefit15", "frames": standing[:3].tolist()})
-    )  # as an older Kinefit stored it
-    assert TemplateLibrary(tmp_path / "lib").sequence(old).n_frames == 3
+    )  # as an older Kinefit stored it, its index saying so
+    index = json.loads((tmp_path / "lib" / "index.json").read_text())
+    index["templates"][0]["n_frames"] = 3
+    (tmp_path / "lib" / "index.json").write_text(json.dumps(index))
+    assert TemplateLibrary(tmp_path / "lib").sequence(replace(old, n_frames=3)).n_frames == 3
 
 
 def test_the_same_rep_is_not_enrolled_twice(tmp_path):
@@ -201,3 +205,24 @@ def test_a_library_where_none_can_be_made_is_a_clear_error(tmp_path):
     (tmp_path / "lib" / "index.json").mkdir(parents=True)  # was IsADirectoryError
     with pytest.raises(TemplateError, match=r"lib: cannot make a template library here"):
         TemplateLibrary(tmp_path / "lib", create=True)
+
+
+def test_a_template_file_damaged_into_one_point_or_cut_short_is_an_error_when_read(tmp_path):
+    """Both read without error before: a body of one point (every joint at the same
+    place) made every score of its exercise NaN, and the live store refused those reps;
+    a file of 2 frames where the index says 64 weighed as a reference."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    point, short = lib.add(_seq(30), "lunge"), lib.add(_seq(31), "lunge")
+    folder = tmp_path / "lib" / "templates"
+    frames = [[[0.0, 0.0, 2.0]] * 15] * 30
+    (folder / f"{point.id}.json").write_text(
+        json.dumps({"fps": 30.0, "layout": "kinefit15", "frames": frames})
+    )
+    (folder / f"{short.id}.json").write_text(
+        json.dumps({"fps": 30.0, "layout": "kinefit15", "frames": _seq(2).positions.tolist()})
+    )
+    again = TemplateLibrary(tmp_path / "lib")
+    with pytest.raises(TemplateError, match="no body: in every frame its joints lie within 5 cm"):
+        again.sequence(point)
+    with pytest.raises(TemplateError, match="holds 2 frames where the index says 31"):
+        again.sequence(short)
