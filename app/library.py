@@ -71,6 +71,9 @@ class GuardedLibrary(TemplateLibrary):
 
     @property
     def problems(self) -> list[str]:
+        """What is left out and why, as the folder is now (an index repaired or broken
+        since the last listing counts: health kept naming one repaired a minute before)."""
+        self.refresh()
         index = [self.index_problem] if self.index_problem else []
         return index + [f"template {k} skipped: {v}" for k, v in sorted(self.skipped.items())]
 

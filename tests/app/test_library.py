@@ -2,6 +2,7 @@
 index keeps the last good list and refuses writes until it is repaired."""
 
 import logging
+import os
 
 import pytest
 
@@ -47,3 +48,18 @@ def test_a_corrupt_index_keeps_the_last_good_list_and_refuses_writes(library):
         library.remove(good[0])
     fresh = GuardedLibrary(library.root)  # a start with a corrupt index: no templates, no crash
     assert fresh.templates() == [] and fresh.index_problem
+
+
+def test_a_repaired_index_is_known_at_once(library):
+    """The server's health went on naming a repaired index, and its deletes were refused,
+    until some other request re-read the folder."""
+    index = library.root / "index.json"
+    good = index.read_text()
+    library.templates()
+    index.write_text("{not json")
+    assert "corrupt index" in library.problems[0]
+    broken = index.stat().st_mtime_ns
+    index.write_text(good)  # as a person would, seconds later: changes are told by mtime
+    os.utime(index, ns=(broken + 10**9, broken + 10**9))
+    assert library.problems == []  # nothing else asked in between
+    library.remove(library.templates()[0].id)

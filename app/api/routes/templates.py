@@ -236,6 +236,7 @@ def get_template(template_id: str, store: StoreDep, library: LibraryDep) -> dict
 
 @router.delete("/{template_id}", status_code=204)
 def delete_template(template_id: str, store: StoreDep, library: LibraryDep) -> None:
+    library.refresh()  # an index repaired (or broken) since the last request counts
     if library.index_problem:
         raise HTTPException(409, f"{library.index_problem}: repair or remove it first")
     try:
