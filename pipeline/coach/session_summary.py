@@ -79,7 +79,7 @@ def _summary(exercise: str, reps: list[Mapping]) -> ExerciseSummary:
         if not rep["standard"]
         for advice in dict.fromkeys(advice_of(c) for c in rep["cues"] if c not in NOT_ADVICE)
     )
-    habit = max(1.0, HABIT_SHARE * len(judged))
+    habit = max(1.0, HABIT_SHARE * len(reps))  # of every rep done, as the page says "1 of 20"
     _fold_upright(said, habit)
     return ExerciseSummary(
         exercise=exercise,

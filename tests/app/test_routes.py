@@ -260,6 +260,7 @@ def test_a_rep_not_judged_is_marked_so_in_the_session_and_its_export(client):
         f"/api/sessions/{session}/export", params={"format": "csv"}
     ).text)))  # fmt: skip
     assert [row["judged"] for row in rows] == ["True", "False"]
+    assert rows[1]["score"] == rows[1]["standard"] == ""  # a spreadsheet's mean is the page's
 
 
 def test_sessions_that_ended_with_no_rep_are_left_out_of_the_list_unless_asked_for(client):

@@ -86,5 +86,7 @@ def export_session(
         row = rep.model_dump()
         row["cues"], row["unseen"] = " | ".join(rep.cues), " | ".join(rep.unseen)
         row["at"] = _spreadsheet_time(rep.at)
+        if not rep.judged:  # no verdict: a spreadsheet's mean of the column is the page's
+            row["score"] = row["standard"] = ""
         writer.writerow([row[f] for f in CSV_FIELDS])
     return Response(out.getvalue(), media_type="text/csv", headers=headers)

@@ -89,3 +89,11 @@ def test_a_rep_not_judged_is_a_rep_done_but_no_verdict_score_or_advice():
     assert squat.work_on == (("feet: wider", 1),)
     (only,), _ = summarise_session([blind])
     assert (only.reps, only.mean_score, only.work_on) == (1, None, ())
+    # advice said once in 20 reps is no habit, however few of them were judged ("work on:
+    # feet: further apart (1 of 20)" beside 17 reps not judged)
+    out_of_view = [rep("shoulder_press", 50, True, GOOD_REP)] * 2 + [
+        rep("shoulder_press", 30, False, "feet: further apart")
+    ]
+    out_of_view += [{**rep("shoulder_press", 1, False, OUT_OF_VIEW_CUE), "judged": False}] * 17
+    (press,), _ = summarise_session(out_of_view)
+    assert (press.reps, press.not_judged, press.work_on) == (20, 17, ())
