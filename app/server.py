@@ -190,8 +190,28 @@ def _with_bearer(app: FastAPI, *, private: bool) -> dict:
             for method, operation in operations.items():
                 if method != "get" or (private and path != "/api/health"):
                     operation["security"] = [{"bearer": []}]
+        schemas = schema["components"].get("schemas", {})
+        if "HTTPValidationError" in schemas:
+            schemas["HTTPValidationError"] = VALIDATION_ERROR
         app.openapi_schema = schema
     return app.openapi_schema
+
+
+VALIDATION_ERROR = {
+    "title": "HTTPValidationError",
+    "type": "object",
+    "description": "Every 422: one readable message, and each problem in pydantic's shape"
+    " (the handlers in create_app; FastAPI's default would be an array in detail)",
+    "properties": {
+        "detail": {"type": "string", "title": "Detail"},
+        "errors": {
+            "type": "array",
+            "title": "Errors",
+            "items": {"$ref": "#/components/schemas/ValidationError"},
+        },
+    },
+    "required": ["detail", "errors"],
+}  # the 422 body as sent
 
 
 def jsonable(errors: list[dict]) -> list[dict]:

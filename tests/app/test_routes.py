@@ -43,6 +43,18 @@ def test_health_and_openapi_docs_served_locally(client):
     assert "/api/templates" in client.get("/openapi.json").json()["paths"]
 
 
+def test_the_documented_422_is_the_422_sent(client):
+    """/docs showed FastAPI's default, ``detail`` an array; the server sends a string and
+    the problems in ``errors``."""
+    documented = client.get("/openapi.json").json()["components"]["schemas"]
+    shape = documented["HTTPValidationError"]
+    assert shape["properties"]["detail"]["type"] == "string"
+    assert set(shape["required"]) == {"detail", "errors"}
+    sent = client.get("/api/sessions", params={"limit": -1}).json()
+    assert isinstance(sent["detail"], str) and isinstance(sent["errors"], list)
+    assert set(documented["ValidationError"]["required"]) <= set(sent["errors"][0])
+
+
 def test_the_pages_with_the_avatar_ask_to_be_keyed_by_origin(client):
     """So a browser runs viser's iframe in a process of its own (see tests/e2e)."""
     for path in ("/", "/coach"):
