@@ -36,7 +36,7 @@ def _print_text(path: str, results) -> None:
 def _library(folder: str):
     """The templates, leaving out (with a warning) any whose file cannot be read, as the
     server does: one deleted or damaged file stopped every file from being scored. An
-    index that cannot be read is an error: there is no list to score against."""
+    index that cannot be read, or no template left, is an error: nothing to score against."""
     from app.library import GuardedLibrary
     from pipeline.coach.templates import TemplateError
 
@@ -46,6 +46,11 @@ def _library(folder: str):
         raise TemplateError(library.index_problem)
     for problem in library.problems:
         print(f"kinefit score: warning: {problem}; scoring without it", file=sys.stderr)
+    if not library.templates():  # else every file's "0 reps" would read as no rep in it
+        left = " that can be read" if library.problems else ""
+        raise TemplateError(
+            f"{folder}: no template{left} to score against (add some with kinefit enroll)"
+        )
     return library
 
 

@@ -177,6 +177,11 @@ def test_score_goes_on_without_a_template_file_that_is_gone_and_stops_on_a_broke
     reps = json.loads(captured.out)["reps"]
     assert reps and {rep["exercise"] for rep in reps} == {"deep_squat"}
     assert "deep_squat-0000" not in {rep["template"] for rep in reps}
+    for left in (lib / "templates").glob("*.json"):  # none left: no "0 reps" per file
+        left.unlink()
+    assert main(["score", test, "--templates", str(lib), "--json"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and "no template that can be read to score against" in captured.err
     (lib / "index.json").write_text('{"version": 1, "templ')
     assert main(["score", test, "--templates", str(lib), "--json"]) == 1
     captured = capsys.readouterr()
