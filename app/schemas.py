@@ -13,8 +13,12 @@ from pipeline.coach.templates import NAME_RULE
 
 def plain_message(error: dict) -> str:
     """A pydantic error's message as a person reads it: a validator's own words without
-    pydantic's "Value error, " in front."""
-    return str(error.get("msg")).removeprefix("Value error, ")
+    pydantic's "Value error, " in front, and FastAPI's "Expected UploadFile, received:
+    <class 'str'>" (a form's file field sent as text) in words."""
+    message = str(error.get("msg")).removeprefix("Value error, ")
+    if message.startswith("Expected UploadFile"):
+        return "must be a file (the form sent text in this field)"
+    return message
 
 
 class Health(BaseModel):

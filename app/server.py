@@ -148,6 +148,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             said = plain_message(error)
             parts.append(f"{where}: {said}" if where else said)
             errors.append({**error, "msg": said})
+            if "error" in error.get("ctx", {}):  # a validator's exception: its words, as said
+                errors[-1]["ctx"] = {**error["ctx"], "error": said}
         return JSONResponse(
             {"detail": "; ".join(parts), "errors": jsonable(errors)}, status_code=422
         )

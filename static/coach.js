@@ -158,7 +158,7 @@ async function upload(event) {
   button.disabled = true;
   try {
     const added = await api("/api/templates/upload", { method: "POST", body: new FormData($("upload")) });
-    const done = Object.assign(document.createElement("span"), { textContent: `added ${added.length} template(s)` });
+    const done = Object.assign(document.createElement("span"), { textContent: `added ${added.length} template${added.length === 1 ? "" : "s"}` });
     done.style.color = "var(--accent)";
     $("upload-error").replaceChildren(done);
     loadTemplates();

@@ -25,7 +25,7 @@ import re
 import tempfile
 import warnings
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +73,9 @@ class Template:
     fps: float
     source: str
     group: str = ""  # the person/session it came from: spreads are measured across groups
+
+
+TEMPLATE_FIELDS = tuple(f.name for f in fields(Template))
 
 
 def group_of(source: str, subject: object = None, person: str | None = None) -> str:
@@ -216,10 +219,16 @@ class TemplateLibrary:
             return False
         try:
             data = json.loads((self.root / INDEX).read_text(encoding="utf-8"))
+        except ValueError as exc:  # bad JSON, or not UTF-8
+            raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
+        try:
             self._templates = [Template(**t) for t in data["templates"]]
             self._next = int(data.get("next", 0))  # an index older than the counter has none
-        except (ValueError, KeyError, TypeError) as exc:  # ValueError: bad JSON, not UTF-8
-            raise TemplateError(f"{self.root / INDEX}: corrupt index ({exc})") from None
+        except (ValueError, KeyError, TypeError, AttributeError):  # JSON, but not an index
+            raise TemplateError(
+                f'{self.root / INDEX}: corrupt index (not an object whose "templates" is a'
+                f" list of objects with the fields {', '.join(TEMPLATE_FIELDS)})"
+            ) from None
         self._mtime = mtime
         known = {t.id for t in self._templates}
         self._sequences = {k: v for k, v in self._sequences.items() if k in known}

@@ -58,6 +58,8 @@ def _refused(response) -> None:
         assert errors and all(isinstance(e["msg"], str) and e["msg"] for e in errors), errors
         for context in (e["ctx"] for e in errors if "ctx" in e):  # text, not Python reprs
             assert all(isinstance(v, str) and "Error(" not in v for v in context.values())
+            assert not any("<class " in v for v in context.values()), context
+        assert not any("<class " in e["msg"] for e in errors), errors
 
 
 json_values = st.recursive(
@@ -207,6 +209,13 @@ def test_a_client_file_name_is_only_a_label(client, squat):
     (template,) = response.json()
     assert template["source"].startswith("evil.json:")
     assert client.delete(f"/api/templates/{template['id']}").status_code == 204
+
+
+def test_a_file_field_sent_as_text_is_refused_in_words(client):
+    """FastAPI's own words were "Expected UploadFile, received: <class 'str'>"."""
+    response = client.post("/api/templates/upload", data={"exercise": "abc", "file": "x"})
+    _refused(response)
+    assert response.json()["detail"] == "file: must be a file (the form sent text in this field)"
 
 
 def test_a_validators_error_is_text_in_the_422s_errors():

@@ -9,7 +9,7 @@ import pytest
 from app.library import GuardedLibrary
 from pipeline.coach.coach import Coach
 from pipeline.coach.reps import split_reps
-from pipeline.coach.templates import TemplateError
+from pipeline.coach.templates import TemplateError, TemplateLibrary
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
@@ -48,6 +48,13 @@ def test_a_corrupt_index_keeps_the_last_good_list_and_refuses_writes(library):
         library.remove(good[0])
     fresh = GuardedLibrary(library.root)  # a start with a corrupt index: no templates, no crash
     assert fresh.templates() == [] and fresh.index_problem
+
+
+def test_an_index_of_the_wrong_shape_says_what_an_index_holds(library):
+    """It said "Template() argument after ** must be a mapping, not str"."""
+    (library.root / "index.json").write_text('{"templates": ["deep_squat-0000"]}')
+    with pytest.raises(TemplateError, match=r'corrupt index \(not an object whose "templates"'):
+        TemplateLibrary(library.root).templates()
 
 
 def test_a_repaired_index_is_known_at_once(library):
