@@ -146,6 +146,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         for error in exc.errors():
             where = ".".join(str(p) for p in error.get("loc", ()) if p != "body")
             said = plain_message(error)
+            if error.get("type") == "json_invalid":  # loc ("body", N): N a character's place
+                where, said = "", f"the body is not JSON ({error['ctx']['error']})"
             parts.append(f"{where}: {said}" if where else said)
             errors.append({**error, "msg": said})
             if "error" in error.get("ctx", {}):  # a validator's exception: its words, as said

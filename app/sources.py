@@ -47,16 +47,26 @@ class SourceSpec(BaseModel):
     exercise: str = Field("deep_squat", description="simulator: the exercise performed")
     seed: int = Field(0, ge=0, description="simulator: the person and their noise")
     form_error: str | None = Field(None, description="simulator: a mistake to make")
-    severity: float = Field(1.0, ge=0.0, le=1.0, description="simulator: how bad, 0-1")
+    severity: float = Field(
+        1.0, ge=0.0, le=1.0, allow_inf_nan=False, description="simulator: how bad, 0-1"
+    )
     reps: int = Field(10, ge=1, le=100, description="simulator: reps per set (sets loop)")
     side: Literal["right", "left"] = Field(
         "right", description="simulator: the working limb of a one-sided exercise"
     )
     distance: float = Field(
-        2.5, ge=1.0, le=5.0, description="simulator: the person's distance from the camera, m"
+        2.5,
+        ge=1.0,
+        le=5.0,
+        allow_inf_nan=False,
+        description="simulator: the person's distance from the camera, m",
     )
     yaw: float = Field(
-        0.0, ge=0.0, le=90.0, description="simulator: degrees turned from facing the camera"
+        0.0,
+        ge=0.0,
+        le=90.0,
+        allow_inf_nan=False,
+        description="simulator: degrees turned from facing the camera",
     )
     path: str | None = Field(
         None, description="replay / video: the file; realsense: a recording (none: the camera)"

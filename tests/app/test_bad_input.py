@@ -226,3 +226,15 @@ def test_a_validators_error_is_text_in_the_422s_errors():
     (error,) = jsonable(raised.value.errors())
     assert error["ctx"] == {"error": "source replay needs a file path"}
     assert "input" not in error  # the client sent it: not echoed back
+
+
+def test_a_body_that_is_not_json_and_a_nan_distance_are_told_plainly(client):
+    """They said "0: JSON decode error" (0: the character's place) and, for a distance of
+    NaN, "Input should be less than or equal to 5"."""
+    response = client.post(
+        "/api/templates", content=b"notjson", headers={"Content-Type": "application/json"}
+    )
+    _refused(response)
+    assert response.json()["detail"] == "the body is not JSON (Expecting value)"
+    with pytest.raises(ValidationError, match="finite number"):
+        SourceSpec.model_validate({"kind": "sim", "distance": float("nan")})
