@@ -147,7 +147,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             where = ".".join(str(p) for p in error.get("loc", ()) if p != "body")
             said = plain_message(error)
             if error.get("type") == "json_invalid":  # loc ("body", N): N a character's place
-                where, said = "", f"the body is not JSON ({error['ctx']['error']})"
+                why = error.get("ctx", {}).get("error", "")
+                where, said = "", f"the body is not JSON ({why})" if why else "the body is not JSON"
             parts.append(f"{where}: {said}" if where else said)
             errors.append({**error, "msg": said})
             if "error" in error.get("ctx", {}):  # a validator's exception: its words, as said
