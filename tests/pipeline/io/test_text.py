@@ -1,11 +1,15 @@
 """The text-table parser behind UI-PRMD and the SDK export: what it accepts as a number."""
 
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pipeline.errors import SequenceFormatError
+from pipeline.io import text as text_module
 from pipeline.io.text import parse_numeric_rows, read_text
 
 SOURCE = Path("table.txt")
@@ -85,3 +89,39 @@ def row_by_row(text: str) -> tuple[np.ndarray, np.ndarray]:
             rows.append([float(f) for f in fields])
             numbers.append(number)
     return np.array(rows, dtype=np.float64), np.array(numbers)
+
+
+fields = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.integers(-(10**6), 10**6).map(str),
+    st.sampled_from(["", " ", "nan", "NaN", "-inf", "1e400", "1_0", "x", "#", "1,5", " 2 "]),
+)
+tables = st.lists(
+    st.tuples(
+        st.lists(fields, min_size=1, max_size=4),
+        st.booleans(),  # a trailing comma
+        st.sampled_from(["", " ", "\t"]),  # trailing blanks
+    ),
+    max_size=6,
+).map(
+    lambda rows: "\n".join(
+        ",".join(cells) + ("," if comma else "") + blank for cells, comma, blank in rows
+    )
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=st.one_of(tables, st.text(alphabet="0123456789.,;\t -+e\nnaNx#_", max_size=60)))
+def test_the_one_call_path_reads_every_table_as_the_row_by_row_reader_does(text):
+    """Whatever the table, the one-call path gives the row-by-row reader's values to the
+    bit, its line numbers and its error, or leaves the table to it."""
+    results = []
+    for fast in (True, False):
+        try:
+            with mock.patch.object(text_module, "_comma_table", text_module._comma_table
+                                   if fast else lambda *_: None):  # fmt: skip
+                values, lines = parse_numeric_rows(text, source=SOURCE, n_columns=(1, 2, 3))
+            results.append((values.tobytes(), values.shape, lines.tolist()))
+        except SequenceFormatError as exc:
+            results.append(str(exc))
+    assert results[0] == results[1], text
