@@ -137,11 +137,13 @@ def _comma_table(text: str, widths: tuple[int, ...]) -> tuple[np.ndarray, np.nda
     if not numbers or "," not in (first := lines[numbers[0] - 1]) or "\t" in first or ";" in first:
         return None
     rows = [lines[i - 1].rstrip().removesuffix(",") for i in numbers]  # 'a,b,' is two fields
+    if not all(rows):  # ',' alone is one missing field, which loadtxt reads as no row
+        return None
     try:
         table = np.loadtxt(rows, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
     except ValueError:
         return None
-    if table.shape[1] not in widths:
+    if len(table) != len(rows) or table.shape[1] not in widths:
         return None
     return table, np.array(numbers)
 

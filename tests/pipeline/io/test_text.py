@@ -66,6 +66,7 @@ def test_a_well_formed_comma_table_reads_as_row_by_row_to_the_bit(uiprmd_dir):
         " 1.5 , -2e-3\nnan,NaN\nINF,-inf\n",
         "1_0,2\n3,4\n",
         "5,\n6,\n",
+        ",\n",  # one missing field: a row of NaN (loadtxt gave no row; the property test)
     ]
     for text in cases:
         fast = parse_numeric_rows(text, source=SOURCE, n_columns=(1, 2, 66))
@@ -86,7 +87,7 @@ def row_by_row(text: str) -> tuple[np.ndarray, np.ndarray]:
             fields = line.split(",")
             if len(fields) > 1 and not fields[-1].strip():
                 fields.pop()
-            rows.append([float(f) for f in fields])
+            rows.append([float(f) if f.strip() else np.nan for f in fields])
             numbers.append(number)
     return np.array(rows, dtype=np.float64), np.array(numbers)
 
