@@ -41,10 +41,10 @@ def _library(folder: str):
     from pipeline.coach.templates import TemplateError
 
     library = GuardedLibrary(folder, warn=lambda problem: None)  # said below, once
-    library.refresh()  # the index, and each file once, read now: before any output
+    problems = library.problems  # the index, and each file once, read now: before any output
     if library.index_problem is not None:
         raise TemplateError(library.index_problem)
-    for problem in library.problems:
+    for problem in problems:
         print(f"kinefit score: warning: {problem}; scoring without it", file=sys.stderr)
     if not library.templates():  # else every file's "0 reps" would read as no rep in it
         left = " that can be read" if library.problems else ""

@@ -143,8 +143,7 @@ def _largest_span(seq: SkeletonSequence) -> float:
     without error, but no feature of it can be measured, and its reps' statistics made
     every score of its exercise NaN."""
     body = seq.to_kinefit15()
-    seen = np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)
-    points = np.where(seen[..., None], body.positions, np.nan)
+    points = np.where(_seen_joints(body)[..., None], body.positions, np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a frame in which nothing is seen
         centre = np.nanmean(points, axis=1, keepdims=True)
@@ -152,10 +151,14 @@ def _largest_span(seq: SkeletonSequence) -> float:
     return float(span) if np.isfinite(span) else 0.0
 
 
+def _seen_joints(body: SkeletonSequence) -> np.ndarray:
+    """(T, J) the joints seen in each frame (present, confidence above 0)."""
+    return np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)
+
+
 def seen_frames(seq: SkeletonSequence) -> np.ndarray:
     """(T,) the frames in which some joint is seen (present, confidence above 0)."""
-    body = seq.to_kinefit15()
-    return (np.isfinite(body.positions).all(axis=2) & (body.confidence > 0)).any(axis=1)
+    return _seen_joints(seq.to_kinefit15()).any(axis=1)
 
 
 MIN_SECONDS = SegmenterConfig.min_seconds  # the shortest rep the coach counts
