@@ -65,7 +65,10 @@ def test_a_vanished_source_is_reported_and_comes_back(server):
     down = server.until(
         lambda: (h := server.get("/api/health"))["state"] == "error" and h, 30, "error"
     )
-    assert down["status"] == "degraded" and "vanished" in down["error"] + " unplugged"
+    # the first poll may see the read that died ("vanished (unplugged)") or, on a loaded
+    # machine, already a reopening refused ("unplugged (1.4 s more)")
+    assert down["status"] == "degraded"
+    assert "injected fault" in down["error"] and "unplugged" in down["error"]
     server.until(lambda: server.get("/api/health")["state"] == "running", 30, "the source back")
 
 
