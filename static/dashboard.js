@@ -2,11 +2,14 @@
 "use strict";
 
 const $ = (id) => document.getElementById(id);
+// Only a changed text is written: each write has the page laid out again.
+function setText(id, text) { const el = $(id); if (el.textContent !== text) el.textContent = text; }
 const WINDOW = 450; // frames on the plot (15 s at 30 fps)
 const trace = { live: [], ghost: [], marks: [], name: "", index: null }; // index: last frame plotted
 let exercises = [], currentSession = null, selectedSession = null, latencies = [];
 let followLive = true; // the reps panel shows the live session until an older one is clicked
 let shownSource = null; // the running source the picker was last filled with (JSON), once ready
+let plotDrawn = null; // the canvas size the plot was last drawn at; null: its data changed since
 
 // A live rep that needed correction only where the camera saw nothing (app/worker.py,
 // RepResult.judged_without) has a score but no verdict: shown as not judged.
@@ -107,6 +110,7 @@ const BRIDGE_FRAMES = 5;
 function between(a, b, share) { return a == null || b == null ? null : a + (b - a) * share; }
 
 function plotSample(live, ghost) {
+  plotDrawn = null;
   trace.live.push(live); trace.ghost.push(ghost);
   if (trace.live.length > WINDOW) {
     trace.live.shift(); trace.ghost.shift();
@@ -129,7 +133,7 @@ function onFrame(frame) {
   plotSample(live, ghost);
   if (frame.an) trace.name = frame.an;
   if ($("count").textContent !== String(frame.n)) { $("count").textContent = frame.n; showSet(); }
-  $("phase").textContent = frame.ex ? `${prettyName(frame.ex)} · phase ${Math.round((frame.ph || 0) * 100)}%` : "";
+  setText("phase", frame.ex ? `${prettyName(frame.ex)} · phase ${Math.round((frame.ph || 0) * 100)}%` : "");
 }
 
 let templateProblems = [];
@@ -353,6 +357,7 @@ function markRep(rep) {
   const ago = rep.end_index == null || trace.index == null ? 0 : Math.max(0, trace.index - rep.end_index);
   const at = trace.live.length - 1 - ago;
   const text = judged(rep) ? `${Math.round(rep.score)}` : "–";
+  plotDrawn = null;
   if (at >= 0) trace.marks.push({ at, text, colour: judged(rep) ? scoreColour(rep.score, rep.standard) : "var(--muted)" });
 }
 
@@ -366,15 +371,23 @@ function onRep(rep) {
   loadSessions();
 }
 
+// Drawn only when a sample or a mark came or the canvas changed size, and texts written only
+// when they change: redrawn on every animation frame (60 a second, samples come at 30 or
+// none), the page kept a core busy where the browser draws in software (measured with the
+// avatar's frame refused: 0.97 of a core, 68 layouts a second).
 function render() {
-  drawPlot($("plot"), [
-    { values: trace.ghost, colour: "#94a3b8", width: 2, dash: [6, 4] },
-    { values: trace.live, colour: "#7dd3fc", width: 3 },
-  ], { markers: trace.marks });
-  $("plot-title").textContent = trace.name ? `Main joint angle — ${trace.name}` : "Main joint angle";
+  const canvas = $("plot"), size = `${canvas.clientWidth}x${canvas.clientHeight}`;
+  if (plotDrawn !== size) {
+    drawPlot(canvas, [
+      { values: trace.ghost, colour: "#94a3b8", width: 2, dash: [6, 4] },
+      { values: trace.live, colour: "#7dd3fc", width: 3 },
+    ], { markers: trace.marks });
+    plotDrawn = size;
+  }
+  setText("plot-title", trace.name ? `Main joint angle — ${trace.name}` : "Main joint angle");
   if (latencies.length) {
     const sorted = [...latencies].sort((a, b) => a - b);
-    $("latency").textContent = `${Math.max(0, Math.round(sorted[Math.floor(sorted.length / 2)] * 1000))} ms`;
+    setText("latency", `${Math.max(0, Math.round(sorted[Math.floor(sorted.length / 2)] * 1000))} ms`);
   }
   requestAnimationFrame(render);
 }
@@ -524,6 +537,7 @@ async function switchSource(event) {
 // sent nothing (a webcam that is not there).
 function clearLastRep() {
   Object.assign(trace, { live: [], ghost: [], marks: [], index: null, name: "" });
+  plotDrawn = null;
   latencies = []; $("latency").textContent = "– ms";
   $("count").textContent = "0"; $("phase").textContent = "";
   $("exercise").textContent = "waiting for the first rep"; $("exercise").classList.add("waiting");

@@ -364,6 +364,31 @@ def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page
 
 
 @pytest.mark.without_avatar
+def test_the_plot_is_drawn_when_a_sample_comes_not_on_every_animation_frame(server, page):
+    """Drawn on each of the browser's animation frames (60 a second; samples come at the
+    camera's 30, or none), the page kept a core busy where the browser draws in software.
+    Counted over two seconds of the live simulator: draws, and samples put on the plot."""
+    page.goto(server)
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
+    )
+    counted = page.evaluate(
+        """() => new Promise((done) => {
+            const seen = { draws: 0, samples: 0, animationFrames: 0 };
+            const draw = drawPlot, sample = plotSample;
+            drawPlot = (...args) => { seen.draws++; return draw(...args); };
+            plotSample = (...args) => { seen.samples++; return sample(...args); };
+            const tick = () => { seen.animationFrames++; requestAnimationFrame(tick); };
+            requestAnimationFrame(tick);
+            setTimeout(() => { drawPlot = draw; plotSample = sample; done(seen); }, 2000);
+        })"""
+    )
+    assert counted["samples"] >= 10, counted  # the simulator streams
+    assert counted["animationFrames"] > counted["samples"], counted  # else this shows nothing
+    assert counted["draws"] <= counted["samples"] + 1, counted
+
+
+@pytest.mark.without_avatar
 def test_a_pitched_cameras_levelling_is_told_on_the_source_pill(server, page):
     """A status as the worker sends it when the depth image's floor shows the camera
     pitched 15° down: the source pill says on hover that the skeleton is levelled; the
