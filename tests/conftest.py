@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -20,6 +22,36 @@ threadpool_limits(int(os.environ["OPENBLAS_NUM_THREADS"]), user_api="blas")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("KINEFIT_SHARED_DATA", REPO.parent / "shared" / "data"))
+
+
+@pytest.fixture(scope="session")
+def default_templates(tmp_path_factory, worker_id: str) -> Path:
+    """The default enrolment (:func:`app.defaults.enroll_defaults`), made once per run and
+    shared by pytest-xdist's workers: a module copies it (:func:`copy_of_defaults`) rather
+    than simulating the 24 sessions again, ~3 s of CPU each, ~6 s beside the suite."""
+    from app.defaults import MARKER, enroll_defaults
+    from pipeline.coach.templates import TemplateLibrary
+
+    # with xdist, every worker's base folder sits in the run's own; alone, keep to ours
+    root = tmp_path_factory.getbasetemp()
+    if worker_id != "master":
+        root = root.parent
+    folder = root / "default-templates"
+    with open(root / "default-templates.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one worker enrols, the others wait for it
+        if not (folder / MARKER).exists():
+            partial = root / "default-templates.partial"
+            shutil.rmtree(partial, ignore_errors=True)
+            enroll_defaults(TemplateLibrary(partial, create=True))
+            partial.rename(folder)
+    return folder
+
+
+def copy_of_defaults(defaults: Path, folder: Path) -> Path:
+    """A folder of its own holding the default enrolment (the marker too, so a server
+    started on it does not enrol them again)."""
+    shutil.copytree(defaults, folder, dirs_exist_ok=True)
+    return folder
 
 
 @pytest.fixture(scope="session")

@@ -2,12 +2,10 @@
 
 import pytest
 
-from app.defaults import enroll_defaults
-from pipeline.coach.templates import TemplateLibrary
+from tests.conftest import copy_of_defaults
 
 
 @pytest.fixture(scope="module")
-def templates(tmp_path_factory) -> str:
-    folder = tmp_path_factory.mktemp("templates")
-    enroll_defaults(TemplateLibrary(folder, create=True))
-    return str(folder)
+def templates(tmp_path_factory, default_templates) -> str:
+    """The default enrolment in a folder of the module's own (a test may add or delete)."""
+    return str(copy_of_defaults(default_templates, tmp_path_factory.mktemp("templates")))

@@ -12,6 +12,7 @@ import signal
 import httpx2 as httpx
 import pytest
 
+from tests.conftest import copy_of_defaults
 from tests.e2e.conftest import Server
 
 TOKEN = "resilience-test-token-0123"
@@ -46,13 +47,15 @@ def _reported(server: Server) -> dict[int, set[int]]:
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
+def server(tmp_path_factory, default_templates):
     # 8 s of silence is a hang here (the server's default is 20 s). With 3 s, on a loaded
     # machine (a full suite beside other tests), the third worker went 3 s without a word
     # while its source opened and was killed as hung, and the next was still waiting for
     # its first frame when the test's 60 s ran out (session 43; a clean-clone run had
     # failed at the wait before, leaving no trace).
-    server = Server(tmp_path_factory.mktemp("resilience"), token=TOKEN, silent_s=8)
+    data = tmp_path_factory.mktemp("resilience")
+    copy_of_defaults(default_templates, data / "templates")  # enrolled once for the run
+    server = Server(data, token=TOKEN, silent_s=8)
     server.start()
     yield server
     server.stop()

@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import pytest
 
+from tests.conftest import copy_of_defaults
 from tests.e2e.conftest import Server, screenshot
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    server = Server(tmp_path_factory.mktemp("restart"))
+def server(tmp_path_factory, default_templates):
+    data = tmp_path_factory.mktemp("restart")
+    copy_of_defaults(default_templates, data / "templates")  # enrolled once for the run
+    server = Server(data)
     server.start()
     yield server
     server.stop()
