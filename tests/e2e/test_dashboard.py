@@ -47,6 +47,17 @@ def test_dashboard_shows_the_avatar_and_counts_reps(server, page):
         .endswith(("live", "no one in view"))
     )
     assert httpx.get(f"{server}/api/sessions").json()[0]["n_reps"] >= 1
+    assert not page.blocked, f"the dashboard reached outside: {page.blocked}"
+
+
+@pytest.mark.without_avatar
+def test_the_live_page_sums_up_plots_speaks_and_exports(server, page):
+    """The rest of the Train page once reps come, on a page without the avatar: its frame
+    drawn in software took a core while these ran (split from the test above)."""
+    page.goto(server)
+    page.wait_for_function(
+        "() => Number(document.querySelector('[data-testid=rep-count]').textContent) >= 1",
+    )
     _range_names_the_plotted_joint(page)
     _the_session_is_summed_up_above_its_reps(page)
     _frames_the_page_missed_are_gaps_on_the_plot(page)
