@@ -1,24 +1,65 @@
-"""The templates a new installation starts with: every exercise the simulator knows.
+"""The templates a new installation starts with: every exercise the simulator knows, done
+well and with each of its form errors.
 
-Three simulated people (seeds) do two reps each; every labelled rep of their Kinect v2 SDK
-skeleton becomes a template with the person as its group, so the coach's spreads are
-measured across people as with real enrolments. The SDK skeleton rather than the
-simulator's truth, because live reps come through a sensor too: templates as noisy as the
-reps score them on the same footing (truth templates made every live rep "needs
-correction"). It takes about 2 s, so a new user sees reps scored within seconds. Every
-exercise, not only the paper's five: the dashboard offers them all, and a hurdle step
-against the paper's five was called a deadlift on every rep.
+Three simulated people (seeds) do two good reps and one rep of each form error; every
+labelled rep of their Kinect v2 SDK skeleton becomes a template with the person as its
+group, so the coach's spreads are measured across people as with real enrolments. The SDK
+skeleton rather than the simulator's truth, because live reps come through a sensor too:
+templates as noisy as the reps score them on the same footing (truth templates made every
+live rep "needs correction"). Every exercise, not only the paper's five: the dashboard
+offers them all, and a hurdle step against the paper's five was called a deadlift on every
+rep.
+
+The error examples are what the dashboard's "form error" picker shows. Measured on six
+other simulated people (seeds 0-5), every exercise and error, two reps each, each rep
+scored whole: with the good reps alone, 85 of 96 good reps were standard, 210 of 336 reps
+with an error needed correction and 415 of 432 reps were recognised; with the error
+examples 88 of 96, 285 of 336 (256 of them told the error by name) and all 432. They cost
+a first start ~6 s more (132 templates against 48) and every coach build ~2 s more.
 """
 
 from __future__ import annotations
 
-from pipeline.coach.templates import TemplateLibrary
-from pipeline.sim.exercises import EXERCISES
+from collections.abc import Iterator
+
+from pipeline.coach.templates import NewTemplate, TemplateLibrary
+from pipeline.sim.exercises import EXERCISES, get_exercise
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import simulate
 
 PEOPLE = (101, 102, 103)  # seeds apart from the live simulator's (0, 1, ...)
+GOOD_REPS = 2  # per person and exercise
+ERROR_REPS = 1  # per person and form error
 MARKER = ".defaults-enrolled"
+
+
+def _reps(spec: SessionSpec) -> Iterator[NewTemplate]:
+    """Every labelled rep of one simulated session's SDK skeleton, as a template."""
+    recording = simulate(spec, with_depth=False)
+    sequence = recording.sensor_sequence()
+    for start, end in recording.reps.tolist():
+        yield NewTemplate(
+            sequence.slice(int(start), int(end) + 1),
+            spec.exercise,
+            error=spec.form_error,
+            source=f"simulator seed {spec.seed}",
+            group=f"simulated-person-{spec.seed}",
+        )
+
+
+def default_templates() -> Iterator[NewTemplate]:
+    """The default enrolment's reps, in a fixed order (the same ids on every install)."""
+    for exercise in EXERCISES:
+        for seed in PEOPLE:
+            yield from _reps(SessionSpec(exercise=exercise, reps=GOOD_REPS, seed=seed))
+        for error in get_exercise(exercise).form_errors:
+            for seed in PEOPLE:
+                # a short stand before and after: only the rep is kept
+                spec = SessionSpec(
+                    exercise=exercise, reps=ERROR_REPS, seed=seed, form_error=error.name,
+                    idle_before=0.5, idle_after=0.5,
+                )  # fmt: skip
+                yield from _reps(spec)
 
 
 def enroll_defaults(library: TemplateLibrary) -> int:
@@ -26,20 +67,6 @@ def enroll_defaults(library: TemplateLibrary) -> int:
     marker = library.root / MARKER
     if marker.exists() or library.templates():
         return 0
-    added = 0
-    for exercise in EXERCISES:
-        for seed in PEOPLE:
-            recording = simulate(
-                SessionSpec(exercise=exercise, reps=2, seed=seed), with_depth=False
-            )
-            sequence = recording.sensor_sequence()
-            for start, end in recording.reps.tolist():
-                library.add(
-                    sequence.slice(int(start), int(end) + 1),
-                    exercise,
-                    source=f"simulator seed {seed}",
-                    group=f"simulated-person-{seed}",
-                )
-                added += 1
+    added = len(library.add_many(default_templates()))
     marker.write_text(f"{added} templates\n")
     return added

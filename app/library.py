@@ -12,9 +12,15 @@ still repair. ``problems`` says what was skipped and why (``/api/health``, the d
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
-from pipeline.coach.templates import INDEX, Template, TemplateError, TemplateLibrary
+from pipeline.coach.templates import (
+    INDEX,
+    NewTemplate,
+    Template,
+    TemplateError,
+    TemplateLibrary,
+)
 from pipeline.errors import KinefitError
 
 log = logging.getLogger("kinefit")
@@ -82,9 +88,9 @@ class GuardedLibrary(TemplateLibrary):
         if self.index_problem is not None:
             raise TemplateError(f"{self.index_problem}: repair or remove it before any change")
 
-    def add(self, *args, **kwargs) -> Template:
+    def add_many(self, reps: Iterable[NewTemplate]) -> list[Template]:
         self._writable()
-        return super().add(*args, **kwargs)
+        return super().add_many(reps)
 
     def remove(self, template_id: str) -> None:
         self._writable()

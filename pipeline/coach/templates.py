@@ -24,7 +24,7 @@ import os
 import re
 import tempfile
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -189,6 +189,19 @@ def check_reference(seq: SkeletonSequence, source: str) -> SkeletonSequence:
     return seq
 
 
+@dataclass(frozen=True)
+class NewTemplate:
+    """One rep for :meth:`TemplateLibrary.add_many`, labelled as :meth:`~TemplateLibrary.add`'s
+    arguments are."""
+
+    seq: SkeletonSequence
+    exercise: str
+    correct: bool = True
+    error: str | None = None
+    source: str = ""
+    group: str = ""
+
+
 class TemplateLibrary:
     """A folder of templates (see the module docstring)."""
 
@@ -310,14 +323,37 @@ class TemplateLibrary:
         group: str = "",
     ) -> Template:
         """Store one rep as a template of ``exercise`` (an error example if not correct)."""
-        seq = seq.to_kinefit15()  # once: the checks, the duplicate search and the file read it
-        check_name("exercise", exercise)
-        if error is not None:
-            check_name("error", error)
-            correct = False
-        check_reference(seq, source or "template")
+        return self.add_many([NewTemplate(seq, exercise, correct, error, source, group)])[0]
+
+    def add_many(self, reps: Iterable[NewTemplate]) -> list[Template]:
+        """Store several reps, all or none: each is checked as :meth:`add` checks it, and a
+        bad or duplicate one leaves the library as it was. The index is written once, under
+        one lock: the default enrolment's 132 reps rewrote and re-read a growing index 132
+        times, a tenth of its time."""
+        ready = []
+        for rep in reps:
+            seq = rep.seq.to_kinefit15()  # once: the checks, the duplicate search, the file
+            check_name("exercise", rep.exercise)
+            if rep.error is not None:
+                check_name("error", rep.error)
+            check_reference(seq, rep.source or "template")
+            ready.append((seq, rep))
         with self._writing():
-            return self._add(seq, exercise, correct, error, source, group)
+            before, next_id = list(self._templates), self._next
+            try:
+                added = [
+                    self._add(seq, r.exercise, r.correct and r.error is None, r.error,
+                              r.source, r.group)
+                    for seq, r in ready
+                ]  # fmt: skip
+            except BaseException:
+                for template in self._templates[len(before) :]:  # their ids may come again
+                    (self.root / FOLDER / f"{template.id}.json").unlink(missing_ok=True)
+                    self._sequences.pop(template.id, None)
+                self._templates, self._next = before, next_id
+                raise
+            self._write_index()
+            return added
 
     def _check_spelling(self, exercise: str, error: str | None) -> None:
         """Refuse a name that is another spelling of one enrolled ("Deep Squat" beside
@@ -376,8 +412,7 @@ class TemplateLibrary:
         _atomic_write(
             path, json.dumps(sequence_to_dict(seq), separators=(",", ":"), allow_nan=False)
         )
-        self._templates.append(template)
-        self._write_index()
+        self._templates.append(template)  # the caller writes the index
         return template
 
     def remove(self, template_id: str) -> None:

@@ -1,10 +1,12 @@
 """The default library: what a new installation starts with."""
 
-from app.defaults import enroll_defaults
+import pytest
+
+from app.defaults import PEOPLE, enroll_defaults
 from pipeline.coach.coach import Coach
 from pipeline.coach.reps import score_file
 from pipeline.coach.templates import TemplateLibrary
-from pipeline.sim.exercises import EXERCISES
+from pipeline.sim.exercises import EXERCISES, get_exercise
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import simulate
 
@@ -13,7 +15,31 @@ def test_every_simulator_exercise_is_enrolled_once(tmp_path):
     library = TemplateLibrary(tmp_path, create=True)
     assert enroll_defaults(library) > 0
     assert set(library.exercises()) == set(EXERCISES)
+    for exercise in EXERCISES:  # every form error has an example from each person
+        examples = [t for t in library.templates(exercise) if not t.correct]
+        assert sorted(t.error for t in examples) == sorted(
+            e.name for e in get_exercise(exercise).form_errors for _ in PEOPLE
+        )
     assert enroll_defaults(library) == 0  # the marker: not twice
+
+
+@pytest.mark.parametrize(
+    ("exercise", "error"),
+    [("lateral_raise", "half_range"), ("deep_squat", "shallow"), ("hurdle_step", "low_step"),
+     ("arnold_press", "no_rotation")],
+)  # fmt: skip
+def test_a_new_persons_form_error_is_flagged_and_named(templates, exercise, error):
+    """The dashboard offers each form error of the simulator; with only good reps enrolled
+    these reps of a new person were often called standard, and no cue could name the
+    mistake (on six people, every error: 210 of 336 flagged, none named; with the error
+    examples 277 and 259)."""
+    coach = Coach(TemplateLibrary(templates))
+    recording = simulate(SessionSpec(exercise=exercise, reps=3, seed=9, form_error=error))
+    reps = score_file(coach, recording.sensor_sequence())
+    assert [r.exercise for r in reps] == [exercise] * 3
+    for rep in reps:
+        assert not rep.standard
+        assert rep.cues[0] == f"looks like the mistake '{error.replace('_', ' ')}'"
 
 
 def test_a_new_persons_hurdle_step_is_named_a_hurdle_step(templates):

@@ -14,6 +14,7 @@ from app.settings import Settings
 from pipeline.coach.templates import TemplateLibrary
 from pipeline.io import sequence_to_dict
 from pipeline.sequence import SkeletonSequence
+from pipeline.sim.exercises import get_exercise
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from tests.app.test_store import REP
@@ -66,7 +67,10 @@ def test_default_templates_are_enrolled_and_listed(client):
     for name in ("deep_squat", "shoulder_press", "lateral_raise", "arnold_press", "deadlift"):
         assert exercises[name]["templates"] == 6 and exercises[name]["simulated"]
     assert "knees_caving" in exercises["deep_squat"]["form_errors"]
-    assert len(client.get("/api/templates", params={"exercise": "deadlift"}).json()) == 6
+    deadlift = client.get("/api/templates", params={"exercise": "deadlift"}).json()
+    errors = {e.name for e in get_exercise("deadlift").form_errors}
+    assert sum(t["correct"] for t in deadlift) == 6  # three people, two reps each
+    assert sorted(t["error"] for t in deadlift if not t["correct"]) == sorted([*errors] * 3)
 
 
 def test_template_crud(client):

@@ -6,7 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pipeline.coach.templates import DuplicateTemplate, TemplateError, TemplateLibrary, check_name
+from pipeline.coach.templates import (
+    DuplicateTemplate,
+    NewTemplate,
+    TemplateError,
+    TemplateLibrary,
+    check_name,
+)
 from pipeline.sequence import SkeletonSequence
 
 
@@ -150,6 +156,30 @@ def test_the_same_rep_is_not_enrolled_twice(tmp_path):
     nudged[5, 3] += 0.001
     lib.add(SkeletonSequence(30.0, "kinefit15", nudged), "deep_squat")
     assert len(lib.templates("deep_squat")) == 2
+
+
+def test_several_reps_are_added_all_or_none(tmp_path):
+    """``add_many`` (the default enrolment's 132 reps, one index write): a duplicate or a
+    bad rep among them leaves the library, its files and its next id as they were."""
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    kept = lib.add(_seq(), "deep_squat")
+    batch = [
+        NewTemplate(_seq(21), "deep_squat"),
+        NewTemplate(_seq(22), "deep_squat", error="shallow"),
+    ]
+    with pytest.raises(DuplicateTemplate, match="deep_squat-0000"):
+        lib.add_many([*batch, NewTemplate(_seq(), "deep_squat")])
+    assert [t.id for t in TemplateLibrary(tmp_path / "lib").templates()] == [kept.id]
+    assert sorted(p.name for p in (tmp_path / "lib" / "templates").iterdir()) == [f"{kept.id}.json"]
+    with pytest.raises(TemplateError, match="exercise"):
+        lib.add_many([*batch, NewTemplate(_seq(23), "no/such")])  # checked before any write
+    added = lib.add_many(batch)
+    assert [t.id for t in added] == ["deep_squat-0001", "deep_squat-0002"]  # none used up
+    assert added[1].error == "shallow" and not added[1].correct
+    assert [t.id for t in TemplateLibrary(tmp_path / "lib").templates()] == [
+        kept.id, *(t.id for t in added),
+    ]  # fmt: skip
+    np.testing.assert_array_equal(lib.sequence(added[0]).positions, _seq(21).positions)
 
 
 def test_another_spelling_of_an_enrolled_name_is_refused(tmp_path):
