@@ -62,11 +62,16 @@ def default_templates() -> Iterator[NewTemplate]:
                 yield from _reps(spec)
 
 
+def has_defaults(library: TemplateLibrary) -> bool:
+    """Whether the defaults were enrolled once (a marker file remembers), or the library
+    holds templates of its own and needs none."""
+    return (library.root / MARKER).exists() or bool(library.templates())
+
+
 def enroll_defaults(library: TemplateLibrary) -> int:
-    """Enrol the defaults once per library (a marker file remembers); returns how many."""
-    marker = library.root / MARKER
-    if marker.exists() or library.templates():
+    """Enrol the defaults once per library; returns how many."""
+    if has_defaults(library):
         return 0
     added = len(library.add_many(default_templates()))
-    marker.write_text(f"{added} templates\n")
+    (library.root / MARKER).write_text(f"{added} templates\n")
     return added

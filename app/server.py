@@ -24,7 +24,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.api.routes import health, live, report, score, sessions, source, templates
-from app.defaults import enroll_defaults
+from app.defaults import enroll_defaults, has_defaults
 from app.hub import Hub
 from app.library import GuardedLibrary
 from app.schemas import plain_message
@@ -60,7 +60,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         store = Store(settings.database)
         library = GuardedLibrary(settings.templates_dir, create=True)
-        if settings.enroll_defaults:
+        if settings.enroll_defaults and not has_defaults(library):
+            # the server answers once they are in (~9 s here): say why it does not yet
+            print(
+                "kinefit: first start: enrolling the simulator's exercises as templates", flush=True
+            )
             enroll_defaults(library)
         store.sync_templates((asdict(t) for t in library.templates()), library.version)
         app.state.store, app.state.library, app.state.hub = (

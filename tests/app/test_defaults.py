@@ -2,7 +2,7 @@
 
 import pytest
 
-from app.defaults import PEOPLE, enroll_defaults
+from app.defaults import MARKER, PEOPLE, enroll_defaults
 from pipeline.coach.coach import Coach
 from pipeline.coach.reps import score_file
 from pipeline.coach.templates import TemplateLibrary
@@ -11,9 +11,16 @@ from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import simulate
 
 
-def test_every_simulator_exercise_is_enrolled_once(tmp_path):
-    library = TemplateLibrary(tmp_path, create=True)
-    assert enroll_defaults(library) > 0
+@pytest.fixture(scope="module")
+def coach(templates) -> Coach:
+    """One coach of the default library for the module (its build is most of a test)."""
+    return Coach(TemplateLibrary(templates))
+
+
+def test_every_simulator_exercise_is_enrolled_once(templates):
+    """On the run's one enrolment into an empty folder (``default_templates``), copied."""
+    library = TemplateLibrary(templates)
+    assert (library.root / MARKER).read_text() == f"{len(library.templates())} templates\n"
     assert set(library.exercises()) == set(EXERCISES)
     for exercise in EXERCISES:  # every form error has an example from each person
         examples = [t for t in library.templates(exercise) if not t.correct]
@@ -28,13 +35,13 @@ def test_every_simulator_exercise_is_enrolled_once(tmp_path):
     [("lateral_raise", "half_range"), ("deep_squat", "shallow"), ("hurdle_step", "low_step"),
      ("arnold_press", "no_rotation")],
 )  # fmt: skip
-def test_a_new_persons_form_error_is_flagged_and_named(templates, exercise, error):
+def test_a_new_persons_form_error_is_flagged_and_named(coach, exercise, error):
     """The dashboard offers each form error of the simulator; with only good reps enrolled
     these reps of a new person were often called standard, and no cue could name the
     mistake (on six people, every error: 210 of 336 flagged, none named; with the error
     examples 277 and 259)."""
-    coach = Coach(TemplateLibrary(templates))
-    recording = simulate(SessionSpec(exercise=exercise, reps=3, seed=9, form_error=error))
+    spec = SessionSpec(exercise=exercise, reps=3, seed=9, form_error=error)
+    recording = simulate(spec, with_depth=False)
     reps = score_file(coach, recording.sensor_sequence())
     assert [r.exercise for r in reps] == [exercise] * 3
     for rep in reps:
@@ -42,10 +49,9 @@ def test_a_new_persons_form_error_is_flagged_and_named(templates, exercise, erro
         assert rep.cues[0] == f"looks like the mistake '{error.replace('_', ' ')}'"
 
 
-def test_a_new_persons_hurdle_step_is_named_a_hurdle_step(templates):
+def test_a_new_persons_hurdle_step_is_named_a_hurdle_step(coach):
     """The simulator offers it in the dashboard; with only the paper's five enrolled it
     was called a deadlift, rep after rep."""
-    coach = Coach(TemplateLibrary(templates))
     for side in ("right", "left"):
         recording = simulate(
             SessionSpec(exercise="hurdle_step", reps=2, seed=7, side=side), with_depth=False
@@ -55,26 +61,25 @@ def test_a_new_persons_hurdle_step_is_named_a_hurdle_step(templates):
             assert coach.score_sequence(sequence, start, end + 1).exercise == "hurdle_step"
 
 
-def test_a_press_sets_set_up_does_not_hold_the_focus_from_its_first_reps(templates):
+def test_a_press_sets_set_up_does_not_hold_the_focus_from_its_first_reps(coach):
     """Lifting the dumbbells to the shoulders (0.8 s) is nearest a one-arm abduction, whose
     reps take 3-4 s; it set the live coach's focus there and the first two presses were
     not counted."""
-    coach = Coach(TemplateLibrary(templates))
-    recording = simulate(SessionSpec(exercise="shoulder_press", reps=5, seed=8, walk_in=True))
+    spec = SessionSpec(exercise="shoulder_press", reps=5, seed=8, walk_in=True)
+    recording = simulate(spec, with_depth=False)
     reps = score_file(coach, recording.sensor_sequence())
     assert [r.exercise for r in reps] == ["shoulder_press"] * 5
     for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
         assert max(rep.start_frame, start) < min(rep.end_frame, end)  # the same rep
 
 
-def test_sitting_down_before_a_sit_to_stand_set_is_not_a_rep(templates):
+def test_sitting_down_before_a_sit_to_stand_set_is_not_a_rep(coach):
     """The set begins standing: sitting down and the first rise are nearest a deadlift
     (not within its threshold) and set the focus there; the deadlift's detector, at rest
     standing, then cut the first reps from mid-rise to mid-rise (scored about 5), and the
     set-up was counted as a deadlift. A rep that recognition names strictly now takes such
     a provisional focus over at once, and takes back the rep it began inside."""
-    coach = Coach(TemplateLibrary(templates))
-    recording = simulate(SessionSpec(exercise="sit_to_stand", reps=5, seed=1))
+    recording = simulate(SessionSpec(exercise="sit_to_stand", reps=5, seed=1), with_depth=False)
     reps = score_file(coach, recording.sensor_sequence())
     assert [r.exercise for r in reps] == ["sit_to_stand"] * 5
     for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
