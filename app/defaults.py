@@ -14,8 +14,8 @@ The error examples are what the dashboard's "form error" picker shows. Measured 
 other simulated people (seeds 0-5), every exercise and error, two reps each, each rep
 scored whole: with the good reps alone, 85 of 96 good reps were standard, 210 of 336 reps
 with an error needed correction and 415 of 432 reps were recognised; with the error
-examples 88 of 96, 285 of 336 (256 of them told the error by name) and all 432. They cost
-a first start ~6 s more (132 templates against 48) and every coach build ~2 s more.
+examples 90 of 96, 277 of 336 (259 of them told the error by name) and all 432. They cost
+a first start ~6 s more (132 templates against 48) and every coach build ~3 s more.
 """
 
 from __future__ import annotations

@@ -346,13 +346,13 @@ class TemplateLibrary:
                               r.source, r.group)
                     for seq, r in ready
                 ]  # fmt: skip
+                self._write_index()
             except BaseException:
                 for template in self._templates[len(before) :]:  # their ids may come again
                     (self.root / FOLDER / f"{template.id}.json").unlink(missing_ok=True)
                     self._sequences.pop(template.id, None)
                 self._templates, self._next = before, next_id
                 raise
-            self._write_index()
             return added
 
     def _check_spelling(self, exercise: str, error: str | None) -> None:
