@@ -28,7 +28,7 @@ SHARED_DATA = Path(os.environ.get("KINEFIT_SHARED_DATA", REPO.parent / "shared" 
 def default_templates(tmp_path_factory, worker_id: str) -> Path:
     """The default enrolment (:func:`app.defaults.enroll_defaults`), made once per run and
     shared by pytest-xdist's workers: a module copies it (:func:`copy_of_defaults`) rather
-    than simulating the 24 sessions again, ~3 s of CPU each, ~6 s beside the suite."""
+    than simulating the 108 sessions again, ~9 s of CPU each."""
     from app.defaults import MARKER, enroll_defaults
     from pipeline.coach.templates import TemplateLibrary
 
