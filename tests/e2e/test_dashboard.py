@@ -378,25 +378,33 @@ def test_a_computer_slower_than_its_camera_is_shown_in_the_fps_pill(server, page
 def test_the_plot_is_drawn_when_a_sample_comes_not_on_every_animation_frame(server, page):
     """Drawn on each of the browser's animation frames (60 a second; samples come at the
     camera's 30, or none), the page kept a core busy where the browser draws in software.
-    Counted over two seconds of the live simulator: draws, and samples put on the plot."""
+    Counted over 1.5 s of the live simulator, then 1.5 s with its samples held back (the
+    plot's data unchanged, but for a rep's mark): draws, samples, animation frames."""
     page.goto(server)
     page.wait_for_function(
         "() => document.querySelector('[data-testid=state]').textContent.includes('live')",
     )
     counted = page.evaluate(
         """() => new Promise((done) => {
-            const seen = { draws: 0, samples: 0, animationFrames: 0 };
-            const draw = drawPlot, sample = plotSample;
+            const phases = [], draw = drawPlot, sample = plotSample;
+            let seen = null;
+            const begin = (held) => {
+                seen = { draws: 0, samples: 0, animationFrames: 0 };
+                phases.push(seen);
+                plotSample = (...args) => { seen.samples++; if (!held) sample(...args); };
+            };
             drawPlot = (...args) => { seen.draws++; return draw(...args); };
-            plotSample = (...args) => { seen.samples++; return sample(...args); };
             const tick = () => { seen.animationFrames++; requestAnimationFrame(tick); };
+            begin(false);
             requestAnimationFrame(tick);
-            setTimeout(() => { drawPlot = draw; plotSample = sample; done(seen); }, 2000);
+            setTimeout(() => begin(true), 1500);
+            setTimeout(() => { drawPlot = draw; plotSample = sample; done(phases); }, 3000);
         })"""
     )
-    assert counted["samples"] >= 10, counted  # the simulator streams
-    assert counted["animationFrames"] > counted["samples"], counted  # else this shows nothing
-    assert counted["draws"] <= counted["samples"] + 1, counted
+    streaming, held = counted
+    assert streaming["samples"] >= 5 and 1 <= streaming["draws"] <= streaming["samples"] + 1
+    assert held["animationFrames"] >= 5, counted  # else this would show nothing
+    assert held["draws"] <= 2, counted  # a rep's mark may come
 
 
 @pytest.mark.without_avatar
