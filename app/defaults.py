@@ -33,7 +33,7 @@ ERROR_REPS = 1  # per person and form error
 MARKER = ".defaults-enrolled"
 
 
-def _reps(spec: SessionSpec) -> Iterator[NewTemplate]:
+def _session_reps(spec: SessionSpec) -> Iterator[NewTemplate]:
     """Every labelled rep of one simulated session's SDK skeleton, as a template."""
     recording = simulate(spec, with_depth=False)
     sequence = recording.sensor_sequence()
@@ -47,11 +47,11 @@ def _reps(spec: SessionSpec) -> Iterator[NewTemplate]:
         )
 
 
-def default_templates() -> Iterator[NewTemplate]:
+def default_reps() -> Iterator[NewTemplate]:
     """The default enrolment's reps, in a fixed order (the same ids on every install)."""
     for exercise in EXERCISES:
         for seed in PEOPLE:
-            yield from _reps(SessionSpec(exercise=exercise, reps=GOOD_REPS, seed=seed))
+            yield from _session_reps(SessionSpec(exercise=exercise, reps=GOOD_REPS, seed=seed))
         for error in get_exercise(exercise).form_errors:
             for seed in PEOPLE:
                 # a short stand before and after: only the rep is kept
@@ -59,7 +59,7 @@ def default_templates() -> Iterator[NewTemplate]:
                     exercise=exercise, reps=ERROR_REPS, seed=seed, form_error=error.name,
                     idle_before=0.5, idle_after=0.5,
                 )  # fmt: skip
-                yield from _reps(spec)
+                yield from _session_reps(spec)
 
 
 def has_defaults(library: TemplateLibrary) -> bool:
@@ -72,6 +72,6 @@ def enroll_defaults(library: TemplateLibrary) -> int:
     """Enrol the defaults once per library; returns how many."""
     if has_defaults(library):
         return 0
-    added = len(library.add_many(default_templates()))
+    added = len(library.add_many(default_reps()))
     (library.root / MARKER).write_text(f"{added} templates\n")
     return added
