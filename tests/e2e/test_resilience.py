@@ -76,6 +76,11 @@ def test_a_vanished_source_is_reported_and_comes_back(server):
 
 
 def test_kill_9_of_worker_and_server_loses_no_reported_rep(server):
+    # the plain simulator, not the test above's vanishing one: every worker started again
+    # reopened that source, whose fault fires once per process (a clean clone's third
+    # worker was still "waiting for the source's first frame" after the 60 s)
+    plain = {"kind": "sim"}
+    assert httpx.post(f"{server.url}/api/source", json=plain, headers=AUTH).status_code == 200
     server.until(
         lambda: server.get("/api/status")["count"] >= 1, 90, "a first rep"
     )  # the sim goes on
