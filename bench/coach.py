@@ -35,6 +35,7 @@ from pipeline.coach.coach import Coach
 from pipeline.coach.dtw import paper_dtw
 from pipeline.coach.features import compute_features
 from pipeline.coach.live import LiveCoach
+from pipeline.coach.recognition import Recognition
 from pipeline.coach.segmentation import TemplateSegmenter
 from pipeline.coach.templates import Template
 from pipeline.io import read_sequence
@@ -97,7 +98,7 @@ def main() -> None:
     build_s = time.perf_counter() - t
 
     stream = np.concatenate(tests)
-    segmenter = TemplateSegmenter(coach.motion_axes(), lambda a, b, strict: (None, False))
+    segmenter = TemplateSegmenter(coach.motion_axes(), lambda a, b, strict: Recognition(None))
     t = time.perf_counter()
     for row in stream:
         segmenter.push(row)

@@ -65,6 +65,7 @@ from pipeline.coach.features import (
 )
 from pipeline.coach.form import FormModel, fit_form, form_summary, summarise
 from pipeline.coach.persons import persons
+from pipeline.coach.recognition import Recognition
 from pipeline.coach.regrid import on_grid
 from pipeline.coach.segmentation import MotionAxis, motion_axes
 from pipeline.coach.sides import movement, moving_like, one_side, one_sided
@@ -103,6 +104,7 @@ class RepResult:
     side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
     cue_joints: tuple[frozenset[str], ...] = ()  # per cue, the joints it speaks of (none)
     judged: bool = True  # False: live, it failed only on what the camera did not see
+    nearness: float = math.inf  # :attr:`Recognition.nearness` of its exercise (not in JSON)
 
     def __post_init__(self) -> None:
         if not self.cue_joints:
@@ -379,23 +381,22 @@ class Coach:
 
     def recognise(
         self, values: np.ndarray, *, strict: bool = True, fps: float | None = None
-    ) -> tuple[str | None, bool]:
-        """Which exercise a feature sequence (T, C) is, and whether it was done mirrored
-        (with the other limb than the templates); None when nothing is close (``strict``)
-        or nothing is enrolled. With ``fps``, also None when the sequence takes far longer
-        or shorter than any rep of the exercise it is nearest (:meth:`_plausible_tempo`,
-        as a rep is scored): the segmenter's spans may set its focus only so. A simulated
+    ) -> Recognition:
+        """Which exercise a feature sequence (T, C) is, whether it was done mirrored (with
+        the other limb than the templates) and how near (:class:`Recognition`); no exercise
+        when nothing is close (``strict``) or nothing is enrolled. With ``fps``, also none
+        when the sequence takes far longer or shorter than any rep of the exercise it is
+        nearest (:meth:`_plausible_tempo`, as a rep is scored): the segmenter's spans may
+        set its focus only so. A simulated
         shoulder press's set-up, the dumbbells lifted to the shoulders in 0.8 s, was
         nearest a shoulder abduction (90-116 frames) and held the focus for two reps."""
         models = self.models()
         if not models or len(values) < 2 or not np.isfinite(values).any():
-            return None, False
-        name, mirrored = self._recognise(
-            Features(with_motion(fill_gaps(values))), models, strict=strict
-        )
-        if name is not None and fps and not self._plausible_tempo(models[name], len(values) / fps):
-            return None, False
-        return name, mirrored
+            return Recognition(None)
+        found = self._recognise(Features(with_motion(fill_gaps(values))), models, strict=strict)
+        if found.name and fps and not self._plausible_tempo(models[found.name], len(values) / fps):
+            return Recognition(None)
+        return found
 
     def score_sequence(
         self, seq: SkeletonSequence, start: int = 0, end: int | None = None
@@ -436,17 +437,18 @@ class Coach:
         if features.n_frames < 2 or not np.isfinite(features.values).any():
             return _unknown(start, end, tempo, "too little of the body was seen")
         features = Features(with_motion(fill_gaps(features.values)))
-        exercise, mirrored = self._recognise(features, models)
-        if exercise is None and context in models:
-            nearest_name, mirrored = self._recognise(features, models, strict=False)
-            exercise = context if nearest_name == context else None
-        if exercise is None:
+        found = self._recognise(features, models)
+        if found.name is None and context in models:
+            guess = self._recognise(features, models, strict=False)
+            found = guess if guess.name == context else found
+        if found.name is None:
             return _unknown(start, end, tempo, "not like any enrolled exercise")
-        model = models[exercise]
+        model = models[found.name]
         if not one_rep and not self._plausible_tempo(model, tempo):
-            return _unknown(start, end, tempo, f"not a rep of {exercise}: {tempo:.1f} s long")
-        rep = features.mirrored() if mirrored else features
-        return self._judge(model, rep, mirrored, start, end, tempo, raw)
+            return _unknown(start, end, tempo, f"not a rep of {model.name}: {tempo:.1f} s long")
+        rep = features.mirrored() if found.mirrored else features
+        result = self._judge(model, rep, found.mirrored, start, end, tempo, raw)
+        return replace(result, nearness=found.nearness)
 
     def _plausible_tempo(self, model: ExerciseModel, tempo: float) -> bool:
         """Whether a rep of ``tempo`` seconds can be one of ``model``'s: one person's reps
@@ -462,7 +464,7 @@ class Coach:
 
     def _recognise(
         self, features: Features, models: dict[str, ExerciseModel], *, strict: bool = True
-    ) -> tuple[str | None, bool]:
+    ) -> Recognition:
         names, values = self._bank(models)
         k = min(self.config.neighbours, len(values))
         candidates: list[tuple[float, str, bool]] = []
@@ -473,7 +475,7 @@ class Coach:
             ):  # fmt: skip
                 candidates.append((match.alignment.value, names[match.index], mirrored))
         if not candidates:
-            return None, False
+            return Recognition(None)
         candidates.sort()
         votes: dict[str, float] = {}
         for value, name, _ in candidates[:k]:
@@ -481,14 +483,15 @@ class Coach:
         name = max(votes, key=votes.get)
         value, _, mirrored = next(c for c in candidates if c[1] == name)
         model = models[name]
-        far = value > max(self.config.unknown_factor * model.spread, 0.5 * model.separation)
+        beyond = max(self.config.unknown_factor * model.spread, 0.5 * model.separation)
+        far = value > beyond
         if far and len(models) > 1:  # unless clearly nearer this exercise than any other
             rivals = [c[0] for c in candidates if c[1] != name]
             rival = rivals[0] if rivals else candidates[-1][0]  # none among them: beyond all
             far = value * self.config.clear_margin > rival
         if strict and far:
-            return None, False
-        return name, mirrored
+            return Recognition(None)
+        return Recognition(name, mirrored, value / beyond if beyond > 0 else math.inf)
 
     def _bank(self, models: dict[str, ExerciseModel]) -> tuple[list[str], TemplateBank]:
         """Every template's exercise and features, for recognition: built once per set of

@@ -36,6 +36,7 @@ import numpy as np
 from pipeline.coach.coach import UNKNOWN, Coach, RepResult
 from pipeline.coach.features import Features, compute_features
 from pipeline.coach.hysteresis import RepSpan, SegmenterConfig
+from pipeline.coach.recognition import Recognition
 from pipeline.coach.regrid import COACH_FPS, Regridder
 from pipeline.coach.segmentation import MotionAxis, RepSegmenter, TemplateSegmenter
 from pipeline.coach.travel import floor_places, walked
@@ -136,7 +137,8 @@ class LiveCoach:
         rows = Features(self._rows(start, end))
         result = self.coach.score_features(rows, start, end, self.fps, context=span.exercise)
         if isinstance(segmenter, TemplateSegmenter):
-            segmenter.feedback(None if result.exercise == UNKNOWN else result.exercise)
+            named = None if result.exercise == UNKNOWN else result.exercise
+            segmenter.feedback(named, result.nearness)
         self.withdrawn = None
         if result.exercise != UNKNOWN:
             self._withdraw(span.replaces)
@@ -176,10 +178,10 @@ class LiveCoach:
                 self._segmenter = RepSegmenter(self.fps, self.config)
         return self._segmenter
 
-    def _recognise(self, start: int, end: int, strict: bool) -> tuple[str | None, bool]:
+    def _recognise(self, start: int, end: int, strict: bool) -> Recognition:
         start, end = start + self._origin, end + self._origin
         if walked(self._rows(start, end, self.places)):
-            return None, False
+            return Recognition(None)
         return self.coach.recognise(self._rows(start, end), strict=strict, fps=self.fps)
 
 

@@ -22,19 +22,23 @@ tempo tell a rep that moves twice from two reps: :mod:`pipeline.coach.hysteresis
   moves to another detector that keeps seeing a larger share of its own templates'
   movement (a change of exercise or side) only when recognition calls that rep the new
   detector's exercise, near its templates (the coach's ``unknown`` threshold; a shallow
-  side lunge is seen larger by the inline lunge's axis), for a rep begun after the rep
-  counted last (at most ``STRADDLE`` of it shared), and
+  side lunge is seen larger by the inline lunge's axis) and nearer them than the focus's
+  last rep was to its own, for a rep begun after the rep counted last (at most
+  ``STRADDLE`` of it shared), and
   never to the mirrored twin of a symmetric exercise (the same movement); the rep that
   moves it counts when the new focus's detector cut it, or when it does not overlap the
   rep counted last (another axis's timing differs, its span of a counted rep can reach
-  into the next). The focus is dropped when two reps in a row are recognised as another
-  exercise. A one-sided exercise's rep that recognition says was done with the other limb
-  sets the focus on the other side's detector (both sides' axes see part of a lunge); in a
-  set that alternates sides, the other side's rep counts at once when the levels and
-  recognition both say it was that side, or the levels alone say so plainly (that side's
-  axis saw it ``SIDE_DECISIVE`` times further: :meth:`TemplateSegmenter._other_side`). Templates
-  of a one-sided move done with either limb are turned to one side before its axis is
-  taken (:func:`pipeline.coach.sides.one_side`).
+  into the next). It moves at once to another exercise's detector whose rep is a far better
+  reading of the stream (:meth:`TemplateSegmenter._fits_better`: a squat set joined at its
+  bottom read as sit to stands). The focus is dropped when two reps in a row are
+  recognised as another exercise. A one-sided exercise's rep that recognition says was
+  done with the other limb sets the focus on the other side's detector (both sides' axes
+  see part of a lunge); in a set that alternates sides, the other side's rep counts at
+  once when the levels and recognition both say it was that side, or the levels alone say
+  so plainly (that side's axis saw it ``SIDE_DECISIVE`` times further:
+  :meth:`TemplateSegmenter._other_side`). Templates of a one-sided move done with either
+  limb are turned to one side before its axis is taken
+  (:func:`pipeline.coach.sides.one_side`).
 - :class:`RepSegmenter` (no templates, e.g. while a coach records a new exercise): the mean
   of the two largest rotations (radians) of any body segments away from a resting pose
   learnt while idle, median-filtered over 9 frames: a one-arm movement moves one or two
@@ -60,6 +64,7 @@ from pipeline.coach.features import DIRECTION_COLUMNS, SEGMENT_COLUMNS, START_FR
 from pipeline.coach.form import running_median
 from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
 from pipeline.coach.phase import phase
+from pipeline.coach.recognition import Recognition
 from pipeline.coach.sides import filled, one_side, one_sided, rest_and_peak
 from pipeline.median import nanmedian
 
@@ -177,9 +182,10 @@ def motion_axes(exercises: dict[str, list[np.ndarray]]) -> list[MotionAxis]:
     return axes
 
 
-Recognise = Callable[[int, int, bool], tuple[str | None, bool]]
-"""(first, last frame, strict) → (recognised exercise or None, done mirrored); ``strict``:
-None when no template is close (the coach's ``unknown`` threshold), else the nearest."""
+Recognise = Callable[[int, int, bool], Recognition]
+"""(first, last frame, strict) → the recognised exercise or None, done mirrored, how near;
+``strict``: None when no template is close (the coach's ``unknown`` threshold), else the
+nearest."""
 
 
 SETUP_TURN = 1.0  # a set-up brings the pose this much nearer the templates' rest (a
@@ -189,6 +195,8 @@ UNDER_WAY = 0.25  # a set-up is looked for until the level is this share of the 
 REUSE_LONGER = 1.25  # a span this much longer than one recognised is recognised anew
 SIDE_DECISIVE = 4.0  # the other side's axis seen this many times further: that side's rep
 STRADDLE = 0.25  # a span sharing more of itself with the rep counted last cannot move the focus
+RIVAL_MARGIN = 2.0  # how many times nearer its templates another reading of a rep must be
+RIVAL_PATIENCE = 2  # ...in as many of the focus's reps running
 OPPOSED_COSINE = -0.3  # an exercise whose mirrored axis points this far against its own
 # is done to either side along one line (a trunk tilt or turn: KIMORE's −0.50 to −0.88);
 # UI-PRMD's one-sided moves lie across their mirror images (−0.03 to +0.57)
@@ -196,7 +204,9 @@ OPPOSED_COSINE = -0.3  # an exercise whose mirrored axis points this far against
 
 class TemplateSegmenter:
     """One detector per :class:`MotionAxis`, a focus chosen by recognition (module
-    docstring). ``recognise`` is called only while no focus is set, once per new span."""
+    docstring). ``recognise`` is called once per new span while no focus is set; after, only
+    for another detector's span that may be a better reading (:meth:`_fits_better`) or that
+    would move the focus."""
 
     def __init__(
         self,
@@ -236,6 +246,11 @@ class TemplateSegmenter:
         self.provisional = False  # the focus was set by a rep only nearest its exercise
         self.better: dict[int, int] = {}  # other detectors' rises above the focus's, counted
         self.misses = 0  # reps in a row recognised as another exercise
+        # how near its templates the focus's last rep was (Recognition.nearness); None: not
+        # told, or that rep was recognised as another exercise
+        self.focus_nearness: float | None = None
+        self.rivals: dict[int, int] = {}  # detectors reading the set better, focus reps running
+        self.rivals_now: set[int] = set()  # ...of them, those seen since the focus's last hit
         self.emitted: RepSpan | None = None
         self.peaks = [deque(maxlen=3) for _ in axes]  # each detector's last rises
         self.checked: list[tuple[RepSpan, bool, tuple[str | None, bool]]] = []
@@ -294,18 +309,25 @@ class TemplateSegmenter:
                 out = self._consider(d, self._after_set_up(d, span))
         return out
 
-    def feedback(self, exercise: str | None) -> None:
-        """What the coach recognised the last emitted rep as: two reps in a row of another
-        exercise (or of none) release the focus."""
+    def feedback(self, exercise: str | None, nearness: float | None = None) -> None:
+        """What the coach recognised the last emitted rep as (None: no exercise, which is
+        not counted either way), and how near its templates: two reps in a row of another
+        exercise release the focus, and another detector takes it only with a rep nearer
+        its own templates (:meth:`_fits_better`)."""
         if self.focus is None or exercise is None:
             return
-        self.misses = 0 if exercise == self.axes[self.focus].exercise else self.misses + 1
+        mine = exercise == self.axes[self.focus].exercise
+        self.misses = 0 if mine else self.misses + 1
+        if mine:  # a miss says nothing of how well the focus fits: the misses decide
+            self.focus_nearness = nearness
+            self.rivals = {d: n for d, n in self.rivals.items() if d in self.rivals_now}
+            self.rivals_now = set()
         if self.misses >= 2:
             self.focus, self.provisional = None, False
 
     def _consider(self, d: int, span: RepSpan) -> RepSpan | None:
         self.peaks[d].append(span.peak)
-        if self._takes_over(d, span):
+        if self._takes_over(d, span) or self._fits_better(d, span):
             last = self.emitted
             set_up = last if last is not None and _overlap(span, last) > STRADDLE else None
             self._set_focus(d)
@@ -327,7 +349,7 @@ class TemplateSegmenter:
             if self.emitted is not None and _overlap(span, self.emitted) > STRADDLE:
                 return None  # begun inside the rep counted last: not a new exercise's rep
             best = self._best_fit()
-            if not self._confirmed(best, span):
+            if not self._confirmed(best, span, nearer=True):
                 return None  # a similar exercise's axis, not a change of exercise
             self._set_focus(best)  # recognition called this rep the new focus's exercise
             if d == best or self.emitted is None or _overlap(span, self.emitted) == 0:
@@ -374,6 +396,51 @@ class TemplateSegmenter:
             return False
         return not self._below_focus(span) and self._confirmed(d, span)
 
+    def _fits_better(self, d: int, span: RepSpan) -> bool:
+        """Detector ``d`` of another exercise cut a rep that recognition names strictly and
+        ``RIVAL_MARGIN`` times nearer its own templates than the focus's last rep was to the
+        focus's: the stream read the other way, once it did so during ``RIVAL_PATIENCE`` of
+        the focus's reps running (a miss, one the coach named another exercise, neither
+        breaks nor extends the run). Asked only when the focus's last rep was beyond its
+        exercise's ``unknown`` distance (named only as nearer it than any other), or when
+        ``span`` holds that whole rep and more (a part of a rep does not decide for the
+        whole), so recognition is not run for every other detector's span.
+
+        - A deep squat set joined at its bottom (a worker started mid-set, templates
+          enrolled mid-set) was cut from bottom to bottom by the sit to stand's detector,
+          whose rest is seated: each span was nearest a sit to stand at 1.6 of its distance
+          (every rep scored 0-12), the squat's reps, standing to standing, a squat at 0.07.
+          As the sit to stand's detector rose further along its axis than the squat's did
+          along its own, the squat's reps never took the focus: the whole set was counted
+          as sit to stands.
+        - An Arnold press joined mid-rep: its press, the second half of each rep, is a
+          shoulder press at 0.36-0.48 of its distance, and set the focus there; the whole
+          reps, each holding such a press, are Arnold presses at 0.09.
+        - Why twice: UI-PRMD subject 5's incorrect scaptions are 0.9-1.6 of that distance,
+          and one 38-frame span of the shoulder extension's detector (the arm lowered past
+          the rest) was an extension at 0.21; taken at once, it moved the focus there, and
+          the extension's next spans, no exercise, lost the set's last five reps."""
+        if self.focus is None or self.focus_nearness is None:
+            return False
+        if self.axes[d].exercise == self.axes[self.focus].exercise:
+            return False
+        last = self.emitted
+        whole = (
+            last is not None
+            and span.start <= last.start
+            and span.end >= last.end
+            and span.n_frames > last.n_frames
+        )
+        if not (whole or self.focus_nearness > 1.0) or span.peak < self.config.discover_rise:
+            return False
+        found = self._recognised(span, strict=True)
+        near_enough = found.nearness * RIVAL_MARGIN <= self.focus_nearness
+        if not (near_enough and self._named(d, span, strict=True) == d):
+            return False
+        if d not in self.rivals_now:
+            self.rivals[d], self.rivals_now = self.rivals.get(d, 0) + 1, self.rivals_now | {d}
+        return self.rivals[d] >= RIVAL_PATIENCE
+
     def _below_focus(self, span: RepSpan) -> bool:
         """``span`` rose no further along its axis than the focus's reps typically do along
         theirs (the median of its last rises; none yet when recognition just chose the side)."""
@@ -408,22 +475,31 @@ class TemplateSegmenter:
         exercise = self.axes[d].exercise
         return exercise == self.axes[self.focus].exercise and exercise not in self.asymmetric
 
-    def _confirmed(self, d: int, span: RepSpan) -> bool:
+    def _confirmed(self, d: int, span: RepSpan, nearer: bool = False) -> bool:
         """Recognition calls ``span`` detector ``d``'s exercise (and side, if one-sided),
         and strictly: the focus moves away from the exercise being counted only for a rep
         near the new one's templates. The nearest exercise is not enough: another
         exercise's axis whose rest is the focus's peak (the internal-external rotation's
         arm held out, for an abduction) cuts a span from one rep's top to the next one's,
         which is like no exercise and nearest the rotation: a subject's abduction set
-        then counted half a rep out of phase for six reps."""
-        return self._named(d, span, strict=True) == d
+        then counted half a rep out of phase for six reps. ``nearer``: and nearer its
+        templates than the focus's last rep was to the focus's. An Arnold press's press
+        (the second half of each rep) is a shoulder press at 0.36-0.48 of its ``unknown``
+        distance, and the press's axis rose further than the Arnold press's: the
+        simulator's fifth Arnold press and every one after were counted as shoulder
+        presses, while the whole reps were Arnold presses at 0.09."""
+        if self._named(d, span, strict=True) != d:
+            return False
+        if not nearer or self.focus_nearness is None:
+            return True
+        return self._recognised(span, strict=True).nearness < self.focus_nearness
 
     def _named(self, d: int, span: RepSpan, strict: bool = False) -> int | None:
         """The detector of the exercise and side recognition calls detector ``d``'s
         ``span``: ``d`` itself, its mirrored twin when recognition says a one-sided exercise
         was done with the other limb (both sides' axes see part of a lunge; the templates
         tell the side better than which axis rose first), or None (another exercise)."""
-        exercise, mirrored = self._recognised(span, strict)
+        exercise, mirrored, _ = self._recognised(span, strict)
         axis = self.axes[d]
         if exercise != axis.exercise:
             return None
@@ -511,8 +587,9 @@ class TemplateSegmenter:
 
     def _set_focus(self, d: int) -> None:
         self.focus, self.misses, self.better, self.provisional = d, 0, {}, False
+        self.focus_nearness, self.rivals, self.rivals_now = None, {}, set()
 
-    def _recognised(self, span: RepSpan, strict: bool = False) -> tuple[str | None, bool]:
+    def _recognised(self, span: RepSpan, strict: bool = False) -> Recognition:
         """Recognition of ``span``, reused for spans that mostly overlap one checked
         already (several detectors usually propose the same rep), unless ``span`` is
         ``REUSE_LONGER`` × longer: a part of a rep does not decide for the whole (the arms

@@ -105,7 +105,7 @@ def test_recognition_given_the_frame_rate_names_no_exercise_for_a_span_of_implau
     rushed = values[:: int(np.ceil(3.5 * len(values) / quickest))]  # under a third as long
     assert coach.recognise(values, strict=False, fps=30.0)[0] == "standing_shoulder_abduction"
     assert coach.recognise(rushed, strict=False)[0] == "standing_shoulder_abduction"
-    assert coach.recognise(rushed, strict=False, fps=30.0) == (None, False)
+    assert coach.recognise(rushed, strict=False, fps=30.0).name is None
 
 
 def test_a_symmetric_exercises_side_is_both_whichever_way_it_matched(library):

@@ -232,3 +232,64 @@ def test_a_kimore_set_alternating_sides_is_scored_rep_for_rep_as_it_was_enrolled
     for rep, (start, end) in zip(reps, enrolled, strict=True):
         assert abs(rep.start_frame - start) <= 15 and abs(rep.end_frame - end) <= 15
     assert all(b.start_frame >= a.end_frame for a, b in pairwise(reps))
+
+
+@pytest.fixture(scope="module")
+def default_coach(default_templates) -> Coach:
+    """The library a new installation starts with (every simulator exercise, error
+    examples too), read only."""
+    return Coach(TemplateLibrary(default_templates))
+
+
+def _joined(coach: Coach, exercise: str, share: float | None, reps: int = 5, seed: int = 0):
+    """A simulated set's SDK skeleton fed live from ``share`` of its first rep on (None: from
+    its start): the reps counted, and the true reps begun after the join."""
+    positions, confidence, session = _sdk_stream(
+        SessionSpec(exercise=exercise, reps=reps, seed=seed)
+    )
+    (start, end), *_ = session.motion.reps
+    first = 0 if share is None else int(start + share * (end - start))
+    live = LiveCoach(coach)
+    for i in range(first, len(positions)):
+        live.push_timed(positions[i], confidence[i], i / 30.0)
+    truth = [(a - first, b - first) for a, b in session.motion.reps if a >= first]
+    return live.results, truth
+
+
+def _matched(results: list[RepResult], truth: list[tuple[int, int]], exercise: str) -> int:
+    """True reps a counted rep of ``exercise`` covers more than half of (intersection over
+    union)."""
+
+    def iou(r: RepResult, a: int, b: int) -> float:
+        shared = min(b, r.end_frame) - max(a, r.start_frame)
+        return shared / (max(b, r.end_frame) - min(a, r.start_frame))
+
+    return sum(any(r.exercise == exercise and iou(r, a, b) > 0.5 for r in results)
+               for a, b in truth)  # fmt: skip
+
+
+def test_a_deep_squat_set_joined_at_its_bottom_is_counted_as_squats(default_coach):
+    """A worker started mid-set (or templates enrolled mid-set, as a first start does):
+    the sit to stand's detector, whose rest is seated, cut the stream from bottom to
+    bottom, each span nearest a sit to stand (scored 0-12), and the whole set was counted
+    as sit to stands: 0 of 4 squats. Standing to standing, they are squats at 0.07 of the
+    distance where the sit to stand's reading was at 1.6; the second time the squat's
+    reading is so much nearer, it takes the focus, and the rep it overlaps back."""
+    results, truth = _joined(default_coach, "deep_squat", share=0.5)
+    assert len(truth) == 4
+    assert _matched(results, truth[1:], "deep_squat") == 3
+    assert [r.exercise for r in results[1:]] == ["deep_squat"] * 3
+
+
+@pytest.mark.parametrize("share", [None, 0.5])
+def test_an_arnold_press_set_is_not_counted_as_the_shoulder_presses_it_holds(default_coach, share):
+    """Each Arnold press ends in a shoulder press, whose detector rose further along its
+    axis: from the fifth rep on (from the start) or from the first (joined mid-rep), the
+    set was counted as shoulder presses. Its reps are nearer the Arnold press's templates
+    (0.09 of the distance at which they would be unknown, against 0.36-0.48): from the
+    start, no shoulder press takes the focus; joined mid-rep, the first rep's press does,
+    and the Arnold press's reading takes it back."""
+    results, truth = _joined(default_coach, "arnold_press", share, reps=6)
+    later = truth if share is None else truth[2:]
+    assert _matched(results, later, "arnold_press") == len(later)
+    assert {r.exercise for r in results[-len(later) :]} == {"arnold_press"}

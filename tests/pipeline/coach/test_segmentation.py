@@ -13,6 +13,7 @@ from pipeline.coach.features import DIRECTION_COLUMNS, compute_features
 from pipeline.coach.hysteresis import Hysteresis, RepSpan, SegmenterConfig
 from pipeline.coach.live import LiveCoach
 from pipeline.coach.phase import phase
+from pipeline.coach.recognition import Recognition
 from pipeline.coach.segmentation import TemplateSegmenter, motion_axes
 from pipeline.coach.sides import one_side
 from pipeline.coach.templates import Template, TemplateLibrary
@@ -320,7 +321,7 @@ def test_recognition_is_asked_only_until_a_focus_is_set(library):
     values = np.concatenate(_truth_reps("deep_squat", 13, reps=5))
     calls = []
 
-    def recognise(start: int, end: int, strict: bool) -> tuple[str | None, bool]:
+    def recognise(start: int, end: int, strict: bool) -> Recognition:
         calls.append((start, end))
         return coach.recognise(values[start : end + 1], strict=strict)
 
@@ -373,8 +374,10 @@ def test_a_focus_set_by_a_rep_only_nearest_its_exercise_is_provisional_until_dro
     coach = Coach(library)
     values = np.concatenate(_truth_reps("deep_squat", 13, reps=4))
 
-    def recognise(start: int, end: int, strict: bool) -> tuple[str | None, bool]:
-        return (None, False) if strict else coach.recognise(values[start : end + 1], strict=False)
+    def recognise(start: int, end: int, strict: bool) -> Recognition:
+        if strict:
+            return Recognition(None)
+        return coach.recognise(values[start : end + 1], strict=False)
 
     segmenter = TemplateSegmenter(coach.motion_axes(), recognise, FPS)
     provisional = []
@@ -392,7 +395,7 @@ def test_a_one_sided_rep_recognised_on_the_other_side_sets_the_focus_on_that_sid
     coach = Coach(library)
     values = np.concatenate(_truth_reps("hurdle_step", 15, reps=3, side="left"))
     segmenter = TemplateSegmenter(
-        coach.motion_axes(), lambda a, b, strict: ("hurdle_step", False), FPS
+        coach.motion_axes(), lambda a, b, strict: Recognition("hurdle_step"), FPS
     )
     first = next(s for s in (segmenter.push(row) for row in values) if s is not None)
     assert first.exercise == "hurdle_step"  # before: never confirmed, no rep
@@ -412,7 +415,7 @@ def test_missing_joints_and_nan_frames_do_not_break_it(library):
 
 def test_no_axes_is_refused():
     with pytest.raises(ValueError, match="at least one motion axis"):
-        TemplateSegmenter([], lambda a, b, strict: (None, False))
+        TemplateSegmenter([], lambda a, b, strict: Recognition(None))
 
 
 def test_a_set_alternating_sides_counts_every_rep(library):
