@@ -15,12 +15,17 @@ other simulated people (seeds 0-5), every exercise and error, two reps each, eac
 scored whole: with the good reps alone, 85 of 96 good reps were standard, 210 of 336 reps
 with an error needed correction and 415 of 432 reps were recognised; with the error
 examples 90 of 96, 277 of 336 (259 of them told the error by name) and all 432. They cost
-a first start ~6 s more (132 templates against 48) and every coach build ~3 s more.
+a first start ~6 s more of simulation (132 templates against 48), now spent on a thread
+while the server already answers (:class:`DefaultEnrolment`), and every coach build ~3 s
+more.
 """
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 from pipeline.coach.templates import NewTemplate, TemplateLibrary
 from pipeline.sim.exercises import EXERCISES, get_exercise
@@ -47,19 +52,29 @@ def _session_reps(spec: SessionSpec) -> Iterator[NewTemplate]:
         )
 
 
-def default_reps() -> Iterator[NewTemplate]:
-    """The default enrolment's reps, in a fixed order (the same ids on every install)."""
+class EnrolmentStopped(Exception):
+    """The server stopped while the defaults were being simulated: nothing was written."""
+
+
+def _specs() -> Iterator[SessionSpec]:
     for exercise in EXERCISES:
         for seed in PEOPLE:
-            yield from _session_reps(SessionSpec(exercise=exercise, reps=GOOD_REPS, seed=seed))
+            yield SessionSpec(exercise=exercise, reps=GOOD_REPS, seed=seed)
         for error in get_exercise(exercise).form_errors:
-            for seed in PEOPLE:
-                # a short stand before and after: only the rep is kept
-                spec = SessionSpec(
+            for seed in PEOPLE:  # a short stand before and after: only the rep is kept
+                yield SessionSpec(
                     exercise=exercise, reps=ERROR_REPS, seed=seed, form_error=error.name,
                     idle_before=0.5, idle_after=0.5,
                 )  # fmt: skip
-                yield from _session_reps(spec)
+
+
+def default_reps(stop: threading.Event | None = None) -> Iterator[NewTemplate]:
+    """The default enrolment's reps, in a fixed order (the same ids on every install);
+    raises :class:`EnrolmentStopped` between sessions once ``stop`` is set."""
+    for spec in _specs():
+        if stop is not None and stop.is_set():
+            raise EnrolmentStopped
+        yield from _session_reps(spec)
 
 
 def has_defaults(library: TemplateLibrary) -> bool:
@@ -68,10 +83,50 @@ def has_defaults(library: TemplateLibrary) -> bool:
     return (library.root / MARKER).exists() or bool(library.templates())
 
 
-def enroll_defaults(library: TemplateLibrary) -> int:
-    """Enrol the defaults once per library; returns how many."""
+def enroll_defaults(library: TemplateLibrary, stop: threading.Event | None = None) -> int:
+    """Enrol the defaults once per library, all or none; returns how many."""
     if has_defaults(library):
         return 0
-    added = len(library.add_many(default_reps()))
+    added = len(library.add_many(default_reps(stop)))
     (library.root / MARKER).write_text(f"{added} templates\n")
     return added
+
+
+class DefaultEnrolment:
+    """The first start's enrolment on a thread, so the server answers at once: simulating
+    the 108 sessions takes ~9 s, and a first start used to answer nothing for 12 s. The
+    worker starts on the empty library and builds its coach when the index appears, as it
+    does for any enrolment. The thread has a library object of its own (the folder's lock
+    keeps it and the server's writes apart), and a stop between sessions leaves the folder
+    as it was, so the next start enrols them again."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self.running = False
+        self.problem: str | None = None  # why the enrolment failed, for /api/health
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="kinefit-defaults", daemon=True)
+
+    def start(self) -> None:
+        self.running = True
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _run(self) -> None:
+        began = time.monotonic()
+        try:
+            added = enroll_defaults(TemplateLibrary(self.root, create=True), self._stop)
+            print(
+                f"kinefit: {added} default templates enrolled in {time.monotonic() - began:.1f} s",
+                flush=True,
+            )
+        except EnrolmentStopped:
+            pass
+        except Exception as exc:  # a name a user enrolled meanwhile, a full disk: said, kept
+            self.problem = f"the default templates were not enrolled: {exc}"
+            print(f"kinefit: {self.problem}", flush=True)
+        finally:
+            self.running = False

@@ -36,7 +36,14 @@ class Health(BaseModel):
     worker_alive: bool
     restarts: int = Field(0, description="worker processes restarted since the server started")
     fps: float | None = None
-    template_problems: list[str] = Field(description="template files skipped, and why")
+    template_problems: list[str] = Field(
+        description="template files skipped, and why (and the default enrolment, had it failed)"
+    )
+    enrolling_defaults: bool = Field(
+        False,
+        description="a first start's default templates are being enrolled (10-20 s, in the"
+        " background); reps are scored against them once they are in",
+    )
     auth: Literal["token", "loopback-only"]
     private: bool
     viser_port: int | None

@@ -24,7 +24,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.api.routes import health, live, report, score, sessions, source, templates
-from app.defaults import enroll_defaults, has_defaults
+from app.defaults import DefaultEnrolment, has_defaults
 from app.hub import Hub
 from app.library import GuardedLibrary
 from app.schemas import plain_message
@@ -60,12 +60,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         store = Store(settings.database)
         library = GuardedLibrary(settings.templates_dir, create=True)
+        app.state.defaults = None
         if settings.enroll_defaults and not has_defaults(library):
-            # the server answers once they are in (~9 s here): say why it does not yet
             print(
-                "kinefit: first start: enrolling the simulator's exercises as templates", flush=True
+                "kinefit: first start: enrolling the simulator's exercises as templates"
+                " (10-20 s, in the background)",
+                flush=True,
             )
-            enroll_defaults(library)
+            app.state.defaults = DefaultEnrolment(settings.templates_dir)
+            app.state.defaults.start()
         store.sync_templates((asdict(t) for t in library.templates()), library.version)
         app.state.store, app.state.library, app.state.hub = (
             store,
@@ -97,6 +100,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            if app.state.defaults is not None:
+                app.state.defaults.stop()
             if app.state.live is not None:
                 app.state.live.stop()
             if app.state.avatar is not None:

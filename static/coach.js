@@ -67,6 +67,16 @@ async function loadTemplates() {
   );
 }
 
+// A first start enrols the simulator's exercises in the background: say so, and list them
+// when they are in.
+async function watchDefaults(wasEnrolling = false) {
+  let enrolling = wasEnrolling; // offline for a moment: as it was
+  try { enrolling = (await api("/api/health")).enrolling_defaults; } catch (_) { /* offline */ }
+  $("enrolling").classList.toggle("hidden", !enrolling);
+  if (enrolling) setTimeout(() => watchDefaults(true), 1000);
+  else if (wasEnrolling) loadTemplates();
+}
+
 // A mistake's name means something only for an example of a mistake.
 function linkKind(kind, mistake, isMistake) {
   const update = () => { mistake.disabled = !isMistake(kind.value); };
@@ -221,6 +231,7 @@ async function start() {
   });
   $("record-start").addEventListener("click", () => { frames = 0; });
   loadTemplates();
+  watchDefaults();
 }
 
 start();

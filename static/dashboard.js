@@ -137,6 +137,7 @@ function onFrame(frame) {
 }
 
 let templateProblems = [];
+let enrollingDefaults = false; // a first start's templates, enrolled in the background
 // A pitched RGB-D camera: the worker levels the skeleton by the floor its depth image shows
 // (the coach measures a lean against the floor's up); the source pill says so on hover.
 function cameraTilt(status) {
@@ -154,6 +155,7 @@ function showBanner(status) {
   if (status.state === "stalled") lines.push(`No frame from ${status.label || "the source"} for ${Math.round(status.stalled_s || 0)} s; waiting for it (it is reopened after 15 s).`);
   if (status.state === "offline") lines.push("The server does not answer; the page reconnects by itself.");
   if (templateProblems.length) lines.push(`${templateProblems.length} template file(s) skipped: ${templateProblems[0]}`);
+  if (enrollingDefaults) lines.push("First start: enrolling the simulator's exercises as templates (10-20 s); reps are counted and scored once they are in.");
   $("banner").textContent = lines.join(" — ");
   $("banner").className = `banner ${lines.length ? "" : "hidden"} ${["error", "restarting", "offline"].includes(status.state) ? "err" : ""}`;
 }
@@ -220,9 +222,16 @@ async function pollHealth() {
   try {
     const health = await api("/api/health");
     templateProblems = health.template_problems || [];
+    enrollingDefaults = Boolean(health.enrolling_defaults);
     if (lastStatus.state === "offline") onStatus(await api("/api/status"));
     else showBanner(lastStatus);
   } catch (_) { onStatus({ ...lastStatus, state: "offline" }); }
+}
+
+// Every 5 s; every second while the defaults are enrolled, so their note goes when they do.
+async function watchHealth() {
+  await pollHealth();
+  setTimeout(watchHealth, enrollingDefaults ? 1000 : 5000);
 }
 
 // Spoken cues: a person mid-squat three metres from the screen cannot read it. Off until
@@ -567,7 +576,7 @@ async function start() {
   setUpSets();
   setUpCamera();
   connectLive({ frame: onFrame, status: onStatus, rep: onRep, close: () => { lastPicture = 0; showPicture({}); onStatus({ ...lastStatus, state: "offline" }); }, reopen: () => reloadAvatar($("avatar")) });
-  pollHealth(); setInterval(pollHealth, 5000);
+  watchHealth();
   requestAnimationFrame(render);
 }
 

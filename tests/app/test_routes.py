@@ -18,12 +18,15 @@ from pipeline.sim.exercises import get_exercise
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from tests.app.test_store import REP
+from tests.conftest import copy_of_defaults
 from tests.pipeline.io.test_ntu_skeleton import _file as _ntu_file
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), avatar=False, worker=False)
+def client(tmp_path_factory, default_templates):
+    data = tmp_path_factory.mktemp("data")
+    copy_of_defaults(default_templates, data / "templates")  # a first start's, made once
+    settings = Settings(data_dir=data, avatar=False, worker=False)
     with TestClient(create_app(settings)) as client:
         yield client
 

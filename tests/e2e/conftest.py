@@ -20,6 +20,8 @@ from urllib.parse import urlparse
 import httpx2 as httpx
 import pytest
 
+from tests.conftest import copy_of_defaults
+
 CHROMIUM = os.environ.get("KINEFIT_CHROMIUM", "/usr/bin/chromium")
 ARTIFACTS = Path(os.environ.get("KINEFIT_ARTIFACTS", Path(__file__).parent / "artifacts"))
 LOCAL = {"127.0.0.1", "localhost", "::1", "[::1]"}
@@ -51,13 +53,18 @@ class Server:
             self.env["KINEFIT_WORKER_SILENT_S"] = str(silent_s)
 
     def start(self) -> None:
+        """Start it and wait for the live source to run."""
+        self.launch()
+        self.until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
+
+    def launch(self) -> None:
+        """Start it, not waiting for anything."""
         log = open(self.data / "server.log", "a")  # noqa: SIM115 (the child keeps it)
         self.process = subprocess.Popen(
             [sys.executable, "-m", "app", "serve", "--port", str(self.port), "--viser-port",
              str(_free_port()), "--data", str(self.data)],
             stdout=log, stderr=subprocess.STDOUT, env=self.env,
         )  # fmt: skip
-        self.until(lambda: self.get("/api/health")["state"] == "running", 90, "server up")
 
     def until(self, check, timeout: float, what: str):
         """:func:`until`, explained on a timeout by the server's state and its log's end."""
@@ -109,11 +116,13 @@ def until(check, timeout: float, what: str, *, explain=None):
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    """The app as a user starts it; yields its base URL. Module-scoped: it stops when its
-    tests are done, so its worker does not load the CPU under the later tests."""
+def server(tmp_path_factory, default_templates):
+    """The app as a user starts it, after its first start (``test_first_start``: the default
+    templates are in); yields its base URL. Module-scoped: it stops when its tests are done,
+    so its worker does not load the CPU under the later tests."""
     port, viser_port = _free_port(), _free_port()
     data = tmp_path_factory.mktemp("kinefit-data")
+    copy_of_defaults(default_templates, data / "templates")
     log = open(data / "server.log", "w")  # noqa: SIM115 (closed below)
     process = subprocess.Popen(
         [sys.executable, "-m", "app", "serve", "--port", str(port), "--viser-port",

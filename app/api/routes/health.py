@@ -19,6 +19,10 @@ def health(request: Request) -> Health:
     state = request.app.state
     live, avatar, settings = state.live, state.avatar, state.settings
     status = live.status() if live else {"state": "off"}
+    defaults = state.defaults  # the first start's enrolment, if this start made one
+    problems = state.library.problems
+    if defaults and defaults.problem:
+        problems.append(defaults.problem)
     return Health(
         status="ok" if status["state"] in ("off", "starting", "running") else "degraded",
         version=version("kinefit"),
@@ -29,7 +33,8 @@ def health(request: Request) -> Health:
         worker_alive=bool(live and live.worker_alive),
         restarts=live.restarts if live else 0,
         fps=status.get("fps"),
-        template_problems=state.library.problems,
+        template_problems=problems,
+        enrolling_defaults=bool(defaults and defaults.running),
         auth="token" if settings.bearer_token() else "loopback-only",
         private=settings.private,
         viser_port=avatar.port if avatar else None,
