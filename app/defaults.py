@@ -102,13 +102,15 @@ class DefaultEnrolment:
 
     def __init__(self, root: Path) -> None:
         self.root = Path(root)
-        self.running = False
         self.problem: str | None = None  # why the enrolment failed, for /api/health
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="kinefit-defaults", daemon=True)
 
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
     def start(self) -> None:
-        self.running = True
         self._thread.start()
 
     def stop(self) -> None:
@@ -128,5 +130,3 @@ class DefaultEnrolment:
         except Exception as exc:  # a name a user enrolled meanwhile, a full disk: said, kept
             self.problem = f"the default templates were not enrolled: {exc}"
             print(f"kinefit: {self.problem}", flush=True)
-        finally:
-            self.running = False

@@ -327,7 +327,11 @@ class TemplateSegmenter:
 
     def _consider(self, d: int, span: RepSpan) -> RepSpan | None:
         self.peaks[d].append(span.peak)
-        if self._takes_over(d, span) or self._fits_better(d, span):
+        taken = self._takes_over(d, span)
+        if not taken and self._fits_better(d, span):
+            self._count_rival(d)
+            taken = self.rivals[d] >= RIVAL_PATIENCE
+        if taken:
             last = self.emitted
             set_up = last if last is not None and _overlap(span, last) > STRADDLE else None
             self._set_focus(d)
@@ -349,7 +353,7 @@ class TemplateSegmenter:
             if self.emitted is not None and _overlap(span, self.emitted) > STRADDLE:
                 return None  # begun inside the rep counted last: not a new exercise's rep
             best = self._best_fit()
-            if not self._confirmed(best, span, nearer=True):
+            if not (self._confirmed(best, span) and self._nearer_than_focus(span)):
                 return None  # a similar exercise's axis, not a change of exercise
             self._set_focus(best)  # recognition called this rep the new focus's exercise
             if d == best or self.emitted is None or _overlap(span, self.emitted) == 0:
@@ -399,12 +403,12 @@ class TemplateSegmenter:
     def _fits_better(self, d: int, span: RepSpan) -> bool:
         """Detector ``d`` of another exercise cut a rep that recognition names strictly and
         ``RIVAL_MARGIN`` times nearer its own templates than the focus's last rep was to the
-        focus's: the stream read the other way, once it did so during ``RIVAL_PATIENCE`` of
-        the focus's reps running (a miss, one the coach named another exercise, neither
-        breaks nor extends the run). Asked only when the focus's last rep was beyond its
-        exercise's ``unknown`` distance (named only as nearer it than any other), or when
-        ``span`` holds that whole rep and more (a part of a rep does not decide for the
-        whole), so recognition is not run for every other detector's span.
+        focus's: the stream read the other way, which takes the focus once it did so during
+        ``RIVAL_PATIENCE`` of the focus's reps running (:meth:`_count_rival`). Asked only
+        when the focus's last rep was beyond its exercise's ``unknown`` distance (named only
+        as nearer it than any other), or when ``span`` holds that whole rep and more (a part
+        of a rep does not decide for the whole), so recognition is not run for every other
+        detector's span.
 
         - A deep squat set joined at its bottom (a worker started mid-set, templates
           enrolled mid-set) was cut from bottom to bottom by the sit to stand's detector,
@@ -435,11 +439,15 @@ class TemplateSegmenter:
             return False
         found = self._recognised(span, strict=True)
         near_enough = found.nearness * RIVAL_MARGIN <= self.focus_nearness
-        if not (near_enough and self._named(d, span, strict=True) == d):
-            return False
+        return near_enough and self._named(d, span, strict=True) == d
+
+    def _count_rival(self, d: int) -> None:
+        """Detector ``d`` read the stream better during the focus's rep running: once per
+        focus rep, so a miss (a rep the coach named another exercise) neither breaks nor
+        extends the run (:meth:`feedback` ends it at the focus's next hit without ``d``)."""
         if d not in self.rivals_now:
-            self.rivals[d], self.rivals_now = self.rivals.get(d, 0) + 1, self.rivals_now | {d}
-        return self.rivals[d] >= RIVAL_PATIENCE
+            self.rivals[d] = self.rivals.get(d, 0) + 1
+            self.rivals_now.add(d)
 
     def _below_focus(self, span: RepSpan) -> bool:
         """``span`` rose no further along its axis than the focus's reps typically do along
@@ -475,22 +483,23 @@ class TemplateSegmenter:
         exercise = self.axes[d].exercise
         return exercise == self.axes[self.focus].exercise and exercise not in self.asymmetric
 
-    def _confirmed(self, d: int, span: RepSpan, nearer: bool = False) -> bool:
+    def _confirmed(self, d: int, span: RepSpan) -> bool:
         """Recognition calls ``span`` detector ``d``'s exercise (and side, if one-sided),
         and strictly: the focus moves away from the exercise being counted only for a rep
         near the new one's templates. The nearest exercise is not enough: another
         exercise's axis whose rest is the focus's peak (the internal-external rotation's
         arm held out, for an abduction) cuts a span from one rep's top to the next one's,
         which is like no exercise and nearest the rotation: a subject's abduction set
-        then counted half a rep out of phase for six reps. ``nearer``: and nearer its
-        templates than the focus's last rep was to the focus's. An Arnold press's press
-        (the second half of each rep) is a shoulder press at 0.36-0.48 of its ``unknown``
-        distance, and the press's axis rose further than the Arnold press's: the
-        simulator's fifth Arnold press and every one after were counted as shoulder
-        presses, while the whole reps were Arnold presses at 0.09."""
-        if self._named(d, span, strict=True) != d:
-            return False
-        if not nearer or self.focus_nearness is None:
+        then counted half a rep out of phase for six reps."""
+        return self._named(d, span, strict=True) == d
+
+    def _nearer_than_focus(self, span: RepSpan) -> bool:
+        """``span`` is nearer its templates than the focus's last rep was to the focus's.
+        An Arnold press's press (the second half of each rep) is a shoulder press at
+        0.36-0.48 of its ``unknown`` distance, and the press's axis rose further than the
+        Arnold press's: the simulator's fifth Arnold press and every one after were counted
+        as shoulder presses, while the whole reps were Arnold presses at 0.09."""
+        if self.focus_nearness is None:
             return True
         return self._recognised(span, strict=True).nearness < self.focus_nearness
 
