@@ -37,7 +37,7 @@ class GuardedLibrary(TemplateLibrary):
         self.index_problem: str | None = None
         self._bad_index: int | None = None  # mtime of the corrupt index, not re-read
 
-    def refresh(self) -> bool:
+    def _refresh(self) -> bool:  # under the base's lock: checked before another thread lists
         try:
             mtime = (self.root / INDEX).stat().st_mtime_ns
         except OSError as exc:
@@ -45,7 +45,7 @@ class GuardedLibrary(TemplateLibrary):
         if mtime == self._bad_index:
             return False
         try:
-            changed = super().refresh()
+            changed = super()._refresh()
         except TemplateError as exc:
             return self._corrupt(mtime, str(exc))
         if self.index_problem is not None:

@@ -14,8 +14,10 @@ them, in order, until there is room). Frames are read on a thread of their own
 (:mod:`app.reader`), so a source that stalls is reported as such and can be switched away
 from; a worker whose web process died exits. Commands come in on their own queue
 (``{"cmd": "source", "spec": {...}}``, ``{"cmd": "stop"}``) and take effect between frames,
-so the source and exercise change without a restart. A source that raises, ends or stalls
-for 15 s is reopened with exponential backoff, reported in a status event every second
+so the source and exercise change without a restart. When the library changes, the coach
+refits on a thread while the frames go on (``Coach(background=True)``), and the status
+says ``templates: "updating"`` meanwhile. A source that raises, ends or stalls for 15 s is
+reopened with exponential backoff, reported in a status event every second
 meanwhile. Every frame is sanitised first (:func:`app.sources.sanitised`: NaN joints are
 "not seen", intrinsics follow the images' size); a frame the pipeline still cannot handle
 is skipped and counted, never fatal. onnxruntime is imported only when a source sends
@@ -232,7 +234,7 @@ class Worker:
     ) -> None:
         self.pose_model = pose_model
         self.library = GuardedLibrary(templates_dir, create=True)
-        self.coach = Coach(self.library)
+        self.coach = Coach(self.library, background=True)  # the frames go on as it refits
         self.out = out
         self.commands = commands
         self.running = True
@@ -295,10 +297,20 @@ class Worker:
             thread.join()
 
     def fresh_models(self, spec: SourceSpec) -> None:
-        """Refit the coach's models now if the library changed, under :meth:`busy`."""
-        if self.coach.stale:
+        """The coach's first fit now, under :meth:`busy`, before the first frame: a stream
+        is not coached without the templates there are (a replay's first reps would be
+        lost). Later changes of the library are refitted on the coach's thread while the
+        frames go on (refitting the default library stalled them ~4 s); a finished refit
+        comes in here."""
+        if not self.coach.fitted:
             with self.busy(spec, "loading templates"):
                 self.coach.motion_axes()
+        self.coach.models()
+
+    def _templates_state(self) -> str:
+        """``ready``, or ``updating`` while the coach refits for a changed library (reps
+        are judged against the templates as they were until it is done)."""
+        return "updating" if self.coach.refitting else "ready"
 
     def poll(self, wait: float = 0.0) -> None:
         """Handle queued commands; raise :class:`Restart` when the source must change or the
@@ -436,6 +448,7 @@ class Worker:
                     resized=resized,
                     person=sum(seen) > len(seen) / 2,
                     count=pipeline.live.count,
+                    templates=self._templates_state(),
                 )
 
 

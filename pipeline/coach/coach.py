@@ -46,7 +46,9 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import warnings
+from concurrent.futures import Future
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -291,6 +293,27 @@ def _set_separations(
             model.separation = float(np.median(values))
 
 
+def _axes_of(models: dict[str, ExerciseModel]) -> list[MotionAxis]:
+    """The exercises' motion axes for rep segmentation, from their correct templates."""
+    c = len(CHANNELS)
+    return motion_axes(
+        {
+            name: [m.values[i][:, :c] for i in (m.correct or range(len(m.values)))]
+            for name, m in models.items()
+        }
+    )
+
+
+@dataclass(frozen=True)
+class _Fitted:
+    """What a refit of the library gives, installed at once (:meth:`Coach._install`)."""
+
+    version: float | None
+    models: dict[str, ExerciseModel]
+    recognition: tuple[dict[str, ExerciseModel], list[str], TemplateBank]
+    axes: list[MotionAxis]
+
+
 def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
     canonical = seq.to_kinefit15()
     return canonical.positions, canonical.confidence
@@ -299,14 +322,22 @@ def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
 class Coach:
     """Scores reps against a template library; see the module docstring."""
 
-    def __init__(self, library: TemplateLibrary | None, config: CoachConfig | None = None) -> None:
+    def __init__(
+        self,
+        library: TemplateLibrary | None,
+        config: CoachConfig | None = None,
+        *,
+        background: bool = False,
+    ) -> None:
         self.library = library
         self.config = config or CoachConfig()
+        self.background = background  # refit on a thread, serving the old models meanwhile
         self._version: float | None = None
         self._models: dict[str, ExerciseModel] = {}
         self._features: dict[str, np.ndarray] = {}  # per template id, for incremental rebuilds
         self._axes: tuple[dict[str, ExerciseModel], list[MotionAxis]] | None = None
         self._recognition: tuple[dict[str, ExerciseModel], list[str], TemplateBank] | None = None
+        self._background: Future[_Fitted] | None = None  # a refit running on a thread
         warm_up()
 
     @classmethod
@@ -322,15 +353,57 @@ class Coach:
             name: build_model(name, [t for t, _ in group], [v for _, v in group], coach.config)
             for name, group in by_exercise.items()
         }
-        coach._separate(coach._models)
+        coach._recognition = coach._separate(coach._models)
         return coach
 
     def models(self) -> dict[str, ExerciseModel]:
-        """The exercise models, refreshed whenever the library changed on disk: only the
-        exercises whose templates changed are refitted (features are cached per template),
-        then the separations between exercises, which depend on all of them."""
+        """The exercise models, refreshed whenever the library changed on disk (see
+        :meth:`_refit`); once it has fitted any, a coach made ``background=True`` serves the
+        models as they were while it refits (:meth:`_refit_in_background`)."""
+        if self.background and self.fitted:
+            self._refit_in_background()
+        elif self.stale:
+            self._install(self._refit())
+        return self._models
+
+    @property
+    def fitted(self) -> bool:
+        """Whether models were fitted to the library as it was at some time (an empty one
+        too), so a ``background`` coach refits on its thread."""
+        return self._version is not None
+
+    @property
+    def refitting(self) -> bool:
+        """Whether a refit for a changed library runs on its thread (``background``)."""
+        return self._background is not None
+
+    def _refit_in_background(self) -> None:
+        """Refit on a thread when the library changed, so a live stream keeps its frames:
+        refitting the default library's 132 templates stalled them ~4 s. The new models
+        are installed by the first call after the thread ends, on the caller's thread, so
+        nothing the caller reads changes under it; a refit's error is raised there too."""
+        if self._background is not None:
+            if not self._background.done():
+                return
+            refitted, self._background = self._background, None
+            self._install(refitted.result())
         if not self.stale:
-            return self._models
+            return
+        future: Future[_Fitted] = Future()
+
+        def refit() -> None:
+            try:
+                future.set_result(self._refit())
+            except Exception as exc:  # handed to the caller's thread
+                future.set_exception(exc)
+
+        self._background = future
+        threading.Thread(target=refit, name="kinefit-coach-refit", daemon=True).start()
+
+    def _refit(self) -> _Fitted:
+        """New models for the library as it is: only the exercises whose templates changed
+        are refitted (features are cached per template), then the separations between
+        exercises, which depend on all of them. Reads nothing the caller's thread writes."""
         version = self.library.version
         models = {}
         for name in self.library.exercises():
@@ -343,16 +416,20 @@ class Coach:
             models[name] = build_model(name, templates, values, self.config)
         known = {t.id for t in self.library.templates()}
         self._features = {k: v for k, v in self._features.items() if k in known}
-        self._separate(models)
-        self._models, self._version = models, version
-        return self._models
+        return _Fitted(version, models, self._separate(models), _axes_of(models))
 
-    def _separate(self, models: dict[str, ExerciseModel]) -> None:
+    def _install(self, fitted: _Fitted) -> None:
+        self._recognition, self._axes = fitted.recognition, (fitted.models, fitted.axes)
+        self._models, self._version = fitted.models, fitted.version
+
+    def _separate(
+        self, models: dict[str, ExerciseModel]
+    ) -> tuple[dict[str, ExerciseModel], list[str], TemplateBank]:
         """The separations between the models' exercises, measured in the bank recognition
-        then searches (built once for both)."""
+        then searches (built once for both), and that bank."""
         everything = _template_bank(models)
         _set_separations(models, self.config, everything)
-        self._recognition = (models, *everything)
+        return (models, *everything)
 
     @property
     def stale(self) -> bool:
@@ -371,12 +448,7 @@ class Coach:
         """The exercises' motion axes for rep segmentation (rebuilt with the models)."""
         models = self.models()
         if self._axes is None or self._axes[0] is not models:
-            c = len(CHANNELS)
-            by_exercise = {
-                name: [m.values[i][:, :c] for i in (m.correct or range(len(m.values)))]
-                for name, m in models.items()
-            }
-            self._axes = (models, motion_axes(by_exercise))
+            self._axes = (models, _axes_of(models))
         return self._axes[1]
 
     def recognise(

@@ -23,6 +23,7 @@ import json
 import os
 import re
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, fields
@@ -226,10 +227,17 @@ class TemplateLibrary:
         self._templates: list[Template] = []
         self._next = 0  # the next template's number: a removed one's id is never reused
         self._sequences: dict[str, SkeletonSequence] = {}
+        # one reader of a changed index at a time: a coach refitting on its thread and the
+        # live worker's frame loop share a library, and neither may see half a refresh
+        self._refreshing = threading.RLock()
 
     # ---- reading -------------------------------------------------------------------
     def refresh(self) -> bool:
         """Re-read the index if it changed on disk; True when it did."""
+        with self._refreshing:
+            return self._refresh()
+
+    def _refresh(self) -> bool:
         mtime = (self.root / INDEX).stat().st_mtime_ns
         if mtime == self._mtime:
             return False

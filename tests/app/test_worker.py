@@ -338,6 +338,54 @@ def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_bus
     assert out.empty()  # the thread stops with the work
 
 
+def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
+    default_templates, tmp_path
+):
+    """Templates enrolled while the worker streams (a first start's defaults, a coach's
+    enrolment): refitting the coach for the default library's 132 templates stalled the
+    frames ~4 s. The coach refits on its thread (held here until released): the frames
+    go on, the status says so, and the new templates count the set's reps once they are in."""
+    import threading
+
+    from pipeline.coach.templates import NewTemplate, TemplateLibrary
+
+    folder = tmp_path / "templates"
+    TemplateLibrary(folder, create=True)
+    run = Running(str(folder), SourceSpec(kind="sim", exercise="deep_squat"))
+    release = threading.Event()
+    try:
+        run.until(lambda ms: kinds(ms, "frame"))  # the first fit (none enrolled) is done
+        refit = run.worker.coach._refit
+
+        def held():
+            assert release.wait(90)
+            return refit()
+
+        run.worker.coach._refit = held
+        defaults = TemplateLibrary(default_templates)
+        TemplateLibrary(folder).add_many(
+            NewTemplate(defaults.sequence(t), t.exercise, t.correct, t.error, t.source, t.group)
+            for t in defaults.templates()
+            if t.exercise in ("deep_squat", "sit_to_stand")
+        )
+        start = len(run.messages)
+
+        def updating(ms):
+            since = ms[start:]
+            told = [m for m in kinds(since, "status") if m.get("templates") == "updating"]
+            return told and len(kinds(ms[ms.index(told[0]) :], "frame")) >= 30
+
+        run.until(updating)  # a second of frames since the worker said it was refitting
+        assert run.worker.coach.refitting and run.worker.coach.stale
+        release.set()
+        run.until(lambda ms: any(r["exercise"] == "deep_squat" for r in kinds(ms[start:], "rep")))
+        run.until(lambda ms: kinds(ms, "status")[-1].get("templates") == "ready")
+    finally:
+        release.set()
+        run.stop()
+    assert sorted(run.worker.coach.models()) == ["deep_squat", "sit_to_stand"]
+
+
 def test_of_switches_queued_faster_than_sources_open_only_the_last_is_opened(templates):
     """A user clicking through the picker: each source opened in turn took a second or more
     (the simulator's process starts, a camera opens), so the one asked for last came after

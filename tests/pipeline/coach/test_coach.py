@@ -269,6 +269,58 @@ def test_a_library_change_refits_only_the_exercises_it_touched(library, tmp_path
     assert added.id not in coach._features
 
 
+def test_a_background_coach_serves_the_old_models_while_it_refits(library, tmp_path, monkeypatch):
+    """The live worker's coach (``background=True``): a refit for 132 templates stalled the
+    frames ~4 s. Its first fit is done at once (a stream is not coached without the
+    templates there are); after a change, the models are those from before it while the
+    refit runs, the new ones come in whole at the first call after, and a refit's error is
+    raised on the caller's thread, where it would have been raised without the thread."""
+    import threading
+
+    lib = TemplateLibrary(tmp_path / "lib", create=True)
+    for t in library.templates("deep_squat")[:4]:
+        lib.add(library.sequence(t), "deep_squat", group=t.group)
+    coach = Coach(lib, background=True)
+    assert not coach.fitted and list(coach.models()) == ["deep_squat"] and not coach.refitting
+    release, refit = threading.Event(), coach._refit
+
+    def held():
+        assert release.wait(30)
+        return refit()
+
+    monkeypatch.setattr(coach, "_refit", held)
+    squats, axes = coach.models(), coach.motion_axes()
+    extra = library.templates("hurdle_step")[:4]
+    for t in extra:
+        lib.add(library.sequence(t), "hurdle_step", group=t.group)
+    assert coach.models() is squats and coach.refitting  # the change refits on the thread
+    assert coach.motion_axes() is axes
+    release.set()
+    _until(lambda: coach.models() is not squats)
+    assert sorted(coach.models()) == ["deep_squat", "hurdle_step"] and not coach.stale
+    assert coach.models()["deep_squat"] is squats["deep_squat"]  # still only what changed
+    assert coach.motion_axes() is not axes and len(coach.motion_axes()) > len(axes)
+
+    def broken():
+        raise OSError("template file unreadable")
+
+    monkeypatch.setattr(coach, "_refit", broken)
+    lib.remove(lib.templates("hurdle_step")[0].id)
+    with pytest.raises(OSError, match="unreadable"):
+        _until(lambda: not coach.models())
+    assert "hurdle_step" in coach.models() and coach.refitting  # kept, and tried again
+
+
+def _until(condition, seconds: float = 60.0) -> None:
+    """Wait for a thread's work, failing after ``seconds`` instead of hanging the suite."""
+    import time
+
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, "the refit never came in"
+        time.sleep(0.01)
+
+
 def _wave(channel: int, amplitude: float, rng, frames: int = 40) -> np.ndarray:
     values = np.full((frames, len(CHANNELS)), 0.5) + rng.normal(0, 0.003, (frames, len(CHANNELS)))
     values[:, channel] += amplitude * np.sin(np.linspace(0, np.pi, frames))
