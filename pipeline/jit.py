@@ -22,10 +22,13 @@ from numba.core.errors import NumbaWarning
 
 
 def cached_jit(fn: Callable | None = None, **options: object) -> Callable:
-    """``njit(cache=True, **options)(fn)``, or uncached where numba has nowhere to keep its
-    cache; ``@cached_jit(fastmath=...)`` passes numba's options on."""
+    """``njit(cache=True, nogil=True, **options)(fn)``, or uncached where numba has nowhere to
+    keep its cache; ``@cached_jit(fastmath=...)`` passes numba's options on. Without the
+    GIL, a thread's kernels run beside another's: the live worker's coach refits on a
+    thread while the frame loop fits skeletons."""
     if fn is None:
         return lambda f: cached_jit(f, **options)
+    options = {"nogil": True, **options}
     try:
         return njit(cache=True, **options)(fn)
     except RuntimeError:  # numba: "cannot cache function …: no locator available"
