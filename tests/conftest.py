@@ -47,6 +47,20 @@ def default_templates(tmp_path_factory, worker_id: str) -> Path:
     return folder
 
 
+def library_of(defaults: Path, folder: Path, exercises: set[str]) -> Path:
+    """A library at ``folder`` holding only the default enrolment's templates of
+    ``exercises``: a worker fits 16 of them in a tenth of the time it takes for all 132."""
+    from pipeline.coach.templates import NewTemplate, TemplateLibrary
+
+    source = TemplateLibrary(defaults)
+    TemplateLibrary(folder, create=True).add_many(
+        NewTemplate(source.sequence(t), t.exercise, t.correct, t.error, t.source, t.group)
+        for t in source.templates()
+        if t.exercise in exercises
+    )
+    return folder
+
+
 def copy_of_defaults(defaults: Path, folder: Path) -> Path:
     """A folder of its own holding the default enrolment (the marker too, so a server
     started on it does not enrol them again)."""

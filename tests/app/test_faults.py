@@ -10,6 +10,14 @@ from app import faults
 from app.faults import FaultSpec
 from app.sources import SourceSpec
 from tests.app.running import Running, kinds
+from tests.conftest import library_of
+
+
+@pytest.fixture(scope="module")
+def templates(tmp_path_factory, default_templates) -> str:
+    """The default enrolment's deep squats, the simulator's exercise: these tests are about
+    frames and states, and each worker's first fit of all 132 templates took ~4 s of CPU."""
+    return str(library_of(default_templates, tmp_path_factory.mktemp("templates"), {"deep_squat"}))
 
 
 @pytest.fixture(autouse=True)

@@ -20,6 +20,7 @@ from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from tests.app.running import Running, kinds
+from tests.conftest import library_of
 
 
 def _replay_file(tmp_path, *, holes: bool) -> str:
@@ -347,7 +348,7 @@ def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
     go on, the status says so, and the new templates count the set's reps once they are in."""
     import threading
 
-    from pipeline.coach.templates import NewTemplate, TemplateLibrary
+    from pipeline.coach.templates import TemplateLibrary
 
     folder = tmp_path / "templates"
     TemplateLibrary(folder, create=True)
@@ -362,12 +363,7 @@ def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
             return refit()
 
         run.worker.coach._refit = held
-        defaults = TemplateLibrary(default_templates)
-        TemplateLibrary(folder).add_many(
-            NewTemplate(defaults.sequence(t), t.exercise, t.correct, t.error, t.source, t.group)
-            for t in defaults.templates()
-            if t.exercise in ("deep_squat", "sit_to_stand")
-        )
+        library_of(default_templates, folder, {"deep_squat", "sit_to_stand"})
         start = len(run.messages)
 
         def updating(ms):
