@@ -311,7 +311,7 @@ class _Fitted:
     version: float | None
     models: dict[str, ExerciseModel]
     recognition: tuple[dict[str, ExerciseModel], list[str], TemplateBank]
-    axes: list[MotionAxis]
+    axes: list[MotionAxis] | None = None  # None: made when first asked for (:meth:`motion_axes`)
 
 
 def _k15(seq: SkeletonSequence) -> tuple[np.ndarray, np.ndarray]:
@@ -337,7 +337,7 @@ class Coach:
         self._features: dict[str, np.ndarray] = {}  # per template id, for incremental rebuilds
         self._axes: tuple[dict[str, ExerciseModel], list[MotionAxis]] | None = None
         self._recognition: tuple[dict[str, ExerciseModel], list[str], TemplateBank] | None = None
-        self._background: Future[_Fitted] | None = None  # a refit running on a thread
+        self._pending: Future[_Fitted] | None = None  # a refit running on its thread
         warm_up()
 
     @classmethod
@@ -375,17 +375,17 @@ class Coach:
     @property
     def refitting(self) -> bool:
         """Whether a refit for a changed library runs on its thread (``background``)."""
-        return self._background is not None
+        return self._pending is not None
 
     def _refit_in_background(self) -> None:
         """Refit on a thread when the library changed, so a live stream keeps its frames:
         refitting the default library's 132 templates stalled them ~4 s. The new models
         are installed by the first call after the thread ends, on the caller's thread, so
         nothing the caller reads changes under it; a refit's error is raised there too."""
-        if self._background is not None:
-            if not self._background.done():
+        if self._pending is not None:
+            if not self._pending.done():
                 return
-            refitted, self._background = self._background, None
+            refitted, self._pending = self._pending, None
             self._install(refitted.result())
         if not self.stale:
             return
@@ -393,11 +393,12 @@ class Coach:
 
         def refit() -> None:
             try:
-                future.set_result(self._refit())
+                fitted = self._refit()
+                future.set_result(replace(fitted, axes=_axes_of(fitted.models)))
             except Exception as exc:  # handed to the caller's thread
                 future.set_exception(exc)
 
-        self._background = future
+        self._pending = future
         threading.Thread(target=refit, name="kinefit-coach-refit", daemon=True).start()
 
     def _refit(self) -> _Fitted:
@@ -416,10 +417,11 @@ class Coach:
             models[name] = build_model(name, templates, values, self.config)
         known = {t.id for t in self.library.templates()}
         self._features = {k: v for k, v in self._features.items() if k in known}
-        return _Fitted(version, models, self._separate(models), _axes_of(models))
+        return _Fitted(version, models, self._separate(models))
 
     def _install(self, fitted: _Fitted) -> None:
-        self._recognition, self._axes = fitted.recognition, (fitted.models, fitted.axes)
+        self._recognition = fitted.recognition
+        self._axes = None if fitted.axes is None else (fitted.models, fitted.axes)
         self._models, self._version = fitted.models, fitted.version
 
     def _separate(
@@ -435,7 +437,8 @@ class Coach:
     def stale(self) -> bool:
         """Whether the library changed since the models were built, so that the next call
         of :meth:`models` refits them: seconds to minutes for a large library (UI-PRMD's
-        500 correct reps: about 20 s), which a caller that must stay responsive does first."""
+        500 correct reps: about 20 s), which a caller that must stay responsive does first
+        or leaves to a ``background`` coach's thread."""
         return self.library is not None and self.library.version != self._version
 
     def _template_features(self, template: Template) -> np.ndarray:
