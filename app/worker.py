@@ -297,12 +297,12 @@ class Worker:
             thread.join()
 
     def fresh_models(self, spec: SourceSpec) -> None:
-        """The coach's first fit now, under :meth:`busy`, before the first frame: a stream
-        is not coached without the templates there are (a replay's first reps would be
-        lost). Later changes of the library are refitted on the coach's thread while the
-        frames go on (refitting the default library stalled them ~4 s); a finished refit
-        comes in here."""
-        if not self.coach.fitted:
+        """Fit the coach now, under :meth:`busy`, when it has no models to judge reps by
+        meanwhile (the first fit, before the first frame: a replay's first reps would be
+        lost). Changes of a library it has models of are refitted on the coach's thread
+        while the frames go on (refitting the default library stalled them ~2-6 s); a
+        finished refit comes in here."""
+        if self.coach.fits_now:
             with self.busy(spec, "loading templates"):
                 self.coach.motion_axes()
         self.coach.models()

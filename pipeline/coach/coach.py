@@ -358,19 +358,21 @@ class Coach:
 
     def models(self) -> dict[str, ExerciseModel]:
         """The exercise models, refreshed whenever the library changed on disk (see
-        :meth:`_refit`); once it has fitted any, a coach made ``background=True`` serves the
-        models as they were while it refits (:meth:`_refit_in_background`)."""
-        if self.background and self.fitted:
+        :meth:`_refit`); a coach made ``background=True`` that has models serves them as
+        they were while it refits (:meth:`_refit_in_background`)."""
+        if self.background and self._models:
             self._refit_in_background()
         elif self.stale:
             self._install(self._refit())
         return self._models
 
     @property
-    def fitted(self) -> bool:
-        """Whether models were fitted to the library as it was at some time (an empty one
-        too), so a ``background`` coach refits on its thread."""
-        return self._version is not None
+    def fits_now(self) -> bool:
+        """Whether the next call of :meth:`models` fits on the caller's thread: the library
+        changed, and there are no models to serve meanwhile (a first start's templates
+        coming in: with none to judge reps by, frames coached ~6 s later cost more than
+        frames stopped ~4 s while the 132 defaults are fitted at once)."""
+        return self.stale and not (self.background and self._models)
 
     @property
     def refitting(self) -> bool:

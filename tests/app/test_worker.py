@@ -342,20 +342,17 @@ def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_bus
 def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
     default_templates, tmp_path
 ):
-    """Templates enrolled while the worker streams (a first start's defaults, a coach's
-    enrolment): refitting the coach for the default library's 132 templates stalled the
-    frames ~4 s. The coach refits on its thread (held here until released): the frames
-    go on, the status says so, and the new templates count the set's reps once they are in."""
+    """Templates enrolled while the worker streams (a coach's enrolment): refitting the
+    coach for the default library's 132 templates stalled the frames ~4 s. The coach
+    refits on its thread (held here until released): the frames go on, the status says
+    so, and the new templates count the set's reps once they are in."""
     import threading
 
-    from pipeline.coach.templates import TemplateLibrary
-
-    folder = tmp_path / "templates"
-    TemplateLibrary(folder, create=True)
-    run = Running(str(folder), SourceSpec(kind="sim", exercise="deep_squat"))
+    folder = library_of(default_templates, tmp_path / "templates", {"deep_squat"})
+    run = Running(str(folder), SourceSpec(kind="sim", exercise="sit_to_stand"))
     release = threading.Event()
     try:
-        run.until(lambda ms: kinds(ms, "frame"))  # the first fit (none enrolled) is done
+        run.until(lambda ms: kinds(ms, "frame"))  # the first fit (the squats) is done
         refit = run.worker.coach._refit
 
         def held():
@@ -363,7 +360,7 @@ def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
             return refit()
 
         run.worker.coach._refit = held
-        library_of(default_templates, folder, {"deep_squat", "sit_to_stand"})
+        library_of(default_templates, folder, {"sit_to_stand"})
         start = len(run.messages)
 
         def updating(ms):
@@ -373,8 +370,9 @@ def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
 
         run.until(updating)  # a second of frames since the worker said it was refitting
         assert run.worker.coach.refitting and run.worker.coach.stale
+        assert not any(r["exercise"] == "sit_to_stand" for r in kinds(run.messages, "rep"))
         release.set()
-        run.until(lambda ms: any(r["exercise"] == "deep_squat" for r in kinds(ms[start:], "rep")))
+        run.until(lambda ms: any(r["exercise"] == "sit_to_stand" for r in kinds(ms[start:], "rep")))
         run.until(lambda ms: kinds(ms, "status")[-1].get("templates") == "ready")
     finally:
         release.set()

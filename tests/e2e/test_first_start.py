@@ -8,14 +8,13 @@ from app.defaults import MARKER
 from tests.e2e.conftest import Server, _page, screenshot
 
 ENROLLING = "enrolling the simulator's exercises"
-TAKING_IN = "the coach is taking them in"
-# every text the Train page's banner showed, from the page's first script on
-WATCH_BANNER = """
-window.banners = [];
+# every text the Train page's state pill showed, from the page's first script on
+WATCH_STATE = """
+window.states = [];
 document.addEventListener("DOMContentLoaded", () => {
-  const banner = document.getElementById("banner");
-  new MutationObserver(() => window.banners.push(banner.textContent))
-    .observe(banner, {childList: true, characterData: true, subtree: true});
+  const pill = document.getElementById("state");
+  new MutationObserver(() => window.states.push(pill.textContent))
+    .observe(pill, {childList: true, characterData: true, subtree: true});
 });
 """
 
@@ -29,7 +28,7 @@ def test_a_first_start_answers_at_once_and_scores_reps_once_the_defaults_are_in(
         # the avatar refused (drawn in software it would take a core); nothing here shows it
         context, page = _page(browser, refused_port=health["viser_port"])
         coach = context.new_page()
-        page.add_init_script(WATCH_BANNER)
+        page.add_init_script(WATCH_STATE)
         page.goto(server.url)
         coach.goto(server.url + "/coach")
         page.locator("[data-testid=banner]", has_text=ENROLLING).wait_for()
@@ -47,19 +46,19 @@ def test_a_first_start_answers_at_once_and_scores_reps_once_the_defaults_are_in(
         page.wait_for_function(
             "text => !document.getElementById('banner').textContent.includes(text)", arg=ENROLLING
         )
-        # the worker, started on the empty library, refits its coach when they come, on a
-        # thread while the frames go on (they come mid-set: the first rep after may be read
-        # as another exercise, see TemplateSegmenter._fits_better)
+        # the worker, started on the empty library, fits its coach when they come, the
+        # frames stopped meanwhile: with no models there is nothing to judge reps by, and a
+        # fit beside the frames took longer (they come mid-set: the first rep after may be
+        # read as another exercise, see TemplateSegmenter._fits_better)
         server.until(
             lambda: (server.get("/api/status")["last_rep"] or {}).get("exercise") == "deep_squat",
             120,
             "a rep recognised as the simulator's deep squat",
         )
         page.wait_for_function("Number(document.getElementById('count').textContent) >= 1")
-        shown = page.evaluate("window.banners")
-        assert any(TAKING_IN in text for text in shown), shown  # said while the coach refitted
+        shown = page.evaluate("window.states")
+        assert "loading templates…" in shown, shown  # said while the worker fitted them
         assert server.get("/api/status")["templates"] == "ready"
-        assert TAKING_IN not in page.locator("[data-testid=banner]").text_content()
         screenshot(coach, "first-start-enrolled")
         assert not page.blocked, f"the pages reached outside: {page.blocked}"  # both pages'
         context.close()

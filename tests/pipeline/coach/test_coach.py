@@ -271,17 +271,19 @@ def test_a_library_change_refits_only_the_exercises_it_touched(library, tmp_path
 
 def test_a_background_coach_serves_the_old_models_while_it_refits(library, tmp_path, monkeypatch):
     """The live worker's coach (``background=True``): a refit for 132 templates stalled the
-    frames ~4 s. Its first fit is done at once (a stream is not coached without the
-    templates there are); after a change, the models are those from before it while the
-    refit runs, the new ones come in whole at the first call after, and a refit's error is
-    raised on the caller's thread, where it would have been raised without the thread."""
+    frames ~4 s. With no models yet it fits at once (there is nothing to judge reps by
+    meanwhile); after a change, the models are those from before it while the refit runs,
+    the new ones come in whole at the first call after, and a refit's error is raised on
+    the caller's thread, where it would have been raised without the thread."""
     import threading
 
     lib = TemplateLibrary(tmp_path / "lib", create=True)
+    coach = Coach(lib, background=True)
+    assert coach.fits_now and coach.models() == {} and not coach.fits_now
     for t in library.templates("deep_squat")[:4]:
         lib.add(library.sequence(t), "deep_squat", group=t.group)
-    coach = Coach(lib, background=True)
-    assert not coach.fitted and list(coach.models()) == ["deep_squat"] and not coach.refitting
+    assert coach.fits_now  # none to serve: the first templates are fitted at once
+    assert list(coach.models()) == ["deep_squat"] and not coach.refitting
     release, refit = threading.Event(), coach._refit
 
     def held():
@@ -293,6 +295,7 @@ def test_a_background_coach_serves_the_old_models_while_it_refits(library, tmp_p
     extra = library.templates("hurdle_step")[:4]
     for t in extra:
         lib.add(library.sequence(t), "hurdle_step", group=t.group)
+    assert not coach.fits_now
     assert coach.models() is squats and coach.refitting  # the change refits on the thread
     assert coach.motion_axes() is axes
     release.set()
