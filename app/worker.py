@@ -14,14 +14,14 @@ them, in order, until there is room). Frames are read on a thread of their own
 (:mod:`app.reader`), so a source that stalls is reported as such and can be switched away
 from; a worker whose web process died exits. Commands come in on their own queue
 (``{"cmd": "source", "spec": {...}}``, ``{"cmd": "stop"}``) and take effect between frames,
-so the source and exercise change without a restart. When the library changes, the coach
-refits on a thread while the frames go on (``Coach(background=True)``), and the status
-says ``templates: "updating"`` meanwhile. A source that raises, ends or stalls for 15 s is
-reopened with exponential backoff, reported in a status event every second
-meanwhile. Every frame is sanitised first (:func:`app.sources.sanitised`: NaN joints are
-"not seen", intrinsics follow the images' size); a frame the pipeline still cannot handle
-is skipped and counted, never fatal. onnxruntime is imported only when a source sends
-colour images.
+so the source and exercise change without a restart. When the library changes, a coach
+with models refits on a thread while the frames go on (``Coach(background=True)``), and
+the status says ``templates: "updating"`` meanwhile; with none yet it fits before the next
+frame. A source that raises, ends or stalls for 15 s is reopened with exponential
+backoff, reported in a status event every second meanwhile. Every frame is sanitised first
+(:func:`app.sources.sanitised`: NaN joints are "not seen", intrinsics follow the images'
+size); a frame the pipeline still cannot handle is skipped and counted, never fatal.
+onnxruntime is imported only when a source sends colour images.
 """
 
 from __future__ import annotations

@@ -156,7 +156,7 @@ function showBanner(status) {
   if (status.state === "offline") lines.push("The server does not answer; the page reconnects by itself.");
   if (templateProblems.length) lines.push(`${templateProblems.length} template file(s) skipped: ${templateProblems[0]}`);
   if (enrollingDefaults) lines.push("First start: enrolling the simulator's exercises as templates (10-20 s); reps are counted and scored once they are in.");
-  else if (status.state === "running" && status.templates === "updating") lines.push("The templates changed: the coach is taking them in (a few seconds); until then reps are judged against them as they were.");
+  else if (status.state === "running" && status.templates === "updating") lines.push("The templates changed: the coach is taking them in (seconds; longer on a busy computer); until then reps are judged against them as they were.");
   $("banner").textContent = lines.join(" — ");
   $("banner").className = `banner ${lines.length ? "" : "hidden"} ${["error", "restarting", "offline"].includes(status.state) ? "err" : ""}`;
 }

@@ -70,3 +70,36 @@ def test_a_repaired_index_is_known_at_once(library):
     os.utime(index, ns=(broken + 10**9, broken + 10**9))
     assert library.problems == []  # nothing else asked in between
     library.remove(library.templates()[0].id)
+
+
+def test_a_thread_listing_during_another_threads_refresh_waits_for_its_checks(library):
+    """The live worker's frame loop and its coach's refit thread share one library: a
+    listing taken while the other thread's refresh was still checking the new files would
+    hold a damaged one the check was about to skip, and the refit would raise on it."""
+    import threading
+
+    reader = GuardedLibrary(library.root)
+    assert len(reader.templates()) == 3
+    seq = library.sequence(library.templates()[0])
+    bad = library.add(seq.slice(1, seq.n_frames), "deep_squat", group="p-late")
+    (library.root / "templates" / f"{bad.id}.json").write_text("{")  # damaged once enrolled
+    checking, release, check = threading.Event(), threading.Event(), reader._check_files
+
+    def slow_check():
+        checking.set()
+        assert release.wait(30)
+        check()
+
+    reader._check_files = slow_check
+    refresher = threading.Thread(target=reader.refresh)
+    refresher.start()
+    assert checking.wait(30)
+    listed: list = []
+    lister = threading.Thread(target=lambda: listed.append(reader.templates()))
+    lister.start()
+    lister.join(0.5)
+    assert lister.is_alive() and not listed  # it waits for the refresh under way
+    release.set()
+    refresher.join(30)
+    lister.join(30)
+    assert len(listed[0]) == 3 and bad.id not in {t.id for t in listed[0]}
