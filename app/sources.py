@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, Field, model_validator
 
 from app.faults import FaultSpec, check_plugged, faulty
 from pipeline.camera import CameraRig, Intrinsics
@@ -69,42 +69,29 @@ class SourceSpec(BaseModel):
         description="simulator: degrees turned from facing the camera",
     )
     path: str | None = Field(
-        None,
-        validate_default=True,  # a replay without one is refused
-        description="replay / video: the file; realsense: a recording (none: the camera)",
+        None, description="replay / video: the file; realsense: a recording (none: the camera)"
     )
     device: int = Field(0, ge=0, le=1023, description="webcam: OpenCV device number")
     fault: FaultSpec | None = Field(None, description="testing: make the source misbehave")
 
-    # Each check is a field's, so a 422 names the field (``loc`` ["body", "exercise"]);
-    # fields are validated in order, so ``info.data`` holds the kind (and the exercise)
-    # when they were valid.
-    @field_validator("exercise")
-    @classmethod
-    def _known_exercise(cls, exercise: str, info: ValidationInfo) -> str:
-        if info.data.get("kind") == "sim":
-            _simulated(exercise)
-        return exercise
+    @model_validator(mode="after")
+    def _check(self) -> SourceSpec:
+        if self.kind == "sim":
+            from pipeline.sim.exercises import get_exercise
 
-    @field_validator("form_error")
-    @classmethod
-    def _known_form_error(cls, form_error: str | None, info: ValidationInfo) -> str | None:
-        if form_error and info.data.get("kind") == "sim" and "exercise" in info.data:
             try:
-                _simulated(info.data["exercise"]).form_error(form_error)
+                exercise = get_exercise(self.exercise)
+                if self.form_error:
+                    exercise.form_error(self.form_error)
             except KeyError as exc:
                 raise ValueError(exc.args[0]) from None
-        return form_error
-
-    @field_validator("path")
-    @classmethod
-    def _playable_path(cls, path: str | None, info: ValidationInfo) -> str | None:
-        kind = info.data.get("kind")
-        if kind in ("replay", "video") and not path:
-            raise ValueError(f"source {kind} needs a file path")
-        if path and kind in ("replay", "video", "realsense"):
-            _check_file(path)
-        return path
+        elif self.kind in ("replay", "video"):
+            if not self.path:
+                raise ValueError(f"source {self.kind} needs a file path")
+            _check_file(self.path)
+        elif self.kind == "realsense" and self.path:
+            _check_file(self.path)
+        return self
 
     def label(self) -> str:
         fault = f" [fault: {self.fault.kind}]" if self.fault else ""
@@ -181,16 +168,6 @@ def sanitised(frame: Frame) -> Frame:
         if confidence is not k.confidence:
             changes["keypoints"] = Keypoints2D(k.layout, k.pixels, confidence)
     return replace(frame, **changes) if changes else frame
-
-
-def _simulated(exercise: str):
-    """The simulator's exercise of that name; a ValueError (so a validation error) if none."""
-    from pipeline.sim.exercises import get_exercise
-
-    try:
-        return get_exercise(exercise)
-    except KeyError as exc:
-        raise ValueError(exc.args[0]) from None
 
 
 def _check_file(path: str) -> None:

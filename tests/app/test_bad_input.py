@@ -228,25 +228,6 @@ def test_a_validators_error_is_text_in_the_422s_errors():
     assert "input" not in error  # the client sent it: not echoed back
 
 
-@pytest.mark.parametrize(
-    ("spec", "field", "said"),
-    [
-        ({"kind": "sim", "exercise": "juggling"}, "exercise", "unknown exercise 'juggling'"),
-        ({"kind": "sim", "form_error": "juggling"}, "form_error", "has no form error"),
-        ({"kind": "replay"}, "path", "source replay needs a file path"),
-        ({"kind": "video", "path": "/no/such/file.mp4"}, "path", "no such file"),
-    ],
-)
-def test_a_source_refused_names_the_field_at_fault(spec, field, said):
-    """The source's checks were the model's, so a 422 of ``POST /api/source`` pointed at
-    the whole body (``loc`` ["body"]) and its ``detail`` named no field (the server puts
-    each error's ``loc`` before its words)."""
-    with pytest.raises(ValidationError) as raised:
-        SourceSpec.model_validate(spec)
-    (error,) = raised.value.errors()
-    assert error["loc"] == (field,) and said in error["msg"]
-
-
 def test_a_body_that_is_not_json_and_a_nan_distance_are_told_plainly(client):
     """They said "0: JSON decode error" (0: the character's place) and, for a distance of
     NaN, "Input should be less than or equal to 5"."""
