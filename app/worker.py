@@ -17,11 +17,11 @@ from; a worker whose web process died exits. Commands come in on their own queue
 so the source and exercise change without a restart. When the library changes, a coach
 with models refits on a thread while the frames go on (``Coach(background=True)``), and
 the status says ``templates: "updating"`` meanwhile; with none yet it fits before the next
-frame. A source that raises, ends or stalls for 15 s is reopened with exponential
-backoff, reported in a status event every second meanwhile. Every frame is sanitised first
-(:func:`app.sources.sanitised`: NaN joints are "not seen", intrinsics follow the images'
-size); a frame the pipeline still cannot handle is skipped and counted, never fatal.
-onnxruntime is imported only when a source sends colour images.
+frame. A source that raises, ends, stalls for 15 s or gives no first frame in 45 s is
+reopened with exponential backoff, reported in a status event every second meanwhile.
+Every frame is sanitised first (:func:`app.sources.sanitised`: NaN joints are "not seen",
+intrinsics follow the images' size); a frame the pipeline still cannot handle is skipped
+and counted, never fatal. onnxruntime is imported only when a source sends colour images.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ import contextlib
 import math
 import multiprocessing as mp
 import queue
-import threading
 import time
 from collections import deque
 from multiprocessing.queues import Queue
@@ -40,6 +39,7 @@ import numpy as np
 
 from app import faults, sim_process
 from app.ghost import Ghost
+from app.heartbeat import Heartbeat
 from app.library import GuardedLibrary
 from app.reader import Reader
 from app.sources import Source, SourceSpec, open_source, sanitised
@@ -59,6 +59,10 @@ MAX_LAG_S = 0.1  # further behind than this, the clock is re-based instead of ca
 MAX_FAILURES = 30  # frames failing in a row before the source counts as broken
 STALL_S = 1.0  # no frame for this long: report "stalled"
 STALL_GIVE_UP_S = 15.0  # ... and for this long: reopen the source
+# a source that has not given its first frame yet is waited for longer: the simulator's
+# process took 2.3-2.7 s to start here and over 15 s in a loaded CI run, where it was
+# killed and started again from nothing (a second wait as long, session 46)
+OPEN_GIVE_UP_S = 45.0
 OPENING = "waiting for the source's first frame"  # what a source slow to start is doing
 SEEN_FRAMES = 512  # frames whose time is kept, to find where a rep ended (it is cut < 1 s later)
 
@@ -68,7 +72,8 @@ class Restart(Exception):
 
 
 class SourceStalled(KinefitError):
-    """No frame for :data:`STALL_GIVE_UP_S`: reopen the source."""
+    """No frame for :data:`STALL_GIVE_UP_S` (:data:`OPEN_GIVE_UP_S` before the first):
+    reopen the source."""
 
 
 class Pipeline:
@@ -241,6 +246,7 @@ class Worker:
         self.pending: SourceSpec | None = None
         self.outbox: deque[dict[str, Any]] = deque()  # events waiting for room in ``out``
         self._parent = mp.parent_process()  # None when run on a thread (tests)
+        self.heartbeat = Heartbeat(self._beat, STATUS_EVERY_S)
 
     # ---- messages ------------------------------------------------------------------
     def send(self, message: dict[str, Any], *, droppable: bool = False) -> bool:
@@ -274,38 +280,27 @@ class Worker:
     def status(self, spec: SourceSpec, state: str, **extra: Any) -> None:
         self.send(status_message(spec, state, **extra))
 
-    @contextlib.contextmanager
-    def busy(self, spec: SourceSpec, doing: str):
-        """Work the frame loop cannot report from while it runs: building the coach's models
-        (a library of 500 reps takes 20 s or more). A thread says so every second, so the web
-        side, which takes a worker silent for ``worker_silent_s`` for hung, does not kill it
-        and start the same build again, for ever."""
-        done = threading.Event()
-        message = status_message(spec, "starting", doing=doing)
+    def _beat(self, message: dict[str, Any]) -> None:
+        with contextlib.suppress(queue.Full):  # the next beat will do
+            self.out.put_nowait(message)
 
-        def beat() -> None:
-            while not done.wait(STATUS_EVERY_S):
-                with contextlib.suppress(queue.Full):  # the next beat will do
-                    self.out.put_nowait(message)
-
-        thread = threading.Thread(target=beat, name="worker-busy", daemon=True)
-        thread.start()
-        try:
-            yield
-        finally:
-            done.set()
-            thread.join()
+    def busy(self, spec: SourceSpec, doing: str) -> contextlib.AbstractContextManager[None]:
+        """Work the frame loop cannot report from while it runs, said every second by the
+        heartbeat (:mod:`app.heartbeat`) if it lasts that long: reading a changed library's
+        files and building the coach's models (a library of 500 reps takes 20 s or more)."""
+        return self.heartbeat.during(status_message(spec, "starting", doing=doing))
 
     def fresh_models(self, spec: SourceSpec) -> None:
-        """Fit the coach now, under :meth:`busy`, when it has no models to judge reps by
-        meanwhile (the first fit, before the first frame: a replay's first reps would be
-        lost). Changes of a library it has models of are refitted on the coach's thread
-        while the frames go on (refitting the default library stalled them ~2-6 s); a
-        finished refit comes in here."""
-        if self.coach.fits_now:
-            with self.busy(spec, "loading templates"):
+        """Read a changed library and fit the coach now when it has no models to judge reps
+        by meanwhile (the first fit, before the first frame: a replay's first reps would be
+        lost), under :meth:`busy`. Changes of a library it has models of are refitted on the
+        coach's thread while the frames go on (refitting the default library stalled them
+        ~2-6 s); a finished refit comes in here."""
+        with self.busy(spec, "loading templates"):
+            self.library.refresh()  # a new file is read and checked: 1.4 s for the 132 defaults
+            if self.coach.fits_now:
                 self.coach.motion_axes()
-        self.coach.models()
+            self.coach.models()
 
     def _templates_state(self) -> str:
         """``ready``, or ``updating`` while the coach refits for a changed library (reps
@@ -340,6 +335,12 @@ class Worker:
 
     # ---- the loop ------------------------------------------------------------------
     def run(self, spec: SourceSpec) -> None:
+        with self.heartbeat.beating():
+            self._run(spec)
+        self.flush()
+        sim_process.close_spare()
+
+    def _run(self, spec: SourceSpec) -> None:
         backoff = BACKOFF_S[0]
         while self.running:
             try:
@@ -353,8 +354,6 @@ class Worker:
                     spec, backoff = self.switched(spec), BACKOFF_S[0]
                     continue
                 backoff = min(2 * backoff, BACKOFF_S[1])
-        self.flush()
-        sim_process.close_spare()
 
     def switched(self, spec: SourceSpec) -> SourceSpec:
         """The source a command chose (``spec`` itself if none): a fresh device."""
@@ -394,7 +393,7 @@ class Worker:
             if frame is None:  # nothing came: a stall, reported; too long and it is reopened
                 if now - last_frame > STALL_S and now - last_status >= STATUS_EVERY_S:
                     last_status = now
-                    if now - last_frame > STALL_GIVE_UP_S:
+                    if now - last_frame > (STALL_GIVE_UP_S if delivered else OPEN_GIVE_UP_S):
                         raise SourceStalled(f"no frame for {now - last_frame:.0f} s")
                     waited = round(now - last_frame, 1)
                     if delivered:

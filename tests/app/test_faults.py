@@ -6,7 +6,7 @@ import itertools
 
 import pytest
 
-from app import faults
+from app import faults, worker
 from app.faults import FaultSpec
 from app.sources import SourceSpec
 from tests.app.running import Running, kinds
@@ -100,3 +100,33 @@ def test_a_source_slow_to_give_its_first_frame_is_starting_not_stalled(templates
     assert waiting, "the wait for the first frame was not reported"
     assert all(m["state"] == "starting" and "first frame" in m["doing"] for m in waiting)
     assert not [m for m in kinds(before, "status") if m["state"] == "stalled"]
+
+
+def test_a_stalled_stream_is_reopened_and_a_source_yet_to_start_is_waited_for_longer(
+    templates, monkeypatch
+):
+    """A stream that stops is reopened after ``STALL_GIVE_UP_S``. A source that has not
+    given its first frame yet is waited for ``OPEN_GIVE_UP_S``: in a loaded CI run the
+    simulator's process, still starting after 15 s, was killed and started again from
+    nothing, and the test's 30 s ran out on the second (session 46)."""
+    monkeypatch.setattr(worker, "STALL_GIVE_UP_S", 1.5)  # the starting source waits 3.5 s
+    reopened = _status("error", "no frame for")
+    late = Running(
+        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=0, seconds=3.5))
+    )
+    try:
+        messages = late.until(lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
+    finally:
+        late.stop()
+    assert not any(reopened(m) for m in messages)
+    stuck = Running(
+        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=10, seconds=3.5))
+    )
+    try:
+        messages = stuck.until(lambda ms: _frames_after(ms, reopened) >= 5, timeout=40)
+    finally:
+        stuck.stop()
+    assert (
+        len(kinds(messages[: next(i for i, m in enumerate(messages) if reopened(m))], "frame"))
+        >= 10
+    )

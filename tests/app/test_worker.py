@@ -6,7 +6,7 @@ import queue
 import re
 import time
 from dataclasses import replace
-from itertools import islice
+from itertools import islice, pairwise
 
 import numpy as np
 import pytest
@@ -299,44 +299,47 @@ def test_the_simulated_person_too_near_the_camera_is_told_to_step_back(
         assert rep["judged"] is (rep["cues"] != [OUT_OF_VIEW_CUE]), rep
 
 
-def test_the_coach_is_built_before_the_first_frame_and_the_worker_says_it_is_busy(templates):
+def test_the_library_is_read_and_the_coach_built_before_the_first_frame_said_every_second(
+    templates,
+):
     """The web side kills a worker silent for ``worker_silent_s`` and starts another, which
-    would build the same models again: a library whose build outlasts the allowance (500
-    reps: 20 s or more) kept the worker from ever running. The build is done before the
-    frame that needs it, while a thread reports the worker busy every second."""
+    does the same work again. Reading a changed library's new files (1.4 s for the 132
+    defaults, several times that on a loaded machine) went unsaid before the fit's
+    heartbeat began, and a clean-clone CI run killed restarted workers over and over
+    (session 46). Slowed here to 2.5 s, the read and the fit after it are said every second,
+    and done before the first frame that needs them."""
     import threading
 
     from app.worker import Worker
 
     out, commands = queue.Queue(maxsize=64), queue.Queue()
     worker = Worker(templates, out, commands)
-    busy, entered = worker.busy, []
+    check = worker.library._check_files
 
-    def watched(spec, doing):
-        entered.append((doing, worker.coach.stale))
-        return busy(spec, doing)
+    def slow_check():
+        time.sleep(2.5)
+        check()
 
-    worker.busy = watched
+    worker.library._check_files = slow_check
     thread = threading.Thread(target=worker.run, args=(SourceSpec(kind="sim"),), daemon=True)
     thread.start()
+    heard: list[tuple[float, dict]] = []
     try:
-        while out.get(timeout=60)["type"] != "frame":
-            pass
+        while not heard or heard[-1][1]["type"] != "frame":
+            heard.append((time.monotonic(), out.get(timeout=60)))
+        fitted = not worker.coach.stale
     finally:
         commands.put({"cmd": "stop"})
         while thread.is_alive():
             with contextlib.suppress(queue.Empty):
                 out.get(timeout=0.1)
-    assert entered == [("loading templates", True)]  # the one build, before the first frame
-    assert not worker.coach.stale
-    worker.out = out = queue.Queue()
-    with busy(SourceSpec(kind="sim"), "loading templates"):
-        time.sleep(2.5)  # work the frame loop could not report from
-    beats = [out.get_nowait() for _ in range(out.qsize())]
-    assert beats and all(b["state"] == "starting" for b in beats)
-    assert all(b["doing"] == "loading templates" and b["source"]["kind"] == "sim" for b in beats)
-    time.sleep(1.5)
-    assert out.empty()  # the thread stops with the work
+    assert fitted  # before the first frame
+    times = [t for t, _ in heard]
+    gaps = [b - a for a, b in pairwise(times)]
+    assert max(gaps) < 2.5, gaps  # the read alone lasts 2.5 s
+    loading = [m for _, m in heard if m.get("doing") == "loading templates"]
+    assert len(loading) >= 2 and all(m["state"] == "starting" for m in loading)
+    assert all(m["source"]["kind"] == "sim" for m in loading)
 
 
 def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
