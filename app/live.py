@@ -287,5 +287,16 @@ class Live:
             if message.get("source") not in (None, self.spec.model_dump()):
                 return  # the old source's last words
             self._switching = False  # the worker has the new source: its frames follow
+            _log_change(self.last_status, message)
             self.last_status = {k: v for k, v in message.items() if k != "source"}
             self._publish(event_message({**self.status(), "type": "status"}))
+
+
+def _log_change(before: dict[str, Any], after: dict[str, Any]) -> None:
+    """Log the worker's state when it changes (``running``, ``starting`` and what it is
+    doing, ``stalled``, ``error`` and why): the story of a restart or a slow start, which
+    the status every second overwrites."""
+    state, doing = after.get("state"), after.get("doing")
+    if (state, doing) != (before.get("state"), before.get("doing")):
+        why = doing or after.get("error")
+        log.info("worker %s%s", state, f": {why}" if why else "")

@@ -8,6 +8,7 @@ from an argument, which any user of the machine could read in the process list.
 from __future__ import annotations
 
 import argparse
+import copy
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -79,12 +80,24 @@ def run(args: argparse.Namespace) -> int:
             load_topdown(settings.pose_model)  # a bad model file fails here too
     except ValidationError as exc:
         raise KinefitError("; ".join(plain_message(e) for e in exc.errors())) from None
-    config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port)
+    config = uvicorn.Config(
+        create_app(settings), host=settings.host, port=settings.port, log_config=_log_config()
+    )
     server = uvicorn.Server(config)
     print(f"kinefit: dashboard at http://{settings.host}:{settings.port}/ (API docs at /docs)")
     print(f"kinefit: {security_line(settings)}", flush=True)
     server.run()
     return 0
+
+
+def _log_config() -> dict:
+    """uvicorn's logging, with the app's own ``kinefit`` log beside it from INFO on (the
+    worker's changes of state, restarts, skipped templates), in uvicorn's format."""
+    from uvicorn.config import LOGGING_CONFIG
+
+    config = copy.deepcopy(LOGGING_CONFIG)
+    config["loggers"]["kinefit"] = {"handlers": ["default"], "level": "INFO", "propagate": False}
+    return config
 
 
 def security_line(settings) -> str:

@@ -91,3 +91,44 @@ def test_a_worker_hung_halfway_through_a_message_is_killed_and_restarted(tmp_pat
         assert live.worker_pid != first
     finally:
         live.stop()
+
+
+SAID = [  # what a worker says while it starts, loads its templates and runs, every second
+    {"type": "status", "state": "starting", "doing": "waiting for the source's first frame"},
+    {"type": "status", "state": "starting", "doing": "waiting for the source's first frame"},
+    {"type": "status", "state": "starting", "doing": "loading templates"},
+    {"type": "status", "state": "running", "fps": 29.0},
+    {"type": "status", "state": "running", "fps": 30.0},
+    {"type": "status", "state": "error", "error": "unplugged (1.4 s more)"},
+    {"type": "status", "state": "error", "error": "unplugged (0.4 s more)"},
+    {"type": "status", "state": "running", "fps": 30.0},
+]
+
+
+def _says(templates_dir, spec, out: mp.Queue, commands, pose_model) -> None:
+    for message in SAID:
+        out.put(message)
+    threading.Event().wait()
+
+
+def test_the_server_logs_each_change_of_the_workers_state_once(tmp_path, monkeypatch, caplog):
+    """The status every second overwrites the last: a restart's or a slow start's story
+    (a CI failure's) was left nowhere but in the log's requests."""
+    monkeypatch.setattr(app.live, "worker", SimpleNamespace(run=_says))
+    caplog.set_level("INFO", logger="kinefit")
+    live = Live(store=Store(tmp_path / "db.sqlite3"), hub=Hub(), templates_dir=str(tmp_path),
+                spec=SourceSpec())  # fmt: skip
+    live.start(asyncio.new_event_loop())
+    try:
+        deadline = time.monotonic() + 60
+        while live.last_status != SAID[-1] and time.monotonic() < deadline:
+            time.sleep(0.1)
+    finally:
+        live.stop()
+    assert [r.getMessage() for r in caplog.records if r.name == "kinefit"] == [
+        "worker starting: waiting for the source's first frame",
+        "worker starting: loading templates",
+        "worker running",
+        "worker error: unplugged (1.4 s more)",
+        "worker running",
+    ]

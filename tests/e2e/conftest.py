@@ -9,6 +9,7 @@ to ``tests/e2e/artifacts/`` (or ``KINEFIT_ARTIFACTS``).
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -25,6 +26,7 @@ from tests.conftest import copy_of_defaults
 CHROMIUM = os.environ.get("KINEFIT_CHROMIUM", "/usr/bin/chromium")
 ARTIFACTS = Path(os.environ.get("KINEFIT_ARTIFACTS", Path(__file__).parent / "artifacts"))
 LOCAL = {"127.0.0.1", "localhost", "::1", "[::1]"}
+ACCESS = re.compile(r'INFO: +[\d.:]+ - "[A-Z]+ ')  # uvicorn's line for each request
 # How long a page has for any step: a click, an evaluate, a wait. Without a GPU the avatar's
 # WebGL is drawn in software and the page's frames come slowly; on a busy CI machine one
 # click waited more than Playwright's default 30 s. The tests check what the page does, not
@@ -77,8 +79,9 @@ class Server:
                 parts.append(f"{path}: {self.get(path)}")
             except httpx.HTTPError as error:
                 parts.append(f"{path}: {error!r}")
-        tail = (self.data / "server.log").read_text(errors="replace").splitlines()[-40:]
-        return "\n".join([*parts, "server log, last lines:", *tail])
+        lines = (self.data / "server.log").read_text(errors="replace").splitlines()
+        told = [line for line in lines if not ACCESS.match(line)]  # the polls said nothing
+        return "\n".join([*parts, "server log without its requests, last lines:", *told[-40:]])
 
     def get(self, path: str) -> dict:
         response = httpx.get(self.url + path, timeout=5)
