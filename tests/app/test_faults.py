@@ -109,10 +109,10 @@ def test_a_stalled_stream_is_reopened_and_a_source_yet_to_start_is_waited_for_lo
     given its first frame yet is waited for ``OPEN_GIVE_UP_S``: in a loaded CI run the
     simulator's process, still starting after 15 s, was killed and started again from
     nothing, and the test's 30 s ran out on the second (session 46)."""
-    monkeypatch.setattr(worker, "STALL_GIVE_UP_S", 1.5)  # the starting source waits 3.5 s
+    monkeypatch.setattr(worker, "STALL_GIVE_UP_S", 1.0)  # the starting source waits 2 s more
     reopened = _status("error", "no frame for")
     late = Running(
-        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=0, seconds=3.5))
+        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=0, seconds=2.0))
     )
     try:
         messages = late.until(lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
@@ -120,7 +120,7 @@ def test_a_stalled_stream_is_reopened_and_a_source_yet_to_start_is_waited_for_lo
         late.stop()
     assert not any(reopened(m) for m in messages)
     stuck = Running(
-        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=10, seconds=3.5))
+        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=10, seconds=2.0))
     )
     try:
         messages = stuck.until(lambda ms: _frames_after(ms, reopened) >= 5, timeout=40)
