@@ -118,14 +118,22 @@ class Live:
                 self._process.join(timeout=2)
         self._thread.join(timeout=3)
         self._watchdog.join(timeout=3)
+        self._drop_queues()
         if self.session_id is not None:
             self.store.end_session(self.session_id)
 
-    def _spawn(self) -> None:
+    def _drop_queues(self) -> None:
+        """Close the worker's queues and let them go: their semaphores are unlinked when
+        they are collected, and those still held at exit were reported by every stop of
+        the server ("resource_tracker: There appear to be 6 leaked semaphore objects")."""
         for old in (self._out, self._commands):
             if old is not None:
                 old.cancel_join_thread()  # never wait on a dead worker's queue at exit
                 old.close()
+        self._out = self._commands = None
+
+    def _spawn(self) -> None:
+        self._drop_queues()
         self._out = self._context.Queue(maxsize=self._queue_size)
         self._commands = self._context.Queue()
         self._heard, self._spoken = time.monotonic(), False  # before the watchdog sees it

@@ -9,8 +9,11 @@ import pickle
 import queue
 import signal
 import struct
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import app.live
@@ -132,3 +135,36 @@ def test_the_server_logs_each_change_of_the_workers_state_once(tmp_path, monkeyp
         "worker error: unplugged (1.4 s more)",
         "worker running",
     ]
+
+
+STOP_AND_EXIT = """
+import asyncio, signal, sys
+from types import SimpleNamespace
+import app.live
+from app.hub import Hub
+from app.live import Live
+from app.sources import SourceSpec
+from app.store import Store
+from tests.app.test_live import SAID, _says
+
+app.live.worker = SimpleNamespace(run=_says)
+live = Live(store=Store(sys.argv[1]), hub=Hub(), templates_dir=sys.argv[2], spec=SourceSpec())
+live.start(asyncio.new_event_loop())
+while live.last_status != SAID[-1]:
+    pass
+live.stop()
+signal.raise_signal(signal.SIGTERM)  # as uvicorn ends on one: no exit handlers run
+"""
+
+
+def test_a_stopped_server_leaves_no_semaphore_behind(tmp_path):
+    """Every stop of ``kinefit serve`` ended with "resource_tracker: There appear to be 6
+    leaked semaphore objects to clean up at shutdown": the worker's last queues were
+    still held when uvicorn, its shutdown done, raised the SIGTERM it had caught again,
+    which ends the process before any exit handler (theirs would unlink them)."""
+    done = subprocess.run(
+        [sys.executable, "-c", STOP_AND_EXIT, str(tmp_path / "db.sqlite3"), str(tmp_path)],
+        cwd=Path(__file__).parents[2], capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == -signal.SIGTERM, done.stderr
+    assert "leaked" not in done.stderr, done.stderr
