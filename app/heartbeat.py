@@ -34,6 +34,8 @@ class Heartbeat:
 
     @contextlib.contextmanager
     def during(self, message: dict[str, Any]) -> Iterator[None]:
+        """Say ``message`` while the block runs, once it has run a beat (not nested: the
+        frame loop does one piece of such work at a time)."""
         with self._lock:
             self._doing, self._last = message, time.monotonic()
         try:
@@ -44,6 +46,7 @@ class Heartbeat:
 
     @contextlib.contextmanager
     def beating(self) -> Iterator[None]:
+        """Run the thread for the block (the worker's whole run)."""
         stop = threading.Event()
         thread = threading.Thread(target=self._beat, args=(stop,), name="worker-heartbeat")
         thread.daemon = True
