@@ -39,5 +39,14 @@ class Running:
         self.thread.join(timeout=5)
 
 
+def collected(templates: str, spec: SourceSpec, check, timeout: float = 60.0) -> list[dict]:
+    """What a worker on ``spec`` sent until ``check`` passed; the worker is stopped after."""
+    run = Running(templates, spec)
+    try:
+        return run.until(check, timeout)
+    finally:
+        run.stop()
+
+
 def kinds(messages: list[dict], kind: str) -> list[dict]:
     return [m for m in messages if m["type"] == kind]

@@ -9,7 +9,7 @@ import pytest
 from app import faults, worker
 from app.faults import FaultSpec
 from app.sources import SourceSpec
-from tests.app.running import Running, kinds
+from tests.app.running import collected, kinds
 from tests.conftest import library_of
 
 
@@ -56,11 +56,8 @@ CASES = {
 @pytest.mark.parametrize("kind", CASES)
 def test_the_worker_reports_a_fault_and_recovers(templates, kind):
     fault, seen = CASES[kind]
-    run = Running(templates, SourceSpec(kind="sim", fault=fault))
-    try:
-        messages = run.until(lambda ms: _frames_after(ms, seen) >= 25, timeout=40)
-    finally:
-        run.stop()
+    spec = SourceSpec(kind="sim", fault=fault)
+    messages = collected(templates, spec, lambda ms: _frames_after(ms, seen) >= 25, timeout=40)
     assert any(seen(m) for m in messages)
     after = messages[next(i for i, m in enumerate(messages) if seen(m)) :]
     frames = kinds(after, "frame")
@@ -73,13 +70,8 @@ def test_the_worker_reports_a_fault_and_recovers(templates, kind):
 
 
 def test_dropped_frames_leave_gaps_and_the_stream_goes_on(templates):
-    run = Running(
-        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="drop", after=10, frames=40))
-    )
-    try:
-        messages = run.until(lambda ms: len(kinds(ms, "frame")) >= 60, timeout=40)
-    finally:
-        run.stop()
+    spec = SourceSpec(kind="sim", fault=FaultSpec(kind="drop", after=10, frames=40))
+    messages = collected(templates, spec, lambda ms: len(kinds(ms, "frame")) >= 60, timeout=40)
     indices = [m["index"] for m in kinds(messages, "frame")]
     gaps = sum(b - a > 1 for a, b in itertools.pairwise(indices))
     assert gaps >= 5 and indices[-1] > 50
@@ -90,11 +82,8 @@ def test_a_source_slow_to_give_its_first_frame_is_starting_not_stalled(templates
     the first frame: that is no stall, and the pages said "source stalled" at every
     switch. The same wait after frames came is one."""
     slow = FaultSpec(kind="stall", after=0, seconds=2.5)
-    run = Running(templates, SourceSpec(kind="sim", fault=slow))
-    try:
-        messages = run.until(lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
-    finally:
-        run.stop()
+    spec = SourceSpec(kind="sim", fault=slow)
+    messages = collected(templates, spec, lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
     before = messages[: next(i for i, m in enumerate(messages) if m["type"] == "frame")]
     waiting = [m for m in kinds(before, "status") if m.get("waited_s") is not None]
     assert waiting, "the wait for the first frame was not reported"
@@ -111,21 +100,11 @@ def test_a_stalled_stream_is_reopened_and_a_source_yet_to_start_is_waited_for_lo
     nothing, and the test's 30 s ran out on the second (session 46)."""
     monkeypatch.setattr(worker, "STALL_GIVE_UP_S", 1.0)  # the starting source waits 2 s more
     reopened = _status("error", "no frame for")
-    late = Running(
-        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=0, seconds=2.0))
-    )
-    try:
-        messages = late.until(lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
-    finally:
-        late.stop()
+    late = SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=0, seconds=2.0))
+    messages = collected(templates, late, lambda ms: len(kinds(ms, "frame")) >= 5, timeout=40)
     assert not any(reopened(m) for m in messages)
-    stuck = Running(
-        templates, SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=10, seconds=2.0))
-    )
-    try:
-        messages = stuck.until(lambda ms: _frames_after(ms, reopened) >= 5, timeout=40)
-    finally:
-        stuck.stop()
+    stuck = SourceSpec(kind="sim", fault=FaultSpec(kind="stall", after=10, seconds=2.0))
+    messages = collected(templates, stuck, lambda ms: _frames_after(ms, reopened) >= 5, timeout=40)
     assert (
         len(kinds(messages[: next(i for i, m in enumerate(messages) if reopened(m))], "frame"))
         >= 10

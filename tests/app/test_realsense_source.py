@@ -23,7 +23,7 @@ from app.sources import SourceSpec, check_playable, open_source
 from pipeline.errors import KinefitError
 from pipeline.io import read_sequence
 from tests.app.realsense_recording import extrinsics, intrinsics, write_recording
-from tests.app.running import Running, kinds
+from tests.app.running import collected, kinds
 from tests.pipeline.pose2d.reference import (
     assert_shoulders_on_their_own_side,
     cached_models,
@@ -140,13 +140,12 @@ def test_a_recording_streams_skeletons_lifted_through_its_depth(templates, tmp_p
     twin."""
     cached_models()
     path = wall_recording(tmp_path / "wall.db3", 20)
-    run = Running(templates, SourceSpec(kind="realsense", path=str(path)))
-    try:
-        messages = run.until(
-            lambda ms: sum(map(_seen, ms)) >= 10 and any(map(_running, ms)), timeout=90
-        )
-    finally:
-        run.stop()
+    messages = collected(
+        templates,
+        SourceSpec(kind="realsense", path=str(path)),
+        lambda ms: sum(map(_seen, ms)) >= 10 and any(map(_running, ms)),
+        timeout=90,
+    )
     body = np.array([m["positions"] for m in kinds(messages, "frame") if _seen(m)][-1])
     upper = body[[1, 2, 3, 6]]  # spine shoulder, head, both shoulders
     assert np.isfinite(upper).all()

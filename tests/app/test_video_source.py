@@ -9,7 +9,7 @@ from app.sources import SourceSpec
 from pipeline.camera import CameraRig
 from pipeline.coach.features import heading_frames
 from pipeline.pose2d.webcam3d import webcam_intrinsics
-from tests.app.running import Running, kinds
+from tests.app.running import collected, kinds
 from tests.pipeline.pose2d.reference import (
     assert_shoulders_on_their_own_side,
     astronaut_video,
@@ -28,13 +28,12 @@ def seen(message: dict) -> bool:
 def test_a_video_file_streams_fused_skeletons_through_blazepose(templates, tmp_path):
     cached_models()
     path = str(astronaut_video(tmp_path / "astronaut.mp4", 24, sway=3.0))
-    run = Running(templates, SourceSpec(kind="video", path=path))
-    try:
-        messages = run.until(  # status comes about once a second: wait for one too
-            lambda ms: sum(map(seen, ms)) >= 10 and any(map(_running, ms)), timeout=90
-        )
-    finally:
-        run.stop()
+    messages = collected(  # status comes about once a second: wait for one too
+        templates,
+        SourceSpec(kind="video", path=path),
+        lambda ms: sum(map(seen, ms)) >= 10 and any(map(_running, ms)),
+        timeout=90,
+    )
     frames = [m for m in kinds(messages, "frame") if seen(m)]
     upper = frames[-1]["positions"][[1, 2, 3, 6]]  # spine shoulder, head, both shoulders
     assert np.isfinite(upper).all()

@@ -19,7 +19,7 @@ from pipeline.io import write_sequence
 from pipeline.sequence import SkeletonSequence
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
-from tests.app.running import Running, kinds
+from tests.app.running import Running, collected, kinds
 from tests.conftest import library_of
 
 
@@ -37,11 +37,8 @@ def _replay_file(tmp_path, *, holes: bool) -> str:
 
 
 def test_a_replay_with_holes_streams_frames_and_scores_reps(templates, tmp_path):
-    run = Running(templates, SourceSpec(kind="replay", path=_replay_file(tmp_path, holes=True)))
-    try:
-        messages = run.until(lambda ms: len(kinds(ms, "rep")) >= 2)
-    finally:
-        run.stop()
+    spec = SourceSpec(kind="replay", path=_replay_file(tmp_path, holes=True))
+    messages = collected(templates, spec, lambda ms: len(kinds(ms, "rep")) >= 2)
     frames = kinds(messages, "frame")
     assert frames[0]["positions"].shape == (15, 3) and frames[0]["confidence"].shape == (15,)
     assert any(f.get("ghost") is not None for f in frames)
