@@ -57,7 +57,9 @@ def test_a_first_start_answers_at_once_and_scores_reps_once_the_defaults_are_in(
         )
         page.wait_for_function("Number(document.getElementById('count').textContent) >= 1")
         shown = page.evaluate("window.states")
-        assert "loading templates…" in shown, shown  # said while the worker fitted them
+        told = [s for i, s in enumerate(shown) if i == 0 or s != shown[i - 1]]
+        # said while the worker fitted them (a CI run missed it, its list cut short: whole here)
+        assert "loading templates…" in told, " → ".join(told) + "\n" + server.explain()
         assert server.get("/api/status")["templates"] == "ready"
         screenshot(coach, "first-start-enrolled")
         assert not page.blocked, f"the pages reached outside: {page.blocked}"  # both pages'
