@@ -12,7 +12,7 @@ import signal
 import httpx2 as httpx
 import pytest
 
-from tests.conftest import copy_of_defaults
+from tests.conftest import library_of
 from tests.e2e.conftest import Server
 
 TOKEN = "resilience-test-token-0123"
@@ -54,7 +54,11 @@ def server(tmp_path_factory, default_templates):
     # its first frame when the test's 60 s ran out (session 43; a clean-clone run had
     # failed at the wait before, leaving no trace).
     data = tmp_path_factory.mktemp("resilience")
-    copy_of_defaults(default_templates, data / "templates")  # enrolled once for the run
+    # the simulator's exercise only: each of the four workers started here fitted all 132
+    # default templates (~5 s each, 15 s and more on a loaded machine) for nothing these
+    # tests look at (the whole library's fit: test_first_start.py; a worker reading many
+    # templates still heard: tests/app/test_worker.py)
+    library_of(default_templates, data / "templates", {"deep_squat"})
     server = Server(data, token=TOKEN, silent_s=8)
     server.start()
     yield server
