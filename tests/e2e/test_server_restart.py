@@ -6,14 +6,16 @@ from __future__ import annotations
 
 import pytest
 
-from tests.conftest import copy_of_defaults
+from tests.conftest import library_of
 from tests.e2e.conftest import Server, screenshot
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, default_templates):
     data = tmp_path_factory.mktemp("restart")
-    copy_of_defaults(default_templates, data / "templates")  # enrolled once for the run
+    # the simulator's exercise only: both servers' workers fitted all 132 templates for a
+    # page that only has to reconnect
+    library_of(default_templates, data / "templates", {"deep_squat"})
     server = Server(data)
     server.start()
     yield server
