@@ -22,20 +22,21 @@ TICK_S = 0.25  # how often the thread looks (a beat is due every ``every_s``)
 
 
 class Heartbeat:
-    """Sends ``message`` every ``every_s`` while :meth:`during` holds it for longer than
+    """Sends ``message()`` every ``every_s`` while :meth:`during` holds it for longer than
     that; :meth:`beating` runs the thread."""
 
     def __init__(self, send: Callable[[dict[str, Any]], None], every_s: float = 1.0) -> None:
         self._send = send  # never blocks: a beat that finds no room is skipped
         self.every_s = every_s
         self._lock = threading.Lock()  # no beat goes after the work it was for has ended
-        self._doing: dict[str, Any] | None = None
+        self._doing: Callable[[], dict[str, Any]] | None = None
         self._last = 0.0  # when work began or the last beat went
 
     @contextlib.contextmanager
-    def during(self, message: dict[str, Any]) -> Iterator[None]:
-        """Say ``message`` while the block runs, once it has run a beat (not nested: the
-        frame loop does one piece of such work at a time)."""
+    def during(self, message: Callable[[], dict[str, Any]]) -> Iterator[None]:
+        """Say ``message()`` while the block runs, once it has run a beat (not nested: the
+        frame loop does one piece of such work at a time). Made only when a beat is due:
+        the frame loop enters such work every frame."""
         with self._lock:
             self._doing, self._last = message, time.monotonic()
         try:
@@ -62,4 +63,4 @@ class Heartbeat:
             with self._lock:
                 if self._doing is not None and time.monotonic() - self._last >= self.every_s:
                     self._last = time.monotonic()
-                    self._send(self._doing)
+                    self._send(self._doing())

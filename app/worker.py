@@ -288,7 +288,7 @@ class Worker:
         """Work the frame loop cannot report from while it runs, said every second by the
         heartbeat (:mod:`app.heartbeat`) if it lasts that long: reading a changed library's
         files and building the coach's models (a library of 500 reps takes 20 s or more)."""
-        return self.heartbeat.during(status_message(spec, "starting", doing=doing))
+        return self.heartbeat.during(lambda: status_message(spec, "starting", doing=doing))
 
     def fresh_models(self, spec: SourceSpec) -> None:
         """Read a changed library and fit the coach now when it has no models to judge reps
@@ -296,8 +296,9 @@ class Worker:
         lost), under :meth:`busy`. Changes of a library it has models of are refitted on the
         coach's thread while the frames go on (refitting the default library stalled them
         ~2-6 s); a finished refit comes in here."""
+        # ``fits_now`` refreshes the library: its new files are read and checked (1.4 s for
+        # the 132 defaults), so it is asked under busy too
         with self.busy(spec, "loading templates"):
-            self.library.refresh()  # a new file is read and checked: 1.4 s for the 132 defaults
             if self.coach.fits_now:
                 self.coach.motion_axes()
             self.coach.models()

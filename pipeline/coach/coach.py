@@ -360,7 +360,7 @@ class Coach:
         """The exercise models, refreshed whenever the library changed on disk (see
         :meth:`_refit`); a coach made ``background=True`` that has models serves them as
         they were while it refits (:meth:`_refit_in_background`)."""
-        if self.background and self._models:
+        if self._serves_while_refitting:
             self._refit_in_background()
         elif self.stale:
             self._install(self._refit())
@@ -372,7 +372,12 @@ class Coach:
         changed, and there are no models to serve meanwhile (a first start's templates
         coming in: with none to judge reps by, frames coached ~6 s later cost more than
         frames stopped ~4 s while the 132 defaults are fitted at once)."""
-        return self.stale and not (self.background and self._models)
+        return self.stale and not self._serves_while_refitting
+
+    @property
+    def _serves_while_refitting(self) -> bool:
+        """A ``background`` coach with models keeps serving them while it refits."""
+        return self.background and bool(self._models)
 
     @property
     def refitting(self) -> bool:

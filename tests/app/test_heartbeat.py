@@ -18,7 +18,7 @@ def test_long_work_is_said_every_beat_and_nothing_after_it():
     heart = _timed(sent)
     with heart.beating():
         start = time.monotonic()
-        with heart.during(LOADING):
+        with heart.during(lambda: LOADING):
             time.sleep(2.6)
         end = time.monotonic()
         time.sleep(1.0)
@@ -35,7 +35,7 @@ def test_work_shorter_than_a_beat_is_not_said():
     heart = _timed(sent)
     with heart.beating():
         for _ in range(40):  # a frame loop: each piece of work brief, together two seconds
-            with heart.during(LOADING):
+            with heart.during(lambda: LOADING):
                 time.sleep(0.05)
     assert sent == []
 
@@ -43,6 +43,6 @@ def test_work_shorter_than_a_beat_is_not_said():
 def test_nothing_beats_outside_beating():
     sent: list = []
     heart = _timed(sent)
-    with heart.during(LOADING):
+    with heart.during(lambda: LOADING):
         time.sleep(1.2)
     assert sent == []
