@@ -13,12 +13,13 @@ because numba checks a cached kernel against its own file only (:mod:`pipeline.j
 
 Each function gives NumPy's result to the bit, so every fused figure is what it was:
 products and sums run in the order NumPy's run (``ndarray.dot`` and ``@`` of a few values
-as OpenBLAS's ``ddot`` here, the first product and then fused multiply-adds,
-:func:`_dot3`; ``einsum`` and ``linalg.norm`` along an axis, :func:`_squareness`,
-:func:`_norm`; a cumulative sum, ``np.average`` and a mean over the rows of a 2-D array
-one value after the other, a single column pairwise, :func:`_pairwise_sum`); only the
-order of equal values in a sort may differ from NumPy's, which leaves a median where it
-was (``tests/pipeline/test_frame_kernels.py``).
+as OpenBLAS's Haswell ``ddot``, the first product and then fused multiply-adds,
+:func:`_dot3`, where its Zen kernel sums plain products: on such a CPU a length may differ
+from NumPy's in its last bits; ``einsum`` and ``linalg.norm`` along an axis,
+:func:`_squareness`, :func:`_norm`; a cumulative sum, ``np.average`` and a mean over the
+rows of a 2-D array one value after the other, a single column pairwise,
+:func:`_pairwise_sum`); only the order of equal values in a sort may differ from NumPy's,
+which leaves a median where it was (``tests/pipeline/test_frame_kernels.py``).
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ def _fma(typingctx, a, b, c):
 
 @cached_jit
 def _dot3(x: np.ndarray, y: np.ndarray) -> float:
-    """x · y of two 3-vectors as ``ndarray.dot`` and ``@`` sum it (OpenBLAS's ``ddot``
-    here: the first product, then fused multiply-adds), so a length keeps its bits."""
+    """x · y of two 3-vectors as ``ndarray.dot`` and ``@`` sum it with OpenBLAS's Haswell
+    ``ddot`` (the first product, then fused multiply-adds), so a length keeps its bits."""
     return _fma(x[2], y[2], _fma(x[1], y[1], x[0] * y[0]))
 
 

@@ -1,12 +1,43 @@
 """The fuser's per-frame arithmetic as NumPy computed it before its compiled kernels
-(:mod:`pipeline.frame_kernels`): the reference they must agree with to the bit."""
+(:mod:`pipeline.frame_kernels`): the reference they must agree with to the bit (or, on a CPU
+whose OpenBLAS sums a dot product otherwise, to its last bits: :func:`within_last_bit`)."""
 
 import math
 
 import numpy as np
 
+from pipeline.frame_kernels import _dot3
 from pipeline.observation import HIPS, SPINE
 from pipeline.skeleton import BONES, MIRROR
+
+
+def _ddot_is_fused() -> bool:
+    """Whether this CPU's OpenBLAS ``ddot`` sums three products as the kernels'
+    :func:`~pipeline.frame_kernels._dot3` does, the first product and then fused
+    multiply-adds (its Haswell kernel does, its Zen kernel sums plain products), on a
+    vector whose two sums differ: (1 + 2⁻²⁷)² − 1 keeps its 2⁻⁵⁴ only when fused."""
+    x, y = np.array([1.0, 0.0, 1.0 + 2.0**-27]), np.array([-1.0, 0.0, 1.0 + 2.0**-27])
+    return float(x @ y) == _dot3(x, y)
+
+
+DDOT_FUSED = _ddot_is_fused()
+
+
+def within_last_bit(got, expected, scale: float = 0.0) -> bool:
+    """The same NaNs and values, to the bit where this CPU's ``ddot`` is fused as the
+    kernels' is (:data:`DDOT_FUSED`); elsewhere NumPy's own results differ from the fused
+    sum's in the last bits, and by as much the values may: 4 units in the last place of a
+    value, or of ``scale`` (where cancellation makes a unit vector's small component carry
+    its length's rounding: the body axes' are up to ~34 ε off on the Zen kernel)."""
+    got, expected = np.asarray(got, dtype=np.float64), np.asarray(expected, dtype=np.float64)
+    if DDOT_FUSED:
+        return np.array_equal(got, expected, equal_nan=True)
+    if got.shape != expected.shape or not np.array_equal(np.isnan(got), np.isnan(expected)):
+        return False
+    finite = ~np.isnan(expected)
+    size = np.maximum(np.abs(expected[finite]), scale)
+    ulps = 4 if scale == 0.0 else 64
+    return bool(np.all(np.abs(got[finite] - expected[finite]) <= ulps * np.spacing(size)))
 
 
 def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:

@@ -18,6 +18,7 @@ from pipeline.observation import Observation
 from pipeline.sim.motion import SessionSpec
 from pipeline.sim.session import SimulatedSession
 from pipeline.skeleton import BONES
+from tests.pipeline.numpy_frame import within_last_bit
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +83,7 @@ def test_observed_lengths_are_the_weighted_median_of_each_bone_over_the_sources(
             if values:
                 expected[child] = weighted_median(np.array(values), np.array(weights))
         got = observed_lengths(observations)
-        assert np.array_equal(got, expected, equal_nan=True), (trial, got - expected)
+        assert within_last_bit(got, expected), (trial, got - expected)
 
 
 def test_view_weight_favours_bones_square_to_the_camera():

@@ -111,16 +111,16 @@ def test_bone_lengths_and_distances_are_numpys():
         confidence = rng.choice([0.0, 0.5, 0.55, 0.6, 0.7, 1.0], sources.shape[:2])
         observations = [Observation("s", p, c) for p, c in zip(sources, confidence, strict=True)]
         expected = numpy_frame.observed_lengths(sources, confidence, 0.6)
-        assert np.array_equal(observed_lengths(observations, 0.6), expected, equal_nan=True)
+        assert numpy_frame.within_last_bit(observed_lengths(observations, 0.6), expected)
         got, norm = distance(pose[0], pose[10]), float(np.linalg.norm(pose[10] - pose[0]))
-        assert got == norm or (np.isnan(got) and np.isnan(norm))
+        assert numpy_frame.within_last_bit(got, norm)
 
 
 def test_the_body_frame_is_numpys():
     for pose in _poses(np.random.default_rng(6), 3000):
         got, expected = body_frame(pose), numpy_frame.body_frame(pose)
         assert (got is None) == (expected is None)
-        assert got is None or np.array_equal(got, expected)
+        assert got is None or numpy_frame.within_last_bit(got, expected, scale=1.0)
 
 
 def test_the_swap_test_is_numpys():
