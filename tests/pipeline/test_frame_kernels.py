@@ -1,7 +1,8 @@
 """The fuser's compiled per-frame arithmetic gives what NumPy gave, to the bit
-(``tests/pipeline/numpy_frame.py``), on random samples with the cases that break sums:
-missing joints, weights of 0, windows past a pairwise block and past the buffer's end,
-limb pairs on either side of the swap test's thresholds."""
+(``tests/pipeline/numpy_frame.py``; where a length goes through a dot product that this
+CPU's OpenBLAS sums otherwise, to its last bits), on random samples with the cases that
+break sums: missing joints, weights of 0, windows past a pairwise block and past the
+buffer's end, limb pairs on either side of the swap test's thresholds."""
 
 import numpy as np
 import pytest
