@@ -48,6 +48,7 @@ right back, so the cue names the side actually used.
 
 from __future__ import annotations
 
+import re
 from typing import NamedTuple
 
 import numpy as np
@@ -56,6 +57,7 @@ from pipeline.coach.features import AXES, CHANNEL_JOINTS, CHANNELS, MIRROR_CHANN
 from pipeline.coach.templates import Template
 
 MAX_CUES = 2
+_AMOUNT = re.compile(r"(\d+)°")
 AS_IS = np.array([name.endswith("_angle") or name.startswith(STANCE) for name in CHANNELS])
 TRUNK = [CHANNELS.index(f"trunk_{axis}") for axis in AXES]
 TRUNK_RELATIVE = [
@@ -185,19 +187,19 @@ def describe(
         order.append((swung, -1))
     first = len(cues)  # the error example's cue, if any, comes before the joints'
     for rank, c in sorted(order, key=lambda entry: -entry[0]):
-        if len(cues) >= MAX_CUES:
-            break
-        # beside the main fault only a plain one: no "about 5°" next to it
+        # beside the main fault only a plain one: no "about 5°" next to it; and once the
+        # cues are full, a fault only joins its other side's cue
         minor = len(cues) > first and rank < (beside[TRUNK].max() if c < 0 else beside[c])
+        full = len(cues) >= MAX_CUES
         if c < 0:
-            _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]), minor)
+            _add(cues, Cue(TRUNK_STILL, CHANNEL_JOINTS[TRUNK[0]]), minor, full)
             continue
         sentence = _sentence(CHANNELS[c], float(spoken[c]), mirrored)
         if c == TRUNK[2] and spoken[c] < 0 and went_one_way:  # behind where the rep began
             sentence = LEAN_BACK_LESS
         joints = CHANNEL_JOINTS[MIRROR_CHANNELS[c] if mirrored else c]  # the side used
         if sentence is not None:
-            _add(cues, Cue(sentence, joints), minor)
+            _add(cues, Cue(sentence, joints), minor, full)
     if not cues:
         cues.append(Cue(GOOD_REP if standard else NOT_QUITE))
     return cues
@@ -256,26 +258,49 @@ def _trunk_once(size: np.ndarray, told: np.ndarray) -> None:
         told[trunk_y] = False
 
 
-def _add(cues: list[Cue], cue: Cue, minor: bool = False) -> None:
+def _add(cues: list[Cue], cue: Cue, minor: bool = False, full: bool = False) -> None:
     """``cue`` as a cue of its own (unless said already), or joined to the cue about the
     same body part in the same words: "right forearm: about 15° higher and 10° further
     forward", not that part named twice; or, when the other side was told the same, one
     cue for both ("knees: keep them out, in line with the feet"), leaving room for another.
-    A ``minor`` cue only joins the other side's: it is the same fault, not one more."""
+    A ``minor`` cue (beside the main fault, too small to be told beside it) only joins the
+    other side's: it is the same fault, not one more. Past ``MAX_CUES`` (``full``) a cue
+    joins the other side's by other amounts too, said as a range ("elbows: bend about
+    35-40° less"): dropped instead, both elbows of a lateral raise done with bent arms were
+    told as the left one's, beside its mistake's cue."""
     other = _other_side(cue.text)
     both = _both_sides(cue.text) if other else None
     if any(said.text in (cue.text, both) for said in cues):
         return  # said already (two channels of one joint say the same)
     part, sep, rest = cue.text.partition(": about ")
     for i, said in enumerate(cues):
-        if sep and said.text.startswith(part + sep) and not minor:
+        if sep and said.text.startswith(part + sep) and not (minor or full):
             cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
         if both and said.text == other:
             cues[i] = Cue(both, said.joints | cue.joints)
             return
-    if not minor:
+        if full and not minor and other and _words(said.text) == _words(other):
+            cues[i] = Cue(_both_sides(_ranged(said.text, other)), said.joints | cue.joints)
+            return
+    if not (minor or full):
         cues.append(cue)
+
+
+def _words(text: str) -> str:
+    """A cue's words without its amounts."""
+    return _AMOUNT.sub("#°", text)
+
+
+def _ranged(text: str, other: str) -> str:
+    """``text`` with each amount a range of its own and ``other``'s ("about 35-40°")."""
+    amounts = iter(_AMOUNT.findall(other))
+
+    def merged(match: re.Match) -> str:
+        low, high = sorted((int(match.group(1)), int(next(amounts))))
+        return f"{low}°" if low == high else f"{low}-{high}°"
+
+    return _AMOUNT.sub(merged, text)
 
 
 def _other_side(text: str) -> str | None:

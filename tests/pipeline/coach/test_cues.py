@@ -7,6 +7,7 @@ import numpy as np
 from pipeline.coach.cues import Cue
 from pipeline.coach.cues import describe as describe_cues
 from pipeline.coach.features import CHANNELS, compute_features
+from pipeline.coach.templates import Template
 from pipeline.skeleton import JOINTS, joint_index
 
 NONE_USUAL = np.zeros(len(CHANNELS))
@@ -153,6 +154,33 @@ def test_both_sides_told_the_same_make_one_cue_and_leave_room_for_another():
         "left knee: bend about 15° more",
         "right knee: bend about 10° more",
     ]
+
+
+def test_past_the_cue_limit_the_other_side_by_another_amount_joins_as_a_range():
+    """Both elbows of a lateral raise done with bent arms (the simulator's, fused: 40° and
+    35°): beside the mistake's cue there is room for one more, which named the left elbow
+    alone; with room for both, the two amounts are said apart as before."""
+    bent = _diff(left_elbow_angle=-0.7, right_elbow_angle=-0.6)  # 40° and 35°
+    mistake = Template("t1", "lateral_raise", False, "bent_elbows", 60, 30.0, "f.json")
+    cues = describe_cues(bent, NONE_USUAL, mirrored=False, error=mistake, standard=False)
+    assert [cue.text for cue in cues] == [
+        "looks like the mistake 'bent elbows'",
+        "elbows: bend about 35-40° less",
+    ]
+    assert {"left_elbow", "right_elbow"} <= cues[1].joints
+    assert describe(bent, NONE_USUAL, mirrored=False, error=None, standard=False) == [
+        "left elbow: bend about 40° less",
+        "right elbow: bend about 35° less",
+    ]
+    # the other side 7° off, within what a Kinect joint wanders: not said beside it
+    slight = _diff(left_elbow_angle=-0.7, right_elbow_angle=-0.12)
+    assert describe(slight, NONE_USUAL, mirrored=False, error=mistake, standard=False) == [
+        "looks like the mistake 'bent elbows'",
+        "left elbow: bend about 40° less",
+    ]
+    # past the limit, a fault of a part no cue names is still left out
+    three = _diff(left_knee_angle=0.5, trunk_z=0.4, left_forearm_x=0.3)
+    assert len(describe(three, NONE_USUAL, mirrored=False, error=None, standard=False)) == 2
 
 
 def test_past_the_first_cue_only_a_plain_fault_is_told_beside_it():
