@@ -256,12 +256,17 @@ function speak(rep) {
   say(speechText(rep));
 }
 
+// A cue's words as a voice should read them: "35-45°" is "35 to 45 degrees", not minus.
+function spokenForm(text) {
+  return text.replace(/(\d+)-(\d+)°/g, "$1 to $2°").replaceAll("°", " degrees");
+}
+
 // A rep interrupts what is still being said (the newest rep, not a queue of old ones);
 // where-to-stand advice waits its turn, so it does not cut off the rep it came with.
 function say(text, { interrupt = true } = {}) {
   if (localStorage.getItem(SPEAK_KEY) !== "on") return;
   if (navigator.userActivation && !navigator.userActivation.hasBeenActive) return;
-  const spoken = text.replaceAll("°", " degrees");
+  const spoken = spokenForm(text);
   $("spoken").textContent = `said: “${spoken}”`;
   if (interrupt) window.speechSynthesis.cancel();
   window.speechSynthesis.speak(new SpeechSynthesisUtterance(spoken));

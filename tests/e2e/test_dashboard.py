@@ -193,14 +193,17 @@ def _sets_roll_over_by_themselves(page) -> None:
 
 def _cues_are_spoken_when_asked(page) -> None:
     """Off until clicked; then each new rep is said (the rep count, the score, the first
-    cue, "°" read as degrees); the last rep the server repeats to a new connection is marked
-    as earlier, not said again and not marked on the plot, whose trace began after it."""
+    cue, "°" read as degrees, a range's dash as "to"); the last rep the server repeats to
+    a new connection is marked as earlier, not said again and not marked on the plot,
+    whose trace began after it."""
     assert page.get_attribute("#speak", "aria-pressed") == "false"
     page.click("#speak")
     assert page.get_attribute("#speak", "aria-pressed") == "true"
     page.wait_for_function("document.getElementById('spoken').textContent !== ''")
     said, count = page.evaluate("[$('spoken').textContent, $('count').textContent]")
     assert said.startswith(f"said: “Rep {count}, ") and "°" not in said, said
+    ranged = page.evaluate("spokenForm('elbows: bend about 35-45° less')")
+    assert ranged == "elbows: bend about 35 to 45 degrees less"
     first_rep = """() => new Promise((resolve) => {
         const socket = new WebSocket(`ws://${location.host}/ws/live`);
         socket.onmessage = (event) => {
