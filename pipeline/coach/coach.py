@@ -105,14 +105,20 @@ class RepResult:
     rom_deg: dict[str, float] = field(default_factory=dict)
     side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
     cue_joints: tuple[frozenset[str], ...] = ()  # per cue, the joints it speaks of (none)
+    cue_sides: tuple[tuple[tuple[str, frozenset[str]], ...], ...] = ()  # per cue: Cue.sides
     judged: bool = True  # False: live, it failed only on what the camera did not see
     nearness: float = math.inf  # :attr:`Recognition.nearness` of its exercise (not in JSON)
 
     def __post_init__(self) -> None:
         if not self.cue_joints:
             object.__setattr__(self, "cue_joints", (frozenset(),) * len(self.cues))
-        if len(self.cue_joints) != len(self.cues):
-            raise ValueError(f"{len(self.cues)} cues but {len(self.cue_joints)} joint sets")
+        if not self.cue_sides:
+            object.__setattr__(self, "cue_sides", ((),) * len(self.cues))
+        if not len(self.cues) == len(self.cue_joints) == len(self.cue_sides):
+            raise ValueError(
+                f"{len(self.cues)} cues but {len(self.cue_joints)} joint sets"
+                f" and {len(self.cue_sides)} side lists"
+            )
 
     def judged_without(self, unseen: frozenset[str]) -> RepResult:
         """This rep without the cues about ``unseen`` joints: a live camera did not see them
@@ -123,12 +129,15 @@ class RepResult:
         verdict): it is told to step into full view, since the only faults found were
         where the camera saw nothing. So is one whose only cue was the generic "not quite:
         slow down", which a part of the body the features read but nobody saw explains
-        better. A rep with a cue about what was seen keeps its verdict."""
-        kept = [
-            (cue, joints)
-            for cue, joints in zip(self.cues, self.cue_joints, strict=True)
-            if not joints & unseen
-        ]
+        better. A rep with a cue about what was seen keeps its verdict; a cue said of both
+        sides ("elbows: bend about 35-45° less") is told of the side that was seen, in that
+        side's own words ("left elbow: bend about 45° less")."""
+        kept = []
+        for cue, joints, sides in zip(self.cues, self.cue_joints, self.cue_sides, strict=True):
+            if not joints & unseen:
+                kept.append((cue, joints))
+            else:
+                kept.extend((text, own) for text, own in sides if not own & unseen)
         generic = [cue for cue, _ in kept] == [NOT_QUITE] and bool(unseen & FEATURE_JOINTS)
         judged = True
         if not kept or generic:
@@ -137,7 +146,7 @@ class RepResult:
         cues, cue_joints = zip(*kept, strict=True)
         if list(cues) == self.cues:
             return self
-        return replace(self, cues=list(cues), cue_joints=cue_joints, judged=judged)
+        return replace(self, cues=list(cues), cue_joints=cue_joints, cue_sides=(), judged=judged)
 
     def to_json(self) -> dict:
         """The contract's fields (``kinefit score --json``) plus tempo, ROM and side."""
@@ -635,6 +644,7 @@ class Coach:
             _rom(raw),
             _side(model, mirrored),
             tuple(cue.joints for cue in said),
+            tuple(tuple((side.text, side.joints) for side in cue.sides) for cue in said),
         )
 
 

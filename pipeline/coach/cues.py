@@ -82,10 +82,12 @@ not see (:meth:`~pipeline.coach.coach.RepResult.judged_without`)."""
 class Cue(NamedTuple):
     """One piece of advice and the joints it speaks of, on the side actually used (none:
     about the whole rep), so a live rep can drop what it says about joints the camera did
-    not see."""
+    not see; a cue said of both sides keeps each side's own (``sides``), so the seen side's
+    is still told when the other was not seen."""
 
     text: str
     joints: frozenset[str] = frozenset()
+    sides: tuple[Cue, ...] = ()
 
 
 def _side_and_part(name: str) -> tuple[str, str]:
@@ -278,10 +280,11 @@ def _add(cues: list[Cue], cue: Cue, minor: bool = False, full: bool = False) -> 
             cues[i] = Cue(f"{said.text} and {rest}", said.joints | cue.joints)
             return
         if both and said.text == other:
-            cues[i] = Cue(both, said.joints | cue.joints)
+            cues[i] = Cue(both, said.joints | cue.joints, (said, cue))
             return
         if full and not minor and other and _words(said.text) == _words(other):
-            cues[i] = Cue(_both_sides(_ranged(said.text, other)), said.joints | cue.joints)
+            text = _both_sides(_ranged(said.text, other))
+            cues[i] = Cue(text, said.joints | cue.joints, (said, cue))
             return
     if not (minor or full):
         cues.append(cue)

@@ -223,6 +223,7 @@ def judge_set(reps: list[RepResult], n_frames: int) -> RepResult:
         standard=standard,
         cues=[f"{cue} ({n} of {len(mine)} reps)" for cue, n in told],
         cue_joints=tuple(joints[cue] for cue, _ in told),
+        cue_sides=(),
         tempo_s=float(np.median([r.tempo_s for r in mine])),
         rom_deg={joint: float(np.median(degrees)) for joint, degrees in rom.items()},
         side=Counter(r.side for r in mine).most_common(1)[0][0],

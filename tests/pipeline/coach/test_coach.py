@@ -76,7 +76,10 @@ def test_a_live_rep_says_nothing_about_joints_the_camera_did_not_see(library):
     assert unseen.cues == [OUT_OF_VIEW_CUE] and not unseen.judged  # only the arm was off
     feet = frozenset({"left_foot", "right_foot"})
     also_feet = replace(
-        result, cues=[*result.cues, "feet: wider"], cue_joints=(*result.cue_joints, feet)
+        result,
+        cues=[*result.cues, "feet: wider"],
+        cue_joints=(*result.cue_joints, feet),
+        cue_sides=(*result.cue_sides, ()),
     )
     seen_fault = also_feet.judged_without(left_arm)
     assert seen_fault.cues == ["feet: wider"] and seen_fault.judged  # the verdict stands
@@ -87,7 +90,7 @@ def test_a_live_rep_says_nothing_about_joints_the_camera_did_not_see(library):
     assert "judged" not in blind.to_json()  # a live field: not `kinefit score --json`'s
     good = replace(result, standard=True).judged_without(everything)
     assert good.cues == [GOOD_REP] and good.judged
-    vague = replace(result, cues=[NOT_QUITE], cue_joints=())  # "not quite: slow down"
+    vague = replace(result, cues=[NOT_QUITE], cue_joints=(), cue_sides=())  # "not quite"
     not_judged = vague.judged_without(frozenset({"left_hand"}))
     assert not_judged.cues == [OUT_OF_VIEW_CUE] and not not_judged.judged
     assert vague.judged_without(frozenset({"head"})) is vague  # no feature reads the head

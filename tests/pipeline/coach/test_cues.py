@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.coach.coach import RepResult
 from pipeline.coach.cues import Cue
 from pipeline.coach.cues import describe as describe_cues
-from pipeline.coach.features import CHANNELS, compute_features
+from pipeline.coach.features import CHANNEL_JOINTS, CHANNELS, compute_features
 from pipeline.coach.templates import Template
 from pipeline.skeleton import JOINTS, joint_index
 
@@ -181,6 +182,40 @@ def test_past_the_cue_limit_the_other_side_by_another_amount_joins_as_a_range():
     # past the limit, a fault of a part no cue names is still left out
     three = _diff(left_knee_angle=0.5, trunk_z=0.4, left_forearm_x=0.3)
     assert len(describe(three, NONE_USUAL, mirrored=False, error=None, standard=False)) == 2
+
+
+def test_a_cue_for_both_sides_tells_the_seen_side_its_own_words_when_one_was_unseen():
+    """A live rep drops the cues about joints its camera did not see
+    (``RepResult.judged_without``): the cue for both elbows had been dropped whole when the
+    far elbow was hidden (a person turned 60°), the near one's fault with it."""
+    bent = _diff(left_elbow_angle=-0.8, right_elbow_angle=-0.6)  # 45° and 35°
+    mistake = Template("t1", "lateral_raise", False, "bent_elbows", 60, 30.0, "f.json")
+    said = describe_cues(bent, NONE_USUAL, mirrored=False, error=mistake, standard=False)
+    rep = RepResult(
+        0, 59, "lateral_raise", "t2", 0.1, 3.0, False, [cue.text for cue in said],
+        cue_joints=tuple(cue.joints for cue in said),
+        cue_sides=tuple(tuple((s.text, s.joints) for s in cue.sides) for cue in said),
+    )  # fmt: skip
+    assert rep.cues[1] == "elbows: bend about 35-45° less"
+    near_arm, far_arm = (
+        CHANNEL_JOINTS[CHANNELS.index(f"{side}_elbow_angle")] for side in ("left", "right")
+    )
+    assert rep.judged_without(frozenset({"right_hand"})).cues == [
+        "looks like the mistake 'bent elbows'",
+        "left elbow: bend about 45° less",
+    ]
+    assert rep.judged_without(far_arm).cue_joints[1] == near_arm
+    both_arms = far_arm | near_arm
+    assert rep.judged_without(both_arms).cues == ["looks like the mistake 'bent elbows'"]
+    knees = describe_cues(
+        _diff(left_thigh_x=-0.3, right_thigh_x=0.3), NONE_USUAL, mirrored=False, error=None,
+        standard=False,
+    )  # fmt: skip
+    assert knees[0].text == "knees: keep them out, in line with the feet"
+    assert [side.text for side in knees[0].sides] == [
+        "left knee: keep it out, in line with the foot",
+        "right knee: keep it out, in line with the foot",
+    ]
 
 
 def test_past_the_first_cue_only_a_plain_fault_is_told_beside_it():
