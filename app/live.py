@@ -38,6 +38,7 @@ from app.wire import event_message, frame_message
 
 RESTART_S = (1.0, 30.0)  # first and longest wait before a dead worker is started again
 FIRST_WORDS_S = 60.0  # a new worker's allowance for its imports before it must speak
+FEEDER_END_S = 1.0  # how long a stop waits for a queue's feeder thread to end
 LIVE_ONLY = ("withdraws", "end_index")  # a rep message's parts for the pages, not the store
 NOT_STORED = ("type", "count", "source", *LIVE_ONLY)  # a rep message's parts not its result
 log = logging.getLogger("kinefit")
@@ -125,11 +126,18 @@ class Live:
     def _drop_queues(self) -> None:
         """Close the worker's queues and let them go: their semaphores are unlinked when
         they are collected, and those still held at exit were reported by every stop of
-        the server ("resource_tracker: There appear to be 6 leaked semaphore objects")."""
+        the server ("resource_tracker: There appear to be 6 leaked semaphore objects").
+        A queue's feeder thread (started by this process's first put: the commands') holds
+        two of them until it ends, a moment after ``close``; on a loaded machine it was
+        still running when uvicorn raised its SIGTERM, and 2 were reported. It is given a
+        second to end, not waited for: a dead worker may never read what it still holds."""
         for old in (self._out, self._commands):
             if old is not None:
                 old.cancel_join_thread()  # never wait on a dead worker's queue at exit
                 old.close()
+                feeder = getattr(old, "_thread", None)  # CPython's: see the docstring
+                if feeder is not None:
+                    feeder.join(timeout=FEEDER_END_S)
         self._out = self._commands = None
 
     def _spawn(self) -> None:

@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
+
 import app.live
 from app.hub import Hub
 from app.live import Live, _only_the_worker_writes
@@ -148,6 +150,13 @@ from app.store import Store
 from tests.app.test_live import SAID, _says
 
 app.live.worker = SimpleNamespace(run=_says)
+if sys.argv[3] == "slow":  # a loaded machine: each queue's feeder thread ends late
+    import multiprocessing.queues, time
+    feed = multiprocessing.queues.Queue._feed
+    def late(*args):
+        feed(*args)
+        time.sleep(0.5)
+    multiprocessing.queues.Queue._feed = staticmethod(late)
 live = Live(store=Store(sys.argv[1]), hub=Hub(), templates_dir=sys.argv[2], spec=SourceSpec())
 live.start(asyncio.new_event_loop())
 while live.last_status != SAID[-1]:
@@ -157,13 +166,17 @@ signal.raise_signal(signal.SIGTERM)  # as uvicorn ends on one: no exit handlers 
 """
 
 
-def test_a_stopped_server_leaves_no_semaphore_behind(tmp_path):
+@pytest.mark.parametrize("feeder", ["prompt", "slow"])
+def test_a_stopped_server_leaves_no_semaphore_behind(tmp_path, feeder):
     """Every stop of ``kinefit serve`` ended with "resource_tracker: There appear to be 6
     leaked semaphore objects to clean up at shutdown": the worker's last queues were
     still held when uvicorn, its shutdown done, raised the SIGTERM it had caught again,
-    which ends the process before any exit handler (theirs would unlink them)."""
+    which ends the process before any exit handler (theirs would unlink them). Then, on a
+    loaded machine, 2: the commands queue's feeder thread, which holds two, had not ended
+    yet ("slow": it ends half a second late)."""
     done = subprocess.run(
-        [sys.executable, "-c", STOP_AND_EXIT, str(tmp_path / "db.sqlite3"), str(tmp_path)],
+        [sys.executable, "-c", STOP_AND_EXIT, str(tmp_path / "db.sqlite3"), str(tmp_path),
+         feeder],
         cwd=Path(__file__).parents[2], capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert done.returncode == -signal.SIGTERM, done.stderr
