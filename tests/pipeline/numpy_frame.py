@@ -23,12 +23,12 @@ def _ddot_is_fused() -> bool:
 DDOT_FUSED = _ddot_is_fused()
 
 
-def within_last_bit(got, expected, scale: float = 0.0) -> bool:
+def within_last_bit(got, expected, ulps: int = 4, scale: float = 0.0) -> bool:
     """The same NaNs and values, to the bit where this CPU's ``ddot`` is fused as the
     kernels' is (:data:`DDOT_FUSED`); elsewhere NumPy's own results differ from the fused
-    sum's in the last bits, and by as much the values may: 4 units in the last place of a
-    value, or of ``scale`` (where cancellation makes a unit vector's small component carry
-    its length's rounding: the body axes' are up to ~34 ε off on the Zen kernel)."""
+    sum's in the last bits, and by as much the values may: ``ulps`` units in the last place
+    of a value, or of ``scale`` (where cancellation makes a unit vector's small component
+    carry its length's rounding: the body axes' are up to ~34 ε off on the Zen kernel)."""
     got, expected = np.asarray(got, dtype=np.float64), np.asarray(expected, dtype=np.float64)
     if DDOT_FUSED:
         return np.array_equal(got, expected, equal_nan=True)
@@ -36,7 +36,6 @@ def within_last_bit(got, expected, scale: float = 0.0) -> bool:
         return False
     finite = ~np.isnan(expected)
     size = np.maximum(np.abs(expected[finite]), scale)
-    ulps = 4 if scale == 0.0 else 64
     return bool(np.all(np.abs(got[finite] - expected[finite]) <= ulps * np.spacing(size)))
 
 

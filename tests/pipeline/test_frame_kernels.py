@@ -121,7 +121,7 @@ def test_the_body_frame_is_numpys():
     for pose in _poses(np.random.default_rng(6), 3000):
         got, expected = body_frame(pose), numpy_frame.body_frame(pose)
         assert (got is None) == (expected is None)
-        assert got is None or numpy_frame.within_last_bit(got, expected, scale=1.0)
+        assert got is None or numpy_frame.within_last_bit(got, expected, ulps=64, scale=1.0)
 
 
 def test_the_swap_test_is_numpys():
