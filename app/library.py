@@ -29,9 +29,16 @@ log = logging.getLogger("kinefit")
 class GuardedLibrary(TemplateLibrary):
     """A :class:`TemplateLibrary` that skips what it cannot read instead of raising."""
 
-    def __init__(self, root, *, create: bool = False, warn: Callable[[str], None] | None = None):
+    def __init__(
+        self,
+        root,
+        *,
+        create: bool = False,
+        auto_refresh: bool = True,
+        warn: Callable[[str], None] | None = None,
+    ):
         """``warn`` is told each problem once (default: the ``kinefit`` log)."""
-        super().__init__(root, create=create)
+        super().__init__(root, create=create, auto_refresh=auto_refresh)
         self._warn = warn or log.warning
         self.skipped: dict[str, str] = {}  # template id → why its file was left out
         self.index_problem: str | None = None

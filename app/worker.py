@@ -238,7 +238,8 @@ class Worker:
         self, templates_dir: str, out: Queue, commands: Queue, pose_model: str | None = None
     ) -> None:
         self.pose_model = pose_model
-        self.library = GuardedLibrary(templates_dir, create=True)
+        # read only in fresh_models, under its heartbeat: one frame sees one library
+        self.library = GuardedLibrary(templates_dir, create=True, auto_refresh=False)
         self.coach = Coach(self.library, background=True)  # the frames go on as it refits
         self.out = out
         self.commands = commands
@@ -296,9 +297,12 @@ class Worker:
         lost), under :meth:`busy`. Changes of a library it has models of are refitted on the
         coach's thread while the frames go on (refitting the default library stalled them
         ~2-6 s); a finished refit comes in here."""
-        # ``fits_now`` refreshes the library: its new files are read and checked (1.4 s for
-        # the 132 defaults), so it is asked under busy too
+        # the library is read here and nowhere else in the frame (``auto_refresh=False``):
+        # its new files are read and checked (1.4 s for the 132 defaults), and a library
+        # changing later in the frame must not make the frame's coach refit there, unsaid
+        # (a first start's enrolment did so, and the heartbeat never said it)
         with self.busy(spec, "loading templates"):
+            self.library.refresh()
             if self.coach.fits_now:
                 self.coach.motion_axes()
             self.coach.models()

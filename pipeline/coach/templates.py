@@ -12,7 +12,8 @@ a half-written template or index, and one at a time across processes (an ``flock
 ``.lock``, the index re-read under it): six ``kinefit enroll`` run at once had each
 written the index as it had read it, and three of their templates were lost, one file
 overwritten by another's rep. Readers re-read the index when its modification time
-changes: adding or removing a template needs no restart of anything.
+changes (at each listing, or only when they ask: ``auto_refresh=False``): adding or
+removing a template needs no restart of anything.
 """
 
 from __future__ import annotations
@@ -206,8 +207,14 @@ class NewTemplate:
 class TemplateLibrary:
     """A folder of templates (see the module docstring)."""
 
-    def __init__(self, root: str | Path, *, create: bool = False) -> None:
+    def __init__(
+        self, root: str | Path, *, create: bool = False, auto_refresh: bool = True
+    ) -> None:
+        """``auto_refresh=False``: the index is re-read only at :meth:`refresh`, so a
+        caller sees one version between its refreshes (the live worker: a frame whose
+        library changed halfway had its coach refit inside the frame, unannounced)."""
         self.root = Path(root)
+        self.auto_refresh = auto_refresh
         if self.root.exists() and not self.root.is_dir():
             raise TemplateError(f"{self.root}: not a folder (a template library is one)")
         if not (self.root / INDEX).is_file():
@@ -261,11 +268,13 @@ class TemplateLibrary:
     @property
     def version(self) -> float | None:
         """Changes whenever the library does (for caches built on it)."""
-        self.refresh()
+        if self.auto_refresh:
+            self.refresh()
         return self._mtime
 
     def templates(self, exercise: str | None = None) -> list[Template]:
-        self.refresh()
+        if self.auto_refresh:
+            self.refresh()
         return [t for t in self._templates if exercise is None or t.exercise == exercise]
 
     def exercises(self) -> list[str]:

@@ -339,6 +339,63 @@ def test_the_library_is_read_and_the_coach_built_before_the_first_frame_said_eve
     assert all(m["source"]["kind"] == "sim" for m in loading)
 
 
+def test_templates_enrolled_during_a_frame_are_fitted_at_the_next_frames_start_said(
+    default_templates, tmp_path, monkeypatch
+):
+    """A first start: the defaults' index is written while the worker streams with no
+    models. Written after a frame's check and before its coach ran, the coach fitted
+    inside that frame, where no heartbeat says so (the web side kills a worker silent for
+    ``worker_silent_s``; a loaded clean clone's first-start test never heard "loading
+    templates"). The library is read only at the frame's start: the fit is done there,
+    said every second."""
+    import threading
+
+    from app import worker as worker_module
+    from app.worker import Worker
+    from pipeline.coach.templates import TemplateLibrary
+
+    folder = tmp_path / "templates"
+    TemplateLibrary(folder, create=True)
+    out, commands = queue.Queue(maxsize=64), queue.Queue()
+    worker = Worker(str(folder), out, commands)
+    step = worker_module.Pipeline.step
+    steps = {"n": 0, "fitted_in_the_frame": None}
+
+    def enrolling_step(self, frame, captured):
+        steps["n"] += 1
+        if steps["n"] != 5:
+            return step(self, frame, captured)
+        library_of(default_templates, folder, {"deep_squat"})  # after the frame's check
+        result = step(self, frame, captured)
+        steps["fitted_in_the_frame"] = bool(worker.coach.models())
+        return result
+
+    monkeypatch.setattr(worker_module.Pipeline, "step", enrolling_step)
+    refit = worker.coach._refit
+
+    def slow_refit():  # the 132 defaults take seconds: long enough for beats
+        time.sleep(2.5)
+        return refit()
+
+    worker.coach._refit = slow_refit
+    thread = threading.Thread(target=worker.run, args=(SourceSpec(kind="sim"),), daemon=True)
+    thread.start()
+    heard: list[dict] = []
+    try:
+        while not worker.coach.models() or len(kinds(heard, "frame")) < 10:
+            heard.append(out.get(timeout=60))
+    finally:
+        commands.put({"cmd": "stop"})
+        while thread.is_alive():
+            with contextlib.suppress(queue.Empty):
+                out.get(timeout=0.1)
+    assert steps["fitted_in_the_frame"] is False
+    written = [i for i, m in enumerate(heard) if m["type"] == "frame"][4]  # the fifth frame
+    loading = [m for m in heard[written:] if m.get("doing") == "loading templates"]
+    assert len(loading) >= 2, [m.get("doing") or m["type"] for m in heard[written:]]
+    assert sorted(worker.coach.models()) == ["deep_squat"]
+
+
 def test_a_library_changed_while_streaming_is_refitted_while_the_frames_go_on(
     default_templates, tmp_path
 ):

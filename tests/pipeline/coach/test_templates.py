@@ -33,6 +33,19 @@ def test_add_list_remove_and_reload_without_restart(tmp_path):
     assert not (tmp_path / "lib" / "templates" / f"{a.id}.json").exists()
 
 
+def test_a_library_made_not_to_refresh_reads_the_index_only_when_asked(tmp_path):
+    """The live worker's: one frame sees one version of the library."""
+    writer = TemplateLibrary(tmp_path / "lib", create=True)
+    a = writer.add(_seq(), "deep_squat")
+    held = TemplateLibrary(tmp_path / "lib", auto_refresh=False)
+    assert held.templates() == [] and held.version is None  # not read yet
+    assert held.refresh()
+    version = held.version
+    writer.add(_seq(25), "deep_squat")
+    assert held.templates() == [a] and held.version == version
+    assert held.refresh() and len(held.templates()) == 2 and held.version != version
+
+
 def test_names_are_checked_and_folders_must_exist(tmp_path):
     lib = TemplateLibrary(tmp_path / "lib", create=True)
     for bad in ("../etc", "..", "", "a/b", " squat", "squat ", "<b>", "x" * 65, "a\\b"):
