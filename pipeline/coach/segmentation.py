@@ -388,8 +388,9 @@ class TemplateSegmenter:
 
     def _takes_over(self, d: int, span: RepSpan) -> bool:
         """The focus is provisional (:meth:`_discover`), and detector ``d`` of another
-        exercise cut a rep that rose further along its axis than the focus's reps did and
-        that recognition names strictly as its exercise. Asked before the overlap with the
+        exercise cut a rep that rose further along its axis than the focus's reps did (or
+        that is a far better reading: :meth:`_far_nearer`) and that recognition names
+        strictly as its exercise. Asked before the overlap with the
         rep counted last is: the live simulator's first sit-to-stand rep shared 54 % of
         itself with the set-up counted as a deadlift. The focus exercise's other side is
         left to :meth:`_other_side`: in a set that alternates sides its rep is the next
@@ -398,7 +399,21 @@ class TemplateSegmenter:
             return False
         if self.axes[d].exercise == self.axes[self.focus].exercise:
             return False
-        return not self._below_focus(span) and self._confirmed(d, span)
+        if self._below_focus(span) and not self._far_nearer(span):
+            return False
+        return self._confirmed(d, span)
+
+    def _far_nearer(self, span: RepSpan) -> bool:
+        """``span`` is ``RIVAL_MARGIN`` times nearer its templates than the focus's last
+        rep was to the focus's: a reading of the stream so much better that how far it
+        rose does not matter. A simulated sit to stand with incomplete rises: sitting down
+        and the first half-rise were a deadlift beyond its templates (2.0 of its distance),
+        the first rep a sit to stand at 0.04, but it rose less along its axis than the
+        set-up along the deadlift's, and the deadlift's detector cut the set mid-rise to
+        mid-rise (4 reps for 3, each scored 0-1)."""
+        if self.focus_nearness is None:
+            return False
+        return self._recognised(span, strict=True).nearness * RIVAL_MARGIN <= self.focus_nearness
 
     def _fits_better(self, d: int, span: RepSpan) -> bool:
         """Detector ``d`` of another exercise cut a rep that recognition names strictly and

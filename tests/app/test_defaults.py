@@ -85,3 +85,19 @@ def test_sitting_down_before_a_sit_to_stand_set_is_not_a_rep(coach):
     for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
         shared = min(rep.end_frame, end) - max(rep.start_frame, start) + 1
         assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_a_sit_to_stand_set_with_incomplete_rises_is_counted_rep_by_rep(coach, seed):
+    """The same set-up, but each rise stops short: its first rep rose less along the sit
+    to stand's axis than the set-up along the deadlift's, so it could not take the focus
+    over, though it was a sit to stand at 0.04 of its distance and the set-up a deadlift at
+    2.0; the deadlift's detector cut the set mid-rise to mid-rise (a deadlift and three
+    sit to stands for three reps, each of those scored 0-1)."""
+    spec = SessionSpec(exercise="sit_to_stand", reps=3, seed=seed, form_error="incomplete_stand")
+    recording = simulate(spec, with_depth=False)
+    reps = score_file(coach, recording.sensor_sequence())
+    assert [r.exercise for r in reps] == ["sit_to_stand"] * 3
+    for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
+        shared = min(rep.end_frame, end) - max(rep.start_frame, start) + 1
+        assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)
