@@ -23,7 +23,9 @@ recognised (it cannot set the focus) nor returned. ``results`` holds the reps, a
 evaluation counts. A rep counted while the segmenter's focus was provisional may be taken
 back by the next (``withdrawn``, set on the frame of the rep that takes it back): sitting
 down before a sit to stand set, with the first half of the first rise, is nearest a
-deadlift and is counted as one until the set's first rep shows it was that rep's set-up.
+deadlift and is counted as one until the set's first rep shows it was that rep's set-up;
+a fidget before a set, seen as a small rep of some exercise, is taken back by a rep that
+rises far further (:meth:`~pipeline.coach.segmentation.TemplateSegmenter._unconfirmed`).
 """
 
 from __future__ import annotations

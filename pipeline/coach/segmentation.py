@@ -244,6 +244,7 @@ class TemplateSegmenter:
         self.frame = -1
         self.focus: int | None = None
         self.provisional = False  # the focus was set by a rep only nearest its exercise
+        self.provisional_rep: RepSpan | None = None  # ...that rep
         self.better: dict[int, int] = {}  # other detectors' rises above the focus's, counted
         self.misses = 0  # reps in a row recognised as another exercise
         # how near its templates the focus's last rep was (Recognition.nearness); None: not
@@ -318,6 +319,8 @@ class TemplateSegmenter:
             return
         mine = exercise == self.axes[self.focus].exercise
         self.misses = 0 if mine else self.misses + 1
+        if mine and self.emitted != self.provisional_rep:
+            self.provisional = False  # another rep of the focus's exercise: the set's
         if mine:  # a miss says nothing of how well the focus fits: the misses decide
             self.focus_nearness = nearness
             self.rivals = {d: n for d, n in self.rivals.items() if d in self.rivals_now}
@@ -333,15 +336,17 @@ class TemplateSegmenter:
             taken = self.rivals[d] >= RIVAL_PATIENCE
         if taken:
             last = self.emitted
-            set_up = last if last is not None and _overlap(span, last) > STRADDLE else None
+            set_up = self._unconfirmed(span)  # the rep counted last, while provisional
+            if set_up is None and last is not None and _overlap(span, last) > STRADDLE:
+                set_up = last
             self._set_focus(d)
             return replace(self._emit(d, span), replaces=set_up)
         if self.emitted is not None and _overlap(span, self.emitted) > 0.5:
             return None
         if self.focus is not None:
             if d == self.focus:
-                self.provisional = False  # its detector counts a second rep: the set's
-                return self._emit(d, span)
+                unconfirmed = self._unconfirmed(span)
+                return replace(self._emit(d, span), replaces=unconfirmed)
             if self._other_side(d, span):
                 self._set_focus(d)  # alternating sides: this rep was done with the other limb
                 return self._emit(d, span)
@@ -365,7 +370,10 @@ class TemplateSegmenter:
         """With no focus: a span that rises ``discover_rise`` and that recognition names as
         detector ``d``'s exercise sets the focus and counts. Named only as the nearest
         exercise (beyond the coach's ``unknown`` threshold: an incorrect set may have no rep
-        within it), the focus is *provisional* until its detector counts another rep: a
+        within it), the focus is *provisional* until another rep is recognised as its
+        exercise (:meth:`feedback`: a span of its detector that is no exercise, or one
+        the coach names another, does not confirm it; a rep that rises far further takes
+        it back, :meth:`_unconfirmed`): a
         rep of another detector that recognition names strictly, and that rose further along
         its own axis than the focus's reps did, takes it over at once. A simulated sit to
         stand begins standing: sitting down and the first rise were nearest a deadlift
@@ -384,7 +392,21 @@ class TemplateSegmenter:
             return None
         self._set_focus(named)
         self.provisional = provisional
-        return self._emit(named, span)
+        emitted = self._emit(named, span)
+        self.provisional_rep = emitted if provisional else None
+        return emitted
+
+    def _unconfirmed(self, span: RepSpan) -> RepSpan | None:
+        """The rep that set a provisional focus, when ``span``, the next rep counted, rose
+        more than 1 / ``min_peak_ratio`` times as far along its axis: a fidget before the
+        set, not one of its reps, and taken back. Side on (90°), the fused far leg swings
+        while its bone lengths settle, in the first 2-3 s: a rise of 0.2-0.3 of a hurdle
+        step's, nearest a hurdle step, counted (scored 0) before a squat, hurdle step or
+        lateral raise set whose reps rose 1.0-1.4."""
+        rep = self.provisional_rep
+        if not self.provisional or rep is None:
+            return None
+        return rep if rep.peak < self.config.min_peak_ratio * span.peak else None
 
     def _takes_over(self, d: int, span: RepSpan) -> bool:
         """The focus is provisional (:meth:`_discover`), and detector ``d`` of another

@@ -1,14 +1,17 @@
 """The default library: what a new installation starts with."""
 
+import numpy as np
 import pytest
 
 from app.defaults import MARKER, PEOPLE, enroll_defaults
 from pipeline.coach.coach import Coach
+from pipeline.coach.live import LiveCoach
 from pipeline.coach.reps import score_file
 from pipeline.coach.templates import TemplateLibrary
+from pipeline.fusion import Fuser
 from pipeline.sim.exercises import EXERCISES, get_exercise
 from pipeline.sim.motion import SessionSpec
-from pipeline.sim.session import simulate
+from pipeline.sim.session import SimulatedSession, simulate
 
 
 @pytest.fixture(scope="module")
@@ -99,5 +102,25 @@ def test_a_sit_to_stand_set_with_incomplete_rises_is_counted_rep_by_rep(coach, s
     reps = score_file(coach, recording.sensor_sequence())
     assert [r.exercise for r in reps] == ["sit_to_stand"] * 3
     for rep, (start, end) in zip(reps, recording.reps.tolist(), strict=True):
+        shared = min(rep.end_frame, end) - max(rep.start_frame, start) + 1
+        assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)
+
+
+@pytest.mark.parametrize("exercise", ["lateral_raise", "hurdle_step"])
+def test_side_on_the_fused_legs_settling_before_the_set_is_no_rep(coach, exercise):
+    """Turned 90°, the fused far leg swings while its bone lengths settle, in the first
+    2-3 s: a rise of a fifth to a third of a hurdle step's, nearest a hurdle step. It set
+    the focus and was counted (scored 0); the lateral raises after it went unknown as
+    spans of the hurdle step's detector. The live path, fuser and coach, as the worker
+    runs them."""
+    spec = SessionSpec(exercise=exercise, reps=3, seed=8, yaw=90.0, distance=3.0)
+    session = SimulatedSession(spec)
+    fuser, live = Fuser(), LiveCoach(coach)
+    for sim in session.frames():
+        fused = fuser.step(sim.frame)
+        live.push(np.asarray(fused.positions, float), np.asarray(fused.confidence, float))
+    live.flush()
+    assert [r.exercise for r in live.results] == [exercise] * 3
+    for rep, (start, end) in zip(live.results, session.motion.reps.tolist(), strict=True):
         shared = min(rep.end_frame, end) - max(rep.start_frame, start) + 1
         assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)

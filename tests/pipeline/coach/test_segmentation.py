@@ -388,6 +388,38 @@ def test_a_focus_set_by_a_rep_only_nearest_its_exercise_is_provisional_until_dro
     assert len(spans) == 4 and {s.exercise for s in spans} == {"deep_squat"}
 
 
+@pytest.mark.parametrize("first_share", [1.0, 0.3])
+def test_a_provisional_reps_far_larger_successor_takes_it_back_as_a_fidget(library, first_share):
+    """The first span is named only as the nearest exercise (the focus provisional); the
+    next, strictly. Done as far as the next (an incorrect set's first rep), it stays a
+    rep; moved a third as far (``first_share``: a fused leg settling side on before the
+    set), the next rep takes it back."""
+    coach = Coach(library)
+    reps = _truth_reps("deep_squat", 13, reps=4)
+    first = reps[0].copy()
+    start = first[0, DIRECTION_COLUMNS]
+    first[:, DIRECTION_COLUMNS] = start + first_share * (first[:, DIRECTION_COLUMNS] - start)
+    values = np.concatenate([first, *reps[1:]])
+
+    def recognise(a: int, b: int, strict: bool) -> Recognition:
+        if strict and b < len(first):
+            return Recognition(None)
+        return coach.recognise(values[a : b + 1], strict=False)
+
+    segmenter = TemplateSegmenter(coach.motion_axes(), recognise, FPS)
+    spans = []
+    for row in values:
+        span = segmenter.push(row)
+        if span is not None:
+            spans.append(span)
+            segmenter.feedback("deep_squat", 0.5)
+            if len(spans) == 1:
+                assert segmenter.provisional
+    assert len(spans) == 4 and not segmenter.provisional
+    assert spans[1].replaces == (spans[0] if first_share < 1 else None)
+    assert all(s.replaces is None for s in spans[2:])
+
+
 def test_a_one_sided_rep_recognised_on_the_other_side_sets_the_focus_on_that_side(library):
     """Both sides' axes of a lunge or hurdle step see part of it; the templates tell the side
     the focus is found on (here recognition is told to name the recorded side of a set done
