@@ -641,12 +641,17 @@ class TemplateSegmenter:
         ``REUSE_LONGER`` × longer: a part of a rep does not decide for the whole (the arms
         overhead in a KIMORE arm lift looked like its trunk tilt, so every lift was counted
         as half-reps of other exercises; UI-PRMD's joined streams 0.96 → 0.97 counted
-        exactly, a scaption stream's first rep no longer named after its 29-frame part)."""
+        exactly, a scaption stream's first rep no longer named after its 29-frame part).
+        Nor does a longer span that was like nothing (nearness above 1) decide for a cut
+        ``REUSE_LONGER`` × shorter: side on, a shoulder press's first span with its
+        set-up was 7.4 times its distance from any template, and the twin axis's cut of
+        the press alone, which is a press, was lost with it."""
         for seen, was_strict, result in self.checked:
             if (
                 was_strict == strict
                 and _overlap(span, seen) > 0.8
                 and span.n_frames <= REUSE_LONGER * seen.n_frames
+                and not (seen.n_frames > REUSE_LONGER * span.n_frames and result.nearness > 1)
             ):
                 return result
         result = self.recognise(span.start, span.end, strict)

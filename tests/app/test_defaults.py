@@ -106,14 +106,18 @@ def test_a_sit_to_stand_set_with_incomplete_rises_is_counted_rep_by_rep(coach, s
         assert shared > 0.5 * (max(rep.end_frame, end) - min(rep.start_frame, start) + 1)
 
 
-@pytest.mark.parametrize("exercise", ["lateral_raise", "hurdle_step"])
-def test_side_on_the_fused_legs_settling_before_the_set_is_no_rep(coach, exercise):
-    """Turned 90°, the fused far leg swings while its bone lengths settle, in the first
-    2-3 s: a rise of a fifth to a third of a hurdle step's, nearest a hurdle step. It set
-    the focus and was counted (scored 0); the lateral raises after it went unknown as
-    spans of the hurdle step's detector. The live path, fuser and coach, as the worker
-    runs them."""
-    spec = SessionSpec(exercise=exercise, reps=3, seed=8, yaw=90.0, distance=3.0)
+@pytest.mark.parametrize(
+    ("exercise", "seed"), [("lateral_raise", 8), ("hurdle_step", 8), ("shoulder_press", 7)]
+)
+def test_side_on_every_rep_of_a_set_is_counted_and_nothing_else(coach, exercise, seed):
+    """The live path, fuser and coach, as the worker runs them, turned 90°. The fused far
+    leg swings while its bone lengths settle, in the first 2-3 s: a rise of a fifth to a
+    third of a hurdle step's, nearest a hurdle step. It set the focus and was counted
+    (scored 0); the lateral raises after it went unknown as spans of the hurdle step's
+    detector. And a press's first span, cut with its set-up, was like nothing (7.4 times
+    its distance); the twin axis's tighter cut of the same rep took that verdict over
+    without being recognised, and the rep was lost."""
+    spec = SessionSpec(exercise=exercise, reps=3, seed=seed, yaw=90.0, distance=3.0)
     session = SimulatedSession(spec)
     fuser, live = Fuser(), LiveCoach(coach)
     for sim in session.frames():
