@@ -313,8 +313,9 @@ class TemplateSegmenter:
     def feedback(self, exercise: str | None, nearness: float | None = None) -> None:
         """What the coach recognised the last emitted rep as (None: no exercise, which is
         not counted either way), and how near its templates: two reps in a row of another
-        exercise release the focus, and another detector takes it only with a rep nearer
-        its own templates (:meth:`_fits_better`)."""
+        exercise release the focus, another detector takes it only with a rep nearer its
+        own templates (:meth:`_fits_better`), and a rep of the focus's exercise after the
+        one that set a provisional focus confirms it (:meth:`_discover`)."""
         if self.focus is None or exercise is None:
             return
         mine = exercise == self.axes[self.focus].exercise
