@@ -53,7 +53,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE, describe
+from pipeline.coach.cues import GOOD_REP, NOT_QUITE, OUT_OF_VIEW_CUE, Cue, describe
 from pipeline.coach.dtw import Alignment, TemplateBank, nearest, warm_up
 from pipeline.coach.features import (
     ANGLES,
@@ -105,7 +105,7 @@ class RepResult:
     rom_deg: dict[str, float] = field(default_factory=dict)
     side: str = "as_template"  # or "mirrored": done with the other limb; "both": symmetric
     cue_joints: tuple[frozenset[str], ...] = ()  # per cue, the joints it speaks of (none)
-    cue_sides: tuple[tuple[tuple[str, frozenset[str]], ...], ...] = ()  # per cue: Cue.sides
+    cue_sides: tuple[tuple[Cue, ...], ...] = ()  # per cue: its Cue.sides
     judged: bool = True  # False: live, it failed only on what the camera did not see
     nearness: float = math.inf  # :attr:`Recognition.nearness` of its exercise (not in JSON)
 
@@ -137,7 +137,7 @@ class RepResult:
             if not joints & unseen:
                 kept.append((cue, joints))
             else:
-                kept.extend((text, own) for text, own in sides if not own & unseen)
+                kept.extend((side.text, side.joints) for side in sides if not side.joints & unseen)
         generic = [cue for cue, _ in kept] == [NOT_QUITE] and bool(unseen & FEATURE_JOINTS)
         judged = True
         if not kept or generic:
@@ -644,7 +644,7 @@ class Coach:
             _rom(raw),
             _side(model, mirrored),
             tuple(cue.joints for cue in said),
-            tuple(tuple((side.text, side.joints) for side in cue.sides) for cue in said),
+            tuple(cue.sides for cue in said),
         )
 
 

@@ -243,8 +243,9 @@ class TemplateSegmenter:
         self.last_seen = np.full(self.rest.shape[1], np.nan)
         self.frame = -1
         self.focus: int | None = None
-        self.provisional = False  # the focus was set by a rep only nearest its exercise
-        self.provisional_rep: RepSpan | None = None  # ...that rep
+        # the rep that set the focus when it was named only as the nearest exercise, until
+        # another rep confirms it (None: the focus is not provisional)
+        self.provisional_rep: RepSpan | None = None
         self.better: dict[int, int] = {}  # other detectors' rises above the focus's, counted
         self.misses = 0  # reps in a row recognised as another exercise
         # how near its templates the focus's last rep was (Recognition.nearness); None: not
@@ -256,6 +257,11 @@ class TemplateSegmenter:
         self.peaks = [deque(maxlen=3) for _ in axes]  # each detector's last rises
         self.checked: list[tuple[RepSpan, bool, tuple[str | None, bool]]] = []
         self.lengths: dict[str, deque[int]] = {}  # per exercise, its last reps' lengths
+
+    @property
+    def provisional(self) -> bool:
+        """The focus was set by a rep only nearest its exercise (:meth:`_discover`)."""
+        return self.provisional_rep is not None
 
     @staticmethod
     def _opposed(axes: list[MotionAxis]) -> set[str]:
@@ -321,13 +327,13 @@ class TemplateSegmenter:
         mine = exercise == self.axes[self.focus].exercise
         self.misses = 0 if mine else self.misses + 1
         if mine and self.emitted != self.provisional_rep:
-            self.provisional = False  # another rep of the focus's exercise: the set's
+            self.provisional_rep = None  # another rep of the focus's exercise: the set's
         if mine:  # a miss says nothing of how well the focus fits: the misses decide
             self.focus_nearness = nearness
             self.rivals = {d: n for d, n in self.rivals.items() if d in self.rivals_now}
             self.rivals_now = set()
         if self.misses >= 2:
-            self.focus, self.provisional = None, False
+            self.focus, self.provisional_rep = None, None
 
     def _consider(self, d: int, span: RepSpan) -> RepSpan | None:
         self.peaks[d].append(span.peak)
@@ -392,7 +398,6 @@ class TemplateSegmenter:
         if named is None:
             return None
         self._set_focus(named)
-        self.provisional = provisional
         emitted = self._emit(named, span)
         self.provisional_rep = emitted if provisional else None
         return emitted
@@ -405,7 +410,7 @@ class TemplateSegmenter:
         step's, nearest a hurdle step, counted (scored 0) before a squat, hurdle step or
         lateral raise set whose reps rose 1.0-1.4."""
         rep = self.provisional_rep
-        if not self.provisional or rep is None:
+        if rep is None:
             return None
         return rep if rep.peak < self.config.min_peak_ratio * span.peak else None
 
@@ -633,7 +638,7 @@ class TemplateSegmenter:
         return min(contenders, key=lambda d: abs(np.log(max(np.median(self.peaks[d]), 1e-6))))
 
     def _set_focus(self, d: int) -> None:
-        self.focus, self.misses, self.better, self.provisional = d, 0, {}, False
+        self.focus, self.misses, self.better, self.provisional_rep = d, 0, {}, None
         self.focus_nearness, self.rivals, self.rivals_now = None, {}, set()
 
     def _recognised(self, span: RepSpan, strict: bool = False) -> Recognition:

@@ -194,7 +194,7 @@ def test_a_cue_for_both_sides_tells_the_seen_side_its_own_words_when_one_was_uns
     rep = RepResult(
         0, 59, "lateral_raise", "t2", 0.1, 3.0, False, [cue.text for cue in said],
         cue_joints=tuple(cue.joints for cue in said),
-        cue_sides=tuple(tuple((s.text, s.joints) for s in cue.sides) for cue in said),
+        cue_sides=tuple(cue.sides for cue in said),
     )  # fmt: skip
     assert rep.cues[1] == "elbows: bend about 35-45° less"
     near_arm, far_arm = (
