@@ -38,7 +38,8 @@ Beyond the paper (each can be switched off; :meth:`FusionConfig.paper` switches 
   cannot drag the fit; but a joint that got "far" without leaving its own
   track (a glitch jumps; this is the fit running off, e.g. a fast hand extrapolated while
   the other source drops out) is followed again at once when no source agrees with the
-  fit, not after ``outlier_frames``;
+  fit, not after ``outlier_frames``; and an SDK joint that jumped off its own track,
+  stretching its bone, is not followed at all while no other source sees that joint;
 - **calibrated bones** (:mod:`pipeline.body_calibration`): lengths are fitted with the
   angles during a calibration window (paper: in every frame), then held at the sources'
   own robust estimate, re-estimated now and then, and started afresh for a new person;
@@ -78,7 +79,7 @@ from pipeline.observation import (
 )
 from pipeline.rotations import nearest_equivalent_angles, wrapped_to
 from pipeline.sequence import SkeletonSequence
-from pipeline.skeleton import JOINTS, KINEFIT15, MIRROR, joint_index
+from pipeline.skeleton import JOINTS, KINEFIT15, MIRROR, PARENTS, joint_index
 from pipeline.visibility import visibility
 
 LIMB_PAIRS = np.array(
@@ -217,6 +218,7 @@ class Fuser:
         self.shifts: dict[str, np.ndarray] = {}  # by source: the shift _align applied last
         self.outlier_streak: dict[int, np.ndarray] = {}  # by number of sources
         self.outlier_jumped: dict[int, np.ndarray] = {}  # ... and off its own track since
+        self.outlier_leapt: dict[int, np.ndarray] = {}  # ... seen to jump off it
         self.tracks: dict[str, list[np.ndarray]] = {}  # by source: its last two observations
         self.anchored = np.zeros(len(JOINTS), bool)  # last frame a source saw it, agreeing
         self.calibration = BodyCalibration(
@@ -539,8 +541,8 @@ class Fuser:
         weights = self.config.w_ik * (
             conf if self.config.confidence_weighting else (conf > 0) * 1.0
         )
+        sdk = np.array([o.source == KINECT for o in observations])[:, None]
         if self.config.confidence_weighting:
-            sdk = np.array([o.source == KINECT for o in observations])[:, None]
             guessed = sdk & (conf > 0) & (conf <= INFERRED_CONFIDENCE)
             weights = np.where(guessed, self.config.w_ik * self.config.inferred_weight, weights)
         if self.config.distance_noise:
@@ -572,30 +574,53 @@ class Fuser:
         # either: the fit ran off (a fast hand extrapolated while the other source
         # dropped out ran 30 cm away from a lone, steady lift within 8 frames)
         jumped = self.outlier_jumped.setdefault(len(observations), np.zeros(conf.shape, bool))
-        jumped[:] = flagged & (self._left_track(observations) | ((streak > 1) & jumped))
+        leapt = self.outlier_leapt.setdefault(len(observations), np.zeros(conf.shape, bool))
+        step = self._track_steps(observations)
+        noise = np.array([self._noise_scale(o) for o in observations])[:, None]
+        margin = self.config.robust_scale_m * noise
+        off_track = (step > margin) & self._broken_bones(positions, margin)
+        jumped[:] = flagged & (~(step <= self.config.robust_scale_m) | ((streak > 1) & jumped))
+        leapt[:] = flagged & (off_track | ((streak > 1) & leapt))
         steady = flagged & ~jumped
         trusted = ((conf > 0) & ~flagged).sum(axis=0) > 0
         lost = ((streak > self.config.outlier_frames) | steady) & ~trusted[None]
         robust = np.where(lost, 1.0, robust)
+        # an SDK glitch (reported as tracked) on a joint no other source sees is not heeded
+        # at all while it lasts: even Cauchy-weighted, the lone jump pulled the fit a
+        # little each frame, the prediction followed, and the weight rose as the gap
+        # closed (a foot at 1.5 m, below the colour image: 19 cm off within 4 frames).
+        # Not for the lift: alone at 4.5 m its jumps are mostly its noise, and holding
+        # the prediction through them was worse (development seeds)
+        alone = (conf > 0).sum(axis=0) == 1
+        robust = np.where(sdk & leapt & ~lost & alone[None], 0.0, robust)
         self.anchored = trusted
         return weights * robust, int(flagged.sum())
 
-    def _left_track(self, observations: list[Observation]) -> np.ndarray:
-        """(S, 15) whether each source's joint is further than ``robust_scale_m`` from its
-        own constant-velocity track (the source's last two observations, from whenever it
-        was last there; the last one alone where the joint was missing the frame before);
-        True where the source has no track of the joint (missing last time, or a new
-        source). Records this frame's observations."""
-        left = np.ones((len(observations), len(JOINTS)), bool)
+    def _broken_bones(self, positions: np.ndarray, margin: np.ndarray) -> np.ndarray:
+        """(S, 15) whether each source's bone to a joint is more than ``margin`` (S, 1)
+        off its held length: a glitch moves one joint and stretches its bone, a movement
+        keeps it. False where no length is held or the bone is not seen."""
+        if self.body is None:
+            return np.zeros(positions.shape[:2], bool)
+        parents = np.array([max(p, 0) for p in PARENTS])
+        seen = np.linalg.norm(positions - positions[:, parents], axis=-1)
+        return np.abs(seen - self.body.lengths) > margin
+
+    def _track_steps(self, observations: list[Observation]) -> np.ndarray:
+        """(S, 15) how far each source's joint is from its own constant-velocity track (the
+        source's last two observations, from whenever it was last there; the last one
+        alone where the joint was missing the frame before); NaN where the source has no
+        track of the joint (missing last time, or a new source). Records this frame's
+        observations."""
+        steps = np.full((len(observations), len(JOINTS)), np.nan)
         for s, obs in enumerate(observations):
             past = self.tracks.get(obs.source, [])
             if past:
                 own = _extrapolated(past)
                 own = np.where(np.isfinite(own), own, past[-1])
-                step = np.linalg.norm(obs.positions - own, axis=-1)
-                left[s] = ~(step <= self.config.robust_scale_m)  # NaN: no track
+                steps[s] = np.linalg.norm(obs.positions - own, axis=-1)
             self.tracks[obs.source] = [*past[-1:], obs.positions.copy()]
-        return left
+        return steps
 
     def _visibility(
         self, observations: list[Observation], weights: np.ndarray, seen: np.ndarray | None

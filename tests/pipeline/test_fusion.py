@@ -355,6 +355,31 @@ def test_a_steady_lone_source_is_followed_when_the_fit_runs_off_a_jump_is_not():
     assert error[95:99, 8].max() < 0.12  # under half the glitch
 
 
+def test_a_glitch_of_the_one_source_that_sees_a_joint_is_not_followed():
+    """At 1.5 m the feet are at the colour image's bottom edge, so the SDK alone reports
+    them, and it reports a glitch (a foot 26 cm off for 8 frames) as tracked. Cauchy-
+    weighted, the lone glitch still pulled the fit a little each frame, the prediction
+    followed, and within 4 frames the fused foot was 19 cm off: a jump off the SDK's own
+    track that stretches the bone is now not heeded at all while it lasts."""
+    spec = SessionSpec(exercise="deadlift", reps=1, seed=1, distance=1.5)
+    truth = SimulatedSession(spec).truth[:120]
+    foot = joint_index("left_foot")
+    kinect = truth.copy()
+    kinect[76:84, foot] += (0.08, -0.08, -0.23)  # the shank 10 cm longer
+    unseen_foot = np.ones(15)
+    unseen_foot[foot] = 0.0
+    fuser = Fuser()
+    fused = []
+    for i in range(len(truth)):
+        sources = [
+            Observation("kinect", kinect[i], np.ones(15)),
+            Observation("lift", truth[i], unseen_foot),
+        ]
+        fused.append(fuser.step_observations(sources, i / 30, i).positions)
+    error = np.linalg.norm(np.array(fused)[:, foot] - truth[:, foot], axis=-1)
+    assert error[76:90].max() < 0.05
+
+
 def test_motion_terms_keep_their_balance_with_the_observations_far_away():
     """The observations weigh less far away (their noise grows); the motion terms follow
     the least noisy source's weight, so a fast press seen exactly from 4.5 m lags less than
