@@ -82,6 +82,7 @@ from pipeline.sequence import SkeletonSequence
 from pipeline.skeleton import JOINTS, KINEFIT15, MIRROR, PARENTS, joint_index
 from pipeline.visibility import visibility
 
+PARENT_OR_ROOT = np.maximum(np.array(PARENTS), 0)  # the root's own index for the root
 LIMB_PAIRS = np.array(
     [
         [joint_index(f"{side}_{j}") for side in ("left", "right") for j in limb]
@@ -545,8 +546,9 @@ class Fuser:
         if self.config.confidence_weighting:
             guessed = sdk & (conf > 0) & (conf <= INFERRED_CONFIDENCE)
             weights = np.where(guessed, self.config.w_ik * self.config.inferred_weight, weights)
+        noise = np.array([self._noise_scale(o) for o in observations])[:, None]
         if self.config.distance_noise:
-            weights = weights / np.array([self._noise_scale(o) ** 2 for o in observations])[:, None]
+            weights = weights / noise**2
 
         if not self.config.robust:
             self.anchored = (conf > 0).any(axis=0)
@@ -576,7 +578,6 @@ class Fuser:
         jumped = self.outlier_jumped.setdefault(len(observations), np.zeros(conf.shape, bool))
         leapt = self.outlier_leapt.setdefault(len(observations), np.zeros(conf.shape, bool))
         step = self._track_steps(observations)
-        noise = np.array([self._noise_scale(o) for o in observations])[:, None]
         margin = self.config.robust_scale_m * noise
         off_track = (step > margin) & self._broken_bones(positions, margin)
         jumped[:] = flagged & (~(step <= self.config.robust_scale_m) | ((streak > 1) & jumped))
@@ -602,8 +603,7 @@ class Fuser:
         keeps it. False where no length is held or the bone is not seen."""
         if self.body is None:
             return np.zeros(positions.shape[:2], bool)
-        parents = np.array([max(p, 0) for p in PARENTS])
-        seen = np.linalg.norm(positions - positions[:, parents], axis=-1)
+        seen = np.linalg.norm(positions - positions[:, PARENT_OR_ROOT], axis=-1)
         return np.abs(seen - self.body.lengths) > margin
 
     def _track_steps(self, observations: list[Observation]) -> np.ndarray:
