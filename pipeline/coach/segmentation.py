@@ -326,9 +326,9 @@ class TemplateSegmenter:
             return
         mine = exercise == self.axes[self.focus].exercise
         self.misses = 0 if mine else self.misses + 1
-        if mine and self.emitted != self.provisional_rep:
-            self.provisional_rep = None  # another rep of the focus's exercise: the set's
         if mine:  # a miss says nothing of how well the focus fits: the misses decide
+            if self.emitted != self.provisional_rep:
+                self.provisional_rep = None  # another rep of the focus's exercise: the set's
             self.focus_nearness = nearness
             self.rivals = {d: n for d, n in self.rivals.items() if d in self.rivals_now}
             self.rivals_now = set()
